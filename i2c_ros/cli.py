@@ -1,0 +1,50 @@
+"""The ``i2c-ros`` command: one sub-command per module of :mod:`i2c_ros.commands`.
+
+Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int``. User errors (``ValueError``, ``FileNotFoundError``, ``CommandError``)
+print one readable line and exit non-zero, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from i2c_ros.commands import CommandError
+
+COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every available sub-command."""
+    parser = argparse.ArgumentParser(
+        prog='i2c-ros', description='Input inference for control (i2c) for ROS 2.')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f'i2c_ros.commands.{name}')
+        except ModuleNotFoundError as err:
+            if err.name != f'i2c_ros.commands.{name}':
+                raise
+            continue
+        cmd = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(cmd)
+        cmd.set_defaults(run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``i2c-ros``; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except (CommandError, ValueError, FileNotFoundError, IsADirectoryError) as err:
+        print(f'i2c-ros {args.command}: error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f'i2c-ros {args.command}: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""Time-varying linear-Gaussian controllers and the expert controller.
+
+The controller of each cell is the conditional ``p(u | x)`` of the posterior joint
+(method page section 2, "Controller")::
+
+    K_t = Sp_ux Sp_x^-1,  k_t = mp_u - K_t mp_x,  Sigma_{u|x,t} = Sp_u - K_t Sp_ux'
+
+The expert controller (method section 4, the paper's section IV-A) applies it only inside
+the ``p``-confidence region of the posterior state, and otherwise the open-loop input
+marginal ``N(mp_u, Sp_u)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2
+
+
+def chi2_threshold(p: float, nx: int) -> float:
+    """``chi2_{nx}^{-1}(p)``: the squared Mahalanobis radius of the ``p`` region."""
+    if not 0.0 < p < 1.0:
+        raise ValueError(f'gate probability p must be in (0, 1), got {p}')
+    return float(chi2.ppf(p, nx))
+
+
+@dataclass(frozen=True)
+class Action:
+    """One command: the input (clipped), its covariance and whether the gate was inside."""
+
+    u: np.ndarray
+    cov: np.ndarray
+    inside: bool
+
+
+@dataclass(frozen=True)
+class Policy:
+    """A time-varying linear-Gaussian policy ``u = k_t + K_t x``, optionally expert-gated.
+
+    Arrays over the horizon ``H``: ``K (H, nu, nx)``, ``k (H, nu)``, ``Sigma (H, nu, nu)``
+    (conditional input covariance), the posterior state marginal ``mx (H, nx)``,
+    ``Sx (H, nx, nx)`` and input marginal ``mu (H, nu)``, ``Su (H, nu, nu)``.
+    """
+
+    K: np.ndarray
+    k: np.ndarray
+    Sigma: np.ndarray
+    mx: np.ndarray
+    Sx: np.ndarray
+    mu: np.ndarray
+    Su: np.ndarray
+    u_min: np.ndarray
+    u_max: np.ndarray
+    expert: bool = False
+    threshold: float = np.inf
+    Sx_inv: np.ndarray | None = None
+
+    @property
+    def horizon(self) -> int:
+        """Number of time steps the policy covers."""
+        return self.k.shape[0]
+
+    def gated(self, expert: bool, p: float = 0.95) -> Policy:
+        """The same controller with the expert gate on or off at probability ``p``."""
+        nx = self.mx.shape[1]
+        sx_inv = self.Sx_inv if self.Sx_inv is not None else np.linalg.inv(self.Sx)
+        return Policy(self.K, self.k, self.Sigma, self.mx, self.Sx, self.mu, self.Su,
+                      self.u_min, self.u_max, expert, chi2_threshold(p, nx), sx_inv)
+
+    def inside(self, t: int, x: np.ndarray) -> np.ndarray:
+        """Whether states ``x (..., nx)`` lie in the gate region of step ``t``."""
+        if not self.expert:
+            return np.ones(x.shape[:-1], dtype=bool)
+        d = x - self.mx[t]
+        return np.einsum('...i,ij,...j->...', d, self.Sx_inv[t], d) <= self.threshold
+
+    def mean_batch(self, t: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mean inputs (unclipped) and gate flags for a batch of states ``(B, nx)``."""
+        fb = self.k[t] + x @ self.K[t].T
+        inside = self.inside(t, x)
+        u = np.where(inside[:, None], fb, self.mu[t])
+        return u, inside
+
+    def act(self, t: int, x: np.ndarray) -> Action:
+        """The command for state ``x`` at step ``t`` (clamped to the horizon), clipped."""
+        t = min(max(int(t), 0), self.horizon - 1)
+        u, inside = self.mean_batch(t, np.asarray(x, dtype=float)[None, :])
+        ok = bool(inside[0])
+        cov = self.Sigma[t] if ok else self.Su[t]
+        return Action(np.clip(u[0], self.u_min, self.u_max), cov, ok)

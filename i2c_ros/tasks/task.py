@@ -1,0 +1,128 @@
+"""The Task: dynamics, features, weights, limits, noise, initial state and horizon.
+
+A task is plain data plus vectorised functions (method page sections 1 and 7). Every
+function takes arrays with a leading batch axis: states ``(B, nx)``, inputs ``(B, nu)``.
+Input limits are applied by clipping ``u`` inside :attr:`Task.dynamics` (method section 7).
+Built-in tasks also carry a :class:`CompiledModel` for the compiled fast path.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+Array = np.ndarray
+Dynamics = Callable[[Array, Array], Array]
+Features = Callable[[Array], Array]
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """Identifies a built-in model for :mod:`i2c_ros.tasks.compiled` (an id and parameters)."""
+
+    model_id: int
+    params: Array
+
+
+@dataclass(frozen=True)
+class CovarianceTarget:
+    """Target terminal distribution ``N(mean, cov)`` of covariance control (method section 6)."""
+
+    mean: Array
+    cov: Array
+
+
+@dataclass(frozen=True)
+class Task:
+    """A finite-horizon optimal control problem with a quadratic cost on features.
+
+    Cost (method section 1)::
+
+        J = sum_t e_t' blkdiag(Q, R) e_t + e_H' Qf e_H,
+        e_t = [phi(x_t); u_t] - z_target,  e_H = phi_T(x_H) - zT_target
+    """
+
+    name: str
+    nx: int
+    nu: int
+    dt: float
+    horizon: int
+    x0: Array
+    x0_cov: Array
+    process_noise: Array
+    u_min: Array
+    u_max: Array
+    dynamics: Dynamics
+    phi: Features
+    phi_T: Features
+    z_target: Array
+    zT_target: Array
+    Q: Array
+    R: Array
+    Qf: Array
+    input_prior_mean: Array
+    input_prior_cov: Array
+    alpha0: float
+    state_names: tuple[str, ...] = ()
+    joint_names: tuple[str, ...] = ()
+    actuated_joints: tuple[str, ...] = ()
+    angle_indices: tuple[int, ...] = ()
+    upright_index: int | None = None
+    covariance_target: CovarianceTarget | None = None
+    compiled: CompiledModel | None = field(default=None, compare=False)
+
+    @property
+    def nphi(self) -> int:
+        """Dimension of the running state features ``phi(x)``."""
+        return self.Q.shape[0]
+
+    @property
+    def nz(self) -> int:
+        """Dimension of the running features ``g(x, u) = [phi(x); u]``."""
+        return self.nphi + self.nu
+
+    @property
+    def nzT(self) -> int:
+        """Dimension of the terminal features ``phi_T(x)``."""
+        return self.Qf.shape[0]
+
+    @property
+    def W(self) -> Array:
+        """Running weight ``blkdiag(Q, R)`` on ``g`` (method section 1)."""
+        n = self.nz
+        w = np.zeros((n, n))
+        w[: self.nphi, : self.nphi] = self.Q
+        w[self.nphi :, self.nphi :] = self.R
+        return w
+
+    def features(self, x: Array, u: Array) -> Array:
+        """Running features ``g(x, u) = [phi(x); u]`` for batches ``(B, nx)``, ``(B, nu)``."""
+        return np.concatenate([self.phi(x), u], axis=-1)
+
+    def clip(self, u: Array) -> Array:
+        """Saturate inputs to the limits."""
+        return np.clip(u, self.u_min, self.u_max)
+
+    def cost(self, xs: Array, us: Array) -> Array:
+        """Cost ``J`` of trajectories ``xs (..., H+1, nx)``, ``us (..., H, nu)`` (method section 1)."""
+        lead = xs.shape[:-2]
+        H = us.shape[-2]
+        x = xs[..., :H, :].reshape(-1, self.nx)
+        u = us.reshape(-1, self.nu)
+        e = self.features(x, u) - self.z_target
+        running = np.einsum('bi,ij,bj->b', e, self.W, e).reshape(*lead, H).sum(axis=-1)
+        eT = self.phi_T(xs[..., H, :].reshape(-1, self.nx)) - self.zT_target
+        terminal = np.einsum('bi,ij,bj->b', eT, self.Qf, eT).reshape(lead)
+        return running + terminal
+
+    def with_options(self, **changes: object) -> Task:
+        """A copy with some fields changed (for example ``horizon`` or ``process_noise``)."""
+        task = replace(self, **changes)
+        if 'horizon' in changes and task.input_prior_mean.shape[0] != task.horizon:
+            mean = task.input_prior_mean
+            reps = int(np.ceil(task.horizon / max(mean.shape[0], 1)))
+            tiled = np.tile(mean, (reps, 1))[: task.horizon] if mean.size else np.zeros(
+                (task.horizon, task.nu))
+            task = replace(task, input_prior_mean=tiled)
+        return task

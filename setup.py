@@ -1,0 +1,32 @@
+"""ament_python package set-up for i2c_ros (also a plain pip package)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'i2c_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='i2c_ros developers',
+    maintainer_email='dev@i2c-ros.invalid',
+    description='Input inference for control (i2c) as a ROS 2 planner and simulator.',
+    license='MIT',
+    python_requires='>=3.10',
+    entry_points={
+        'console_scripts': [
+            'i2c-ros = i2c_ros.cli:main',
+            'planner_node = i2c_ros.ros.planner_node:main',
+            'simulator_node = i2c_ros.ros.simulator_node:main',
+        ],
+    },
+)
