@@ -1,0 +1,82 @@
+"""``i2c-ros solve``: optimise a built-in task and evaluate it on the protocol of section 8."""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from i2c_ros.evaluation.rollouts import rollout
+from i2c_ros.inference.rules import RULES
+from i2c_ros.solver.estep import GATES, MODES
+
+HELP = 'optimise a swing-up with i2c and evaluate 100 rollouts on the stochastic plant'
+DEFAULT_ITERATIONS = {'pendulum': 200, 'cartpole': 100}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``solve``."""
+    parser.add_argument('--task', choices=sorted(DEFAULT_ITERATIONS), default='pendulum')
+    parser.add_argument('--iterations', type=int, default=None,
+                        help='EM iterations (default: 200 pendulum, 100 cartpole)')
+    parser.add_argument('--inference', choices=sorted(RULES), default='cubature')
+    parser.add_argument('--mode', choices=sorted(MODES), default='expert')
+    parser.add_argument('--gate', choices=sorted(GATES), default='soft',
+                        help='expert weight during optimisation (method section 2)')
+    ce = parser.add_mutually_exclusive_group()
+    ce.add_argument('--ce', dest='ce', action='store_true', default=True,
+                    help='certainty equivalent: plan without process noise (default)')
+    ce.add_argument('--stochastic', dest='ce', action='store_false',
+                    help='S setting: plan with the plant process noise')
+    parser.add_argument('--execute', choices=('linear', 'expert'), default='linear',
+                        help='rollout policy: time-varying linear (the reference protocol) '
+                        'or the expert controller')
+    parser.add_argument('--rollouts', type=int, default=100)
+    parser.add_argument('--seed', type=int, default=0, help='rollout noise seed')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Optimise, roll out, print a summary (or JSON)."""
+    from i2c_ros import I2C, tasks
+
+    iterations = args.iterations or DEFAULT_ITERATIONS[args.task]
+    if iterations < 1:
+        raise ValueError('--iterations must be >= 1')
+    if args.rollouts < 1:
+        raise ValueError('--rollouts must be >= 1')
+    task = tasks.make(args.task)
+    solver = I2C(task, inference=args.inference, mode=args.mode, gate=args.gate,
+                 certainty_equivalent=args.ce)
+    solver.solve(iterations=1)
+    sol = solver.solve(iterations=iterations)
+    policy = sol.policy.gated(args.execute == 'expert')
+    rolls = rollout(task, policy, n=args.rollouts, seed=args.seed)
+    noiseless = rollout(task, policy, n=1, process_noise=np.zeros((task.nx, task.nx)))
+    p10, p50, p90 = rolls.percentiles(10, 50, 90)
+    k = task.upright_index
+    result = {
+        'task': task.name, 'iterations': iterations, 'inference': args.inference,
+        'mode': args.mode, 'setting': 'CE' if args.ce else 'S', 'execute': args.execute,
+        'final_state': sol.state_mean[-1].tolist(),
+        'final_cos_theta': float(np.cos(sol.state_mean[-1, k])),
+        'noiseless_rollout_cos_theta': float(np.cos(noiseless.states[0, -1, k])),
+        'expected_cost': sol.expected_cost, 'alpha': sol.alpha,
+        'ms_per_iteration': sol.ms_per_iteration,
+        'rollouts': args.rollouts, 'seed': args.seed,
+        'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
+        'noiseless_rollout_cost': float(noiseless.costs[0]),
+        'success_rate': float(np.mean(np.cos(rolls.states[:, -1, k]) > 0.95)),
+    }
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"i2c {args.mode} ({result['setting']}, {args.inference}) on {task.name}: "
+          f"{iterations} iterations, {sol.ms_per_iteration:.2f} ms/iteration")
+    print(f"  posterior x_H = {np.round(sol.state_mean[-1], 4).tolist()}  "
+          f"cos(theta_H) = {result['final_cos_theta']:.4f}")
+    print(f"  expected cost {sol.expected_cost:.1f}, alpha {sol.alpha:.4g}")
+    print(f"  {args.rollouts} rollouts ({args.execute} policy, seed {args.seed}): cost "
+          f"p10/p50/p90 = {p10 / 1e3:.2f} / {p50 / 1e3:.2f} / {p90 / 1e3:.2f} x1e3, "
+          f"success {100 * result['success_rate']:.0f} %")
+    return 0

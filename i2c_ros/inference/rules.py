@@ -1,0 +1,80 @@
+"""The approximate-inference rules behind one interface (method page section 3).
+
+Every rule returns the moments ``(mean, cov, cross-cov with the input)`` of ``y = h(s)``
+for ``s ~ N(m, S)`` from ``h`` evaluated at a rule-specific point set, so the solver
+evaluates the (batched) dynamics and features once per point set.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from i2c_ros.inference.cubature import cubature_points
+from i2c_ros.inference.linearize import linearize_points, linearized_moments
+from i2c_ros.inference.unscented import unscented_points
+
+LINEARIZE = 0
+CUBATURE = 1
+UNSCENTED = 2
+RULES = {'linearize': LINEARIZE, 'cubature': CUBATURE, 'unscented': UNSCENTED}
+
+
+def rule_id(name: str) -> int:
+    """The id of an inference rule by name; unknown names raise ``ValueError``."""
+    try:
+        return RULES[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown inference {name!r}; choose one of {', '.join(RULES)}") from None
+
+
+@njit(cache=True, nogil=True)
+def n_points(rule: int, n: int) -> int:
+    """Number of points of ``rule`` in dimension ``n``."""
+    return 2 * n if rule == CUBATURE else 2 * n + 1
+
+
+@njit(cache=True, nogil=True)
+def make_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: np.ndarray,
+                wm: np.ndarray, wc: np.ndarray) -> bool:
+    """Points (and weights) of ``rule`` for ``N(m, S)``.
+
+    ``prm = [ut_alpha, ut_beta, ut_kappa, lin_eps]``. False if ``S`` is not positive
+    definite (linearisation does not factor ``S`` and always succeeds).
+    """
+    if rule == CUBATURE:
+        return cubature_points(m, S, pts, wm, wc)
+    if rule == UNSCENTED:
+        return unscented_points(m, S, prm[0], prm[1], prm[2], pts, wm, wc)
+    linearize_points(m, prm[3], pts)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def moments(rule: int, m: np.ndarray, S: np.ndarray, pts: np.ndarray, Y: np.ndarray,
+            wm: np.ndarray, wc: np.ndarray, my: np.ndarray, Syy: np.ndarray,
+            Csy: np.ndarray) -> None:
+    """Mean ``my``, covariance ``Syy`` and cross-covariance ``Csy (n, ny)`` of ``y``."""
+    if rule == LINEARIZE:
+        linearized_moments(S, pts, Y, my, Syy, Csy)
+        return
+    npts, ny = Y.shape
+    n = m.shape[0]
+    for k in range(ny):
+        s = 0.0
+        for p in range(npts):
+            s += wm[p] * Y[p, k]
+        my[k] = s
+    for a in range(ny):
+        for b in range(a, ny):
+            s = 0.0
+            for p in range(npts):
+                s += wc[p] * (Y[p, a] - my[a]) * (Y[p, b] - my[b])
+            Syy[a, b] = s
+            Syy[b, a] = s
+    for i in range(n):
+        for k in range(ny):
+            s = 0.0
+            for p in range(npts):
+                s += wc[p] * (pts[p, i] - m[i]) * (Y[p, k] - my[k])
+            Csy[i, k] = s

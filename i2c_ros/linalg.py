@@ -1,0 +1,101 @@
+"""Small dense linear algebra for the compiled per-step kernels.
+
+The matrices of one i2c cell are tiny (``n = nx + nu`` of 3 to 40), where a hand-written
+Cholesky beats a LAPACK call's overhead; every kernel here is numba-compiled, ``nogil``
+and cached, and reports a non-positive-definite matrix through its return value instead
+of raising (method page section 2 asks for symmetrised, positive-definite covariances).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def symmetrize(a: np.ndarray) -> None:
+    """In place ``a <- (a + a') / 2``."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            v = 0.5 * (a[i, j] + a[j, i])
+            a[i, j] = v
+            a[j, i] = v
+
+
+@njit(cache=True, nogil=True)
+def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
+    """Lower Cholesky factor of symmetric ``a`` into ``out``; False if not positive definite."""
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.0
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= out[j, k] * out[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        out[j, j] = d
+        for i in range(j + 1, n):
+            s = a[i, j]
+            for k in range(j):
+                s -= out[i, k] * out[j, k]
+            out[i, j] = s / d
+    return True
+
+
+@njit(cache=True, nogil=True)
+def cho_solve(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """Solve ``(L L') X = B`` for ``X`` (``B`` of shape ``(n, m)``) into ``out``."""
+    n, m = b.shape
+    for c in range(m):
+        for i in range(n):
+            s = b[i, c]
+            for k in range(i):
+                s -= low[i, k] * out[k, c]
+            out[i, c] = s / low[i, i]
+        for i in range(n - 1, -1, -1):
+            s = out[i, c]
+            for k in range(i + 1, n):
+                s -= low[k, i] * out[k, c]
+            out[i, c] = s / low[i, i]
+
+
+@njit(cache=True, nogil=True)
+def spd_solve(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> bool:
+    """Solve ``A X = B`` for symmetric positive-definite ``A``; False if ``A`` is not."""
+    n = a.shape[0]
+    low = np.empty((n, n))
+    if not cholesky(a, low):
+        return False
+    cho_solve(low, b, out)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def spd_inverse(a: np.ndarray, out: np.ndarray) -> bool:
+    """Inverse of a symmetric positive-definite matrix; False if it is not."""
+    return spd_solve(a, np.eye(a.shape[0]), out)
+
+
+@njit(cache=True, nogil=True)
+def quad_form(d: np.ndarray, a_inv: np.ndarray) -> float:
+    """``d' A^-1 d`` given ``A^-1``."""
+    n = d.shape[0]
+    s = 0.0
+    for i in range(n):
+        for j in range(n):
+            s += d[i] * a_inv[i, j] * d[j]
+    return s
+
+
+@njit(cache=True, nogil=True)
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of ``a`` is finite."""
+    for v in a.ravel():
+        if not math.isfinite(v):
+            return False
+    return True

@@ -1,0 +1,319 @@
+"""The i2c EM loop: E-step, M-step for alpha, prior update and warm start.
+
+Method page sections 2 (E-step), 4 (settings and the expert controller), 5 (M-step and
+the prior update between iterations) and 6 (covariance control). The public contract::
+
+    sol = I2C(task, inference='cubature', mode='feedback', certainty_equivalent=True,
+              alpha=1.0, alpha_adaptive=False, input_prior_mean=0.0,
+              input_prior_cov=1e8).solve(iterations=1)
+    sol.policy.K, sol.policy.k
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from i2c_ros.inference.rules import rule_id
+from i2c_ros.policy import Policy, chi2_threshold
+from i2c_ros.solver import estep
+from i2c_ros.solver.covariance_control import beta_schedule
+from i2c_ros.solver.mstep import alpha_update, compiled_features, expected_cost
+from i2c_ros.tasks import Task
+
+
+class SolverError(RuntimeError):
+    """The E-step met a non-positive-definite covariance or a non-finite value."""
+
+
+def _choice(kind: str, value: str, table: dict[str, int]) -> int:
+    try:
+        return table[value]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown {kind} {value!r}; choose one of {', '.join(table)}") from None
+
+
+def _sqrt_factor(W: np.ndarray) -> np.ndarray:
+    """``F`` with ``W = F F'`` for symmetric positive semi-definite ``W`` (``(n, rank)``)."""
+    if W.shape[0] == 0:
+        return np.zeros((0, 0))
+    lam, V = np.linalg.eigh(0.5 * (W + W.T))
+    if lam.min() < -1e-10 * max(1.0, abs(lam).max()):
+        raise ValueError('cost weights must be positive semi-definite')
+    keep = lam > 1e-14 * max(1.0, lam.max())
+    return np.ascontiguousarray(V[:, keep] * np.sqrt(lam[keep]))
+
+
+def _check_cov(name: str, S: np.ndarray, n: int, definite: bool = True) -> np.ndarray:
+    S = np.asarray(S, dtype=float)
+    if S.shape != (n, n):
+        raise ValueError(f'{name} must have shape {(n, n)}, got {S.shape}')
+    if not np.all(np.isfinite(S)) or not np.allclose(S, S.T, rtol=1e-9, atol=1e-12):
+        raise ValueError(f'{name} must be finite and symmetric')
+    lam = np.linalg.eigvalsh(S)
+    if (lam.min() <= 0.0) if definite else (lam.min() < -1e-12 * max(1.0, lam.max())):
+        kind = 'positive definite' if definite else 'positive semi-definite'
+        raise ValueError(f'{name} must be {kind} (smallest eigenvalue {lam.min():.3g})')
+    return S
+
+
+def validate_task(task: Task) -> None:
+    """Raise ``ValueError`` with a clear reason when a task is malformed."""
+    H, nx, nu = task.horizon, task.nx, task.nu
+    if isinstance(H, bool) or not isinstance(H, (int, np.integer)) or H < 1:
+        raise ValueError(f'horizon must be an integer >= 1, got {H!r}')
+    if np.shape(task.x0) != (nx,) or not np.all(np.isfinite(task.x0)):
+        raise ValueError(f'x0 must be {nx} finite numbers')
+    _check_cov('x0_cov', task.x0_cov, nx)
+    _check_cov('process_noise', task.process_noise, nx, definite=False)
+    if np.shape(task.input_prior_mean) != (H, nu):
+        raise ValueError(f'input_prior_mean must have shape {(H, nu)}')
+    _check_cov('input_prior_cov', task.input_prior_cov, nu)
+    if np.shape(task.z_target) != (task.nz,) or np.shape(task.zT_target) != (task.nzT,):
+        raise ValueError('z_target/zT_target do not match the feature weights Q, R, Qf')
+    if np.any(np.asarray(task.u_min) > np.asarray(task.u_max)):
+        raise ValueError('u_min must not exceed u_max')
+
+
+@dataclass
+class Solution:
+    """The result of :meth:`I2C.solve`: arrays over the horizon and the EM history."""
+
+    policy: Policy
+    state_mean: np.ndarray          # (H+1, nx) posterior means of x_0..x_H
+    state_cov: np.ndarray           # (H+1, nx, nx)
+    input_mean: np.ndarray          # (H, nu)
+    input_cov: np.ndarray           # (H, nu, nu) posterior input marginal
+    input_cov_conditional: np.ndarray  # (H, nu, nu) Sigma_{u|x}
+    joint_mean: np.ndarray          # (H, n) posterior joint [x; u]
+    joint_cov: np.ndarray           # (H, n, n)
+    terminal_prediction: tuple[np.ndarray, np.ndarray]  # forward prediction of x_H
+    alpha: float
+    alpha_history: np.ndarray       # alpha used by each iteration, then the final one
+    expected_cost_history: np.ndarray  # expected cost under each iteration's posterior
+    gate_weights: np.ndarray        # (H,) w of the last E-step's joint prior
+    iterations: int
+    seconds: float
+    x0: np.ndarray
+    x0_cov: np.ndarray
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def ms_per_iteration(self) -> float:
+        """Mean wall time of one EM iteration in milliseconds."""
+        return 1e3 * self.seconds / max(self.iterations, 1)
+
+    @property
+    def expected_cost(self) -> float:
+        """Expected cost under the final posterior."""
+        return float(self.expected_cost_history[-1]) if self.expected_cost_history.size else \
+            float('nan')
+
+
+class I2C:
+    """Input inference for control (method page sections 2-6).
+
+    Options: ``inference`` in ``linearize|cubature|unscented``; ``mode`` in
+    ``open_loop|feedback|expert``; ``certainty_equivalent`` (CE: the planner's model
+    has no process noise; S otherwise); ``alpha`` (initial, default the task's),
+    ``alpha_adaptive`` and ``alpha_damping`` ``c`` (M-step, section 5); the input prior;
+    ``gate`` in ``chi2|soft`` and ``p`` for the expert (sections 2 and 4);
+    ``covariance_control`` uses the task's target terminal distribution (section 6).
+    """
+
+    def __init__(self, task: Task, inference: str = 'cubature', mode: str = 'expert',
+                 certainty_equivalent: bool = True, alpha: float | None = None,
+                 alpha_adaptive: bool = True, alpha_damping: float = 0.95,
+                 input_prior_mean: object = None, input_prior_cov: object = None,
+                 gate: str = 'soft', p: float = 0.95, unscented: tuple = (1.0, 2.0, 1.0),
+                 linearize_eps: float = 1e-6, covariance_control: bool = False,
+                 compiled: bool | None = None) -> None:
+        validate_task(task)
+        self.task = task
+        self.rule = rule_id(inference)
+        self.inference = inference
+        self.mode_name = mode
+        self.mode = _choice('mode', mode, estep.MODES)
+        self.gate = _choice('gate', gate, estep.GATES)
+        self.p = float(p)
+        self.threshold = chi2_threshold(self.p, task.nx)
+        self.certainty_equivalent = bool(certainty_equivalent)
+        alpha = task.alpha0 if alpha is None else alpha
+        if not np.isfinite(alpha) or alpha <= 0.0:
+            raise ValueError(f'alpha must be a positive number, got {alpha!r}')
+        self.alpha0 = float(alpha)
+        self.alpha_adaptive = bool(alpha_adaptive)
+        if not 0.0 <= alpha_damping <= 1.0:
+            raise ValueError(f'alpha_damping must be in [0, 1], got {alpha_damping}')
+        self.alpha_damping = float(alpha_damping)
+        H, nu = task.horizon, task.nu
+        mean = task.input_prior_mean if input_prior_mean is None else input_prior_mean
+        mean = np.asarray(mean, dtype=float)
+        try:
+            self.input_prior_mean = np.broadcast_to(mean, (H, nu)).astype(float)
+        except ValueError:
+            raise ValueError(f'input_prior_mean must broadcast to {(H, nu)}') from None
+        cov = task.input_prior_cov if input_prior_cov is None else input_prior_cov
+        cov = np.asarray(cov, dtype=float)
+        cov = np.eye(nu) * float(cov) if cov.ndim == 0 else cov
+        self.input_prior_cov = _check_cov('input_prior_cov', cov, nu)
+        if not np.all(np.isfinite(self.input_prior_mean)):
+            raise ValueError('input_prior_mean must be finite')
+        a, b, k = (float(v) for v in unscented)
+        self.prm = np.array([a, b, k, float(linearize_eps)])
+        if covariance_control and task.covariance_target is None:
+            raise ValueError(f'task {task.name!r} has no covariance target')
+        self.covariance_control = bool(covariance_control)
+        use_compiled = task.compiled is not None if compiled is None else bool(compiled)
+        if use_compiled and task.compiled is None:
+            raise ValueError(f'task {task.name!r} has no compiled model')
+        self.compiled = use_compiled
+        self._F = _sqrt_factor(task.W)
+        self._FT = _sqrt_factor(task.Qf)
+        nz, nzt = task.nz, task.nzT
+        self._n_obs = nz * H + (0 if self.covariance_control else nzt)
+
+    @property
+    def model_noise(self) -> np.ndarray:
+        """The planner model's process noise: zero under certainty equivalence."""
+        return np.zeros_like(self.task.process_noise) if self.certainty_equivalent else \
+            np.asarray(self.task.process_noise, dtype=float)
+
+    def cold_prior(self) -> tuple[np.ndarray, np.ndarray]:
+        """The iteration-one prior joint: independent state and the user's input prior."""
+        task = self.task
+        H, nx, n = task.horizon, task.nx, task.nx + task.nu
+        pm = np.zeros((H, n))
+        pm[:, nx:] = self.input_prior_mean
+        pS = np.zeros((H, n, n))
+        pS[:, :nx, :nx] = np.eye(nx)
+        pS[:, nx:, nx:] = self.input_prior_cov
+        return pm, pS
+
+    def shifted_prior(self, sol: Solution, shift: int) -> tuple[np.ndarray, np.ndarray]:
+        """Warm start: the previous posterior shifted by ``shift`` cells, tail from the prior."""
+        pm, pS = self.cold_prior()
+        H, nx = self.task.horizon, self.task.nx
+        shift = int(min(max(shift, 0), H))
+        keep = min(H - shift, sol.joint_mean.shape[0] - shift)
+        if keep > 0:
+            pm[:keep] = sol.joint_mean[shift:shift + keep]
+            pS[:keep] = sol.joint_cov[shift:shift + keep]
+        pm[max(keep, 0):, :nx] = sol.state_mean[-1]
+        pS[max(keep, 0):, :nx, :nx] = sol.state_cov[-1]
+        return pm, pS
+
+    def solve(self, iterations: int = 1, x0: object = None, warm_start: Solution | None = None,
+              shift: int = 0, x0_cov: object = None) -> Solution:
+        """Run ``iterations`` EM iterations; optionally warm-started from a shifted solution."""
+        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
+                or iterations < 1:
+            raise ValueError(f'iterations must be an integer >= 1, got {iterations!r}')
+        task = self.task
+        nx = task.nx
+        x0 = np.asarray(task.x0 if x0 is None else x0, dtype=float)
+        if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f'x0 must be {nx} finite numbers')
+        S0 = _check_cov('x0_cov', task.x0_cov if x0_cov is None else x0_cov, nx)
+        if warm_start is None:
+            pm, pS = self.cold_prior()
+            alpha = self.alpha0
+        else:
+            pm, pS = self.shifted_prior(warm_start, shift)
+            alpha = warm_start.alpha
+        buffers = estep.Pass.empty(task.horizon, nx, task.nu)
+        alphas, costs = [], []
+        start = time.perf_counter()
+        for it in range(1, int(iterations) + 1):
+            beta = beta_schedule(it + (warm_start.iterations if warm_start else 0))
+            status = self._estep(x0, S0, pm, pS, alpha, beta, buffers)
+            if status != estep.OK:
+                what = 'a covariance lost positive definiteness' if status == estep.NOT_PD \
+                    else 'the posterior became non-finite'
+                raise SolverError(f'E-step failed at iteration {it}: {what}')
+            running, terminal = self._expected_cost(buffers)
+            alphas.append(alpha)
+            costs.append(running + (0.0 if self.covariance_control else terminal))
+            if self.alpha_adaptive:
+                alpha = alpha_update(alpha, costs[-1], self._n_obs, self.alpha_damping)
+            pm, pS = buffers.ms.copy(), buffers.Ss.copy()
+        seconds = time.perf_counter() - start
+        alphas.append(alpha)
+        return self._solution(buffers, x0, S0, alpha, np.array(alphas), np.array(costs),
+                              int(iterations) + (warm_start.iterations if warm_start else 0),
+                              seconds, int(iterations))
+
+    def _estep(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+               alpha: float, beta: float, out: estep.Pass) -> int:
+        task = self.task
+        Fa = np.ascontiguousarray(np.sqrt(alpha) * self._F)
+        FaT = np.ascontiguousarray(np.sqrt(alpha) * self._FT)
+        target = task.covariance_target
+        terminal = estep.TERMINAL_TARGET if self.covariance_control else estep.TERMINAL_COST
+        tm = target.mean if target is not None else np.zeros(task.nx)
+        tS = target.cov if target is not None else np.eye(task.nx)
+        zstar = np.asarray(task.z_target, dtype=float)
+        zT = np.asarray(task.zT_target, dtype=float)
+        args = (self.rule, self.prm, self.mode, self.gate, self.threshold, x0, S0,
+                np.ascontiguousarray(pm), np.ascontiguousarray(pS), Fa, zstar, FaT, zT,
+                self.model_noise, terminal, np.asarray(tm, float), np.asarray(tS, float),
+                float(beta))
+        if self.compiled:
+            c = task.compiled
+            return int(estep.forward_backward_compiled(
+                c.model_id, c.params, *args, out.mf, out.Sf, out.mpred, out.Spred, out.gain,
+                out.ms, out.Ss, out.mT, out.ST, out.weight))
+        return estep.forward_backward_plain(task.dynamics, task.phi, task.phi_T, *args, out)
+
+    def _features(self):
+        task = self.task
+        nx = task.nx
+        if self.compiled:
+            c = task.compiled
+
+            def g(pts: np.ndarray) -> np.ndarray:
+                return compiled_features(c.model_id, c.params, nx, pts, task.nphi)
+        else:
+            def g(pts: np.ndarray) -> np.ndarray:
+                flat = pts.reshape(-1, pts.shape[-1])
+                return task.features(flat[:, :nx], flat[:, nx:])
+        return g
+
+    def _expected_cost(self, out: estep.Pass) -> tuple[float, float]:
+        task = self.task
+        Qf = np.zeros((0, 0)) if self.covariance_control else np.asarray(task.Qf, float)
+        return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, task.W,
+                             np.asarray(task.z_target, float), Qf,
+                             np.asarray(task.zT_target, float), task.nx, self._features(),
+                             task.phi_T)
+
+    def _solution(self, out: estep.Pass, x0: np.ndarray, S0: np.ndarray, alpha: float,
+                  alphas: np.ndarray, costs: np.ndarray, total_iterations: int,
+                  seconds: float, iterations: int) -> Solution:
+        task = self.task
+        nx = task.nx
+        ms, Ss = out.ms.copy(), out.Ss.copy()
+        Sx = Ss[:, :nx, :nx]
+        Sux = Ss[:, nx:, :nx]
+        Su = Ss[:, nx:, nx:]
+        K = np.swapaxes(np.linalg.solve(Sx, np.swapaxes(Sux, 1, 2)), 1, 2)
+        k = ms[:, nx:] - np.einsum('tij,tj->ti', K, ms[:, :nx])
+        Sigma = Su - np.einsum('tij,tkj->tik', K, Sux)
+        Sigma = 0.5 * (Sigma + np.swapaxes(Sigma, 1, 2))
+        Sx_inv = np.linalg.inv(Sx)
+        expert = self.mode == estep.EXPERT
+        policy = Policy(K=K, k=k, Sigma=Sigma, mx=ms[:, :nx].copy(), Sx=Sx.copy(),
+                        mu=ms[:, nx:].copy(), Su=Su.copy(), u_min=np.asarray(task.u_min),
+                        u_max=np.asarray(task.u_max), expert=expert,
+                        threshold=self.threshold if expert else np.inf, Sx_inv=Sx_inv)
+        state_mean = np.vstack([ms[:, :nx], out.mT[None]])
+        state_cov = np.concatenate([Sx, out.ST[None]], axis=0)
+        return Solution(
+            policy=policy, state_mean=state_mean, state_cov=state_cov,
+            input_mean=ms[:, nx:].copy(), input_cov=Su.copy(), input_cov_conditional=Sigma,
+            joint_mean=ms, joint_cov=Ss,
+            terminal_prediction=(out.mpred[-1].copy(), out.Spred[-1].copy()),
+            alpha=float(alpha), alpha_history=alphas, expected_cost_history=costs,
+            gate_weights=out.weight.copy(), iterations=total_iterations, seconds=seconds,
+            x0=x0.copy(), x0_cov=S0.copy(), extras={'iterations_this_call': iterations})
