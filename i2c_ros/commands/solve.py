@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     """Optimise, roll out, print a summary (or JSON)."""
     from i2c_ros import I2C, tasks
 
-    iterations = args.iterations or DEFAULT_ITERATIONS[args.task]
+    iterations = DEFAULT_ITERATIONS[args.task] if args.iterations is None else args.iterations
     if iterations < 1:
         raise ValueError('--iterations must be >= 1')
     if args.rollouts < 1:

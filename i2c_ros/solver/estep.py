@@ -282,7 +282,6 @@ def forward_backward_plain(
     """One E-step around user numpy functions (the slower path); same kernels and result."""
     H, n = prior_m.shape
     nx = x0.shape[0]
-    nu = n - nx
     nz = Fa.shape[0]
     npt = n_points(rule, n)
     pts, wm, wc = np.empty((npt, n)), np.empty(npt), np.empty(npt)

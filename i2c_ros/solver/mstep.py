@@ -98,7 +98,10 @@ def expected_cost(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray,
 
 
 def alpha_update(alpha: float, expected: float, n_obs: int, damping: float) -> float:
-    """Damped M-step: ``alpha_new = n_obs / expected``, ``1/alpha`` ratio clipped to ``[c, 2-c]``."""
+    """Damped M-step ``alpha_new = n_obs / expected``, ``1/alpha`` ratio clipped to ``[c, 2-c]``.
+
+    ``c = 1`` (or a non-finite expected cost) keeps alpha.
+    """
     if damping >= 1.0 or not np.isfinite(expected) or expected <= 0.0:
         return alpha
     ratio = (expected / n_obs) * alpha

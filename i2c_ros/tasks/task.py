@@ -105,7 +105,7 @@ class Task:
         return np.clip(u, self.u_min, self.u_max)
 
     def cost(self, xs: Array, us: Array) -> Array:
-        """Cost ``J`` of trajectories ``xs (..., H+1, nx)``, ``us (..., H, nu)`` (method section 1)."""
+        """Cost ``J`` (method section 1) of ``xs (..., H+1, nx)`` and ``us (..., H, nu)``."""
         lead = xs.shape[:-2]
         H = us.shape[-2]
         x = xs[..., :H, :].reshape(-1, self.nx)

@@ -1,0 +1,39 @@
+"""One E-step on an LQ problem gives the finite-horizon LQR gains (method section 2)."""
+import numpy as np
+import pytest
+
+from i2c_ros import I2C, tasks
+
+
+@pytest.mark.parametrize(('inference', 'tolerance'), [
+    ('linearize', 1e-6), ('cubature', 1e-6), ('unscented', 1e-5)])
+@pytest.mark.parametrize('alpha', [1e-2, 1.0, 50.0])
+@pytest.mark.parametrize('compiled', [True, False])
+def test_one_estep_is_lqr(lq_system, riccati, inference, tolerance, alpha, compiled):
+    A, B, Q, R, Qf = lq_system
+    H = 25
+    task = tasks.linear_quadratic(A, B, Q, R, Qf, horizon=H, x0=[1.0, -0.5, 0.3],
+                                  x0_cov=0.1 * np.eye(3))
+    sol = I2C(task, inference=inference, mode='feedback', certainty_equivalent=True,
+              alpha=alpha, alpha_adaptive=False, input_prior_mean=0.0,
+              input_prior_cov=1e8, compiled=compiled).solve(iterations=1)
+    K_lqr = riccati(A, B, Q, R, Qf, H)
+    rel = np.abs(sol.policy.K + K_lqr).max() / np.abs(K_lqr).max()
+    assert rel < tolerance
+    assert sol.policy.K.shape == (H, 2, 3)
+    assert sol.policy.k.shape == (H, 2)
+    assert np.abs(sol.policy.k).max() < 1e-5 * np.abs(K_lqr).max()
+
+
+def test_alpha_scales_only_the_conditional_covariance(lq_system):
+    A, B, Q, R, Qf = lq_system
+    H = 10
+    task = tasks.linear_quadratic(A, B, Q, R, Qf, horizon=H, x0=[1.0, 0.0, 0.0])
+    sols = [I2C(task, inference='cubature', mode='feedback', alpha=a, alpha_adaptive=False,
+                input_prior_cov=1e8).solve(iterations=1) for a in (0.5, 2.0)]
+    np.testing.assert_allclose(sols[0].policy.K, sols[1].policy.K, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(sols[0].input_cov_conditional,
+                               4.0 * sols[1].input_cov_conditional, rtol=1e-5, atol=1e-12)
+    expected_last = np.linalg.inv(2.0 * (R + B.T @ Qf @ B))
+    np.testing.assert_allclose(sols[1].input_cov_conditional[-1], expected_last, rtol=1e-5,
+                               atol=1e-12)

@@ -1,0 +1,35 @@
+"""``i2c-ros solve`` prints a summary or one JSON object; bad arguments fail cleanly."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+KEYS = {'task', 'iterations', 'final_state', 'expected_cost', 'alpha', 'ms_per_iteration',
+        'rollout_cost_p10', 'rollout_cost_p90'}
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, '-m', 'i2c_ros.cli', *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_solve_json_has_the_contract_keys():
+    out = _cli('solve', '--task', 'pendulum', '--iterations', '20', '--rollouts', '10',
+               '--json')
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert KEYS <= set(result)
+    assert result['task'] == 'pendulum' and result['iterations'] == 20
+    assert len(result['final_state']) == 2
+    assert result['rollout_cost_p10'] <= result['rollout_cost_p90']
+
+
+@pytest.mark.parametrize('args', [('solve', '--task', 'acrobot'),
+                                  ('solve', '--iterations', '0'),
+                                  ('solve', '--inference', 'magic')])
+def test_bad_arguments_fail_without_traceback(args):
+    out = _cli(*args)
+    assert out.returncode != 0
+    assert 'Traceback' not in out.stderr
+    assert out.stderr.strip().splitlines()[-1].startswith(('i2c-ros', 'usage'))
