@@ -1,0 +1,37 @@
+"""QoS profiles of the i2c_ros topics, shared by the simulator, the planner and the recorder.
+
+All topics are reliable and volatile, so that every publisher is compatible with every
+subscriber (a best-effort subscriber also matches a reliable publisher; the reverse does
+not hold). The recorder keeps a deeper queue than control subscribers so that bursts are
+not dropped while a chunk is being compressed.
+"""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+"""``state`` (``sensor_msgs/JointState``), published by the simulator every step."""
+
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+"""``command`` (``JointState`` effort) and ``command_covariance`` from the planner."""
+
+PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+"""``plan`` (``trajectory_msgs/JointTrajectory``): large, published once per re-plan."""
+
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+"""``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``), as ``diagnostic_updater`` uses."""
+
+RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+"""Subscriptions that only record (raw bytes into the MCAP bag)."""
+
+__all__ = ['COMMAND_QOS', 'DIAGNOSTICS_QOS', 'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS']

@@ -1,0 +1,208 @@
+"""Fixtures for tests that run real ROS 2 nodes over DDS.
+
+Every test gets its own ROS domain id from 100-230, held with an exclusive file lock so
+that concurrent pytest runs on the machine never share a domain, and discovery limited to
+localhost. Nodes under test run as subprocesses that are killed at teardown.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+DOMAIN_IDS = range(100, 231)
+LOCK_DIR = Path(tempfile.gettempdir()) / 'i2c_ros-ros-domains'
+
+
+@pytest.fixture
+def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    """A ROS domain id locked for this test; sets ROS_DOMAIN_ID and localhost discovery."""
+    LOCK_DIR.mkdir(exist_ok=True)
+    start = (os.getpid() * 7 + time.monotonic_ns() // 1000) % len(DOMAIN_IDS)
+    handle = None
+    domain = -1
+    for i in range(len(DOMAIN_IDS)):
+        domain = DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]
+        handle = open(LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            break
+        except BlockingIOError:
+            handle.close()
+            handle = None
+    if handle is None:
+        pytest.fail('no free ROS domain id in 100-230')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.delenv('ROS_STATIC_PEERS', raising=False)
+    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
+    try:
+        yield domain
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
+
+
+class RosHarness:
+    """An rclpy context, node and executor of the test process on the test's domain."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = Context()
+        self.context.init(domain_id=domain_id)
+        self.node = rclpy.create_node(f'test_harness_{os.getpid()}', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_for(self, seconds: float) -> None:
+        """Process callbacks for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.02, max(end - time.monotonic(), 0.0)))
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        """Process callbacks until ``predicate()`` holds or ``timeout`` s pass."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    def close(self) -> None:
+        """Destroy the node and shut the context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def ros(ros_domain_id: int) -> Iterator[RosHarness]:
+    """A :class:`RosHarness` on the test's domain."""
+    harness = RosHarness(ros_domain_id)
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+class Processes:
+    """Start node subprocesses (output to log files) and kill them all at teardown."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.started: list[tuple[subprocess.Popen[bytes], Path]] = []
+
+    def start(self, args: list[str], name: str, cwd: Path | None = None,
+              env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+        """Start ``args`` with the test environment, its output in ``<log_dir>/<name>.log``."""
+        log = self.log_dir / f'{name}.log'
+        full_env = {**os.environ, 'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
+        full_env.update(env or {})
+        with open(log, 'wb') as out:
+            proc = subprocess.Popen(args, cwd=cwd or self.log_dir, env=full_env, stdout=out,
+                                    stderr=subprocess.STDOUT)
+        self.started.append((proc, log))
+        return proc
+
+    def simulator(self, *params: str, name: str = 'simulator', cwd: Path | None = None,
+                  env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+        """Start ``python -m i2c_ros.ros.simulator_node`` with ``-p`` for each of ``params``."""
+        args = [sys.executable, '-m', 'i2c_ros.ros.simulator_node', '--ros-args']
+        for p in params:
+            args += ['-p', p]
+        return self.start(args, name, cwd=cwd, env=env)
+
+    def log(self, proc: subprocess.Popen[bytes]) -> str:
+        """Return the output so far of ``proc``."""
+        for p, log in self.started:
+            if p is proc:
+                return log.read_text(errors='replace')
+        return ''
+
+    def stop(self, proc: subprocess.Popen[bytes], sig: int = signal.SIGINT,
+             timeout: float = 10.0) -> int:
+        """Send ``sig`` and return the exit code (kill and fail if it does not exit)."""
+        proc.send_signal(sig)
+        try:
+            return proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            pytest.fail(f'process did not exit {timeout} s after signal {sig}:\n'
+                        + self.log(proc)[-3000:])
+
+    def kill_all(self) -> None:
+        """SIGKILL every process still running."""
+        for proc, _ in self.started:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
+@pytest.fixture
+def processes(tmp_path: Path, ros_domain_id: int) -> Iterator[Processes]:
+    """A :class:`Processes` whose children inherit the test's domain and are killed after."""
+    procs = Processes(tmp_path)
+    try:
+        yield procs
+    finally:
+        procs.kill_all()
+
+
+def read_mcap_prefix(path: Path) -> tuple[list[tuple[str, object, object]],
+                                          dict[str, dict[str, str]], bool]:
+    """Read an MCAP file front to back as far as it goes (a killed recorder's file).
+
+    Returns ``(messages, metadata, complete)``: ``(topic, mcap Message, decoded message)``
+    of every complete chunk (``mcap.reader.NonSeekingReader`` with the ``mcap_ros2``
+    decoder), metadata records by name, and whether the footer was reached.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
+    from mcap.records import Footer, Metadata
+    from mcap.stream_reader import StreamReader
+    from mcap_ros2.decoder import DecoderFactory
+
+    errors = (McapError, EOFError, ValueError, struct.error)
+    messages: list[tuple[str, object, object]] = []
+    with open(path, 'rb') as f:
+        reader = NonSeekingReader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        try:
+            for _schema, channel, message, decoded in reader.iter_decoded_messages(
+                    log_time_order=False):
+                messages.append((channel.topic, message, decoded))
+        except errors:
+            pass
+    metadata: dict[str, dict[str, str]] = {}
+    complete = False
+    with open(path, 'rb') as f:
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Footer):
+                    complete = True
+        except errors:
+            pass
+    return messages, metadata, complete
+
+
+@pytest.fixture
+def mcap_prefix() -> Callable[[Path], tuple[list[tuple[str, object, object]],
+                                           dict[str, dict[str, str]], bool]]:
+    """:func:`read_mcap_prefix`, as a fixture."""
+    return read_mcap_prefix
