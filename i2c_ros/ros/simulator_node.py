@@ -1,0 +1,481 @@
+"""The plant simulator node ``simulator_node`` and its recorder (method page section 7).
+
+Each step, on a steady wall timer of period ``dt`` (the task's; ``dt / time_scale`` with
+``real_time:=false``), the node advances the plant of the task (``pendulum`` or
+``cartpole``) with the held input and the plant noise::
+
+    x <- f(x, u_held) + eta,   eta ~ N(0, process_noise * I)
+
+(``f`` clips ``u`` to the limits, method section 7) and publishes ``state``
+(``sensor_msgs/JointState`` stamped with the node clock, layout of
+:mod:`i2c_ros.ros.conversions`).
+
+``command`` (``JointState`` effort on the actuated joints) is held until the next one;
+``command_timeout`` seconds after the last valid command the input drops to zero. Commands
+are saturated to the input limits; bad ones (undecodable, wrong size, unknown joints,
+non-finite) are counted in ``rejected_commands``, logged with a throttled warning and
+otherwise ignored: they neither replace the held input nor renew the timeout.
+
+Recording (``bag_path``, ``''`` disables it): the MCAP bag of :mod:`i2c_ros.ros.recorder`
+holds ``state`` as published, and ``command``, ``command_covariance``, ``plan`` and
+``/diagnostics`` as received (raw subscriptions: the bytes are written without being
+decoded, except ``command``, which the node also decodes to use it). Metadata records:
+``i2c_ros.simulator_parameters`` (every parameter as JSON, at start and after each change)
+and ``i2c_ros.simulator_summary`` (counters, at close). The node's own status goes to
+``/diagnostics`` as the status ``simulator`` every ``diagnostics_period`` seconds, and so
+into the bag.
+
+Run it with ``simulator_node --ros-args -p task:=cartpole``; SIGINT and SIGTERM stop it
+cleanly (bag finalised, exit code 0).
+"""
+from __future__ import annotations
+
+import array
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from functools import partial
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.logging import get_logger
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from i2c_ros import tasks
+from i2c_ros.ros.conversions import (
+    MessageError,
+    command_from_msg,
+    diagnostics_to_msg,
+    state_to_msg,
+)
+from i2c_ros.ros.qos import DIAGNOSTICS_QOS, RECORDER_QOS, STATE_QOS
+from i2c_ros.ros.recorder import McapRecorder, serialize
+
+NODE_NAME = 'simulator_node'
+TASKS = ('pendulum', 'cartpole')
+PARAMETERS_RECORD = 'i2c_ros.simulator_parameters'
+SUMMARY_RECORD = 'i2c_ros.simulator_summary'
+STATUS_NAME = 'simulator'
+DRAIN_SECONDS = 0.25
+RECORDED_TOPICS: dict[str, type] = {
+    'command_covariance': Float64MultiArray,
+    'plan': JointTrajectory,
+    '/diagnostics': DiagnosticArray,
+}
+"""Topics recorded as received, besides ``state`` (as published) and ``command``."""
+
+
+def default_bag_path(task: str, now: float | None = None) -> str:
+    """Return ``bags/<task>-<UTC time YYYYmmddTHHMMSSZ>.mcap``."""
+    stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime(time.time() if now is None else now))
+    return f'bags/{task}-{stamp}.mcap'
+
+
+def _float_range(low: float, high: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+
+
+def _json_value(value: Any) -> Any:
+    if isinstance(value, (array.array, tuple, list, np.ndarray)):
+        return [_json_value(v) for v in value]
+    if isinstance(value, bytes):
+        return list(value)
+    return value
+
+
+class SimulatorNode(Node):
+    """Simulate a task's plant, hold commands, publish ``state`` and record the bag.
+
+    ``node_options`` go to :class:`rclpy.node.Node` (for example ``context``,
+    ``parameter_overrides``). Raises ``ValueError`` for invalid parameters.
+    """
+
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__(NODE_NAME, **node_options)
+        self._closed = False
+        self._lock = threading.Lock()
+        self._declare_parameters()
+
+        self._state_pub = self.create_publisher(JointState, 'state', STATE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self._state_topic = self._state_pub.topic_name
+
+        self._recorder: McapRecorder | None = None
+        if self._bag_path:
+            self._recorder = self._open_bag(self._bag_path)
+
+        self._command_topic = self.resolve_topic_name('command')
+        self.create_subscription(JointState, 'command', self._on_command, RECORDER_QOS,
+                                 raw=True)
+        if self._recorder is not None:
+            for topic, msg_type in RECORDED_TOPICS.items():
+                resolved = self.resolve_topic_name(topic)
+                self.create_subscription(msg_type, topic,
+                                         partial(self._on_recorded, resolved, msg_type),
+                                         RECORDER_QOS, raw=True)
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._step_timer = self.create_timer(self._period, self._step, clock=steady)
+        self._diag_timer = self.create_timer(self._diagnostics_period,
+                                             self._publish_diagnostics, clock=steady)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.get_logger().info(
+            f'simulating {self._task.name} (dt {self._task.dt} s, step every '
+            f'{self._period:.4g} s, process noise {self._process_noise:g}); recording to '
+            f'{self._bag_path or "nothing"}')
+
+    # ------------------------------------------------------------------ parameters
+
+    def _declare_parameters(self) -> None:
+        name = self.declare_parameter('task', 'pendulum', ParameterDescriptor(
+            description='Task whose plant is simulated (method page section 7).',
+            additional_constraints="one of 'pendulum', 'cartpole'",
+            read_only=True)).value
+        if name not in TASKS:
+            raise ValueError(f"parameter task must be one of {', '.join(TASKS)}, not {name!r}")
+        protocol = tasks.make(name)
+        noise = self.declare_parameter(
+            'process_noise', float(protocol.process_noise[0, 0]), ParameterDescriptor(
+                description='Variance scale of the plant noise eta ~ N(0, process_noise I); '
+                            'default the evaluation protocol (method section 8).',
+                floating_point_range=_float_range(0.0, 1.0))).value
+        self._seed = self.declare_parameter('seed', 0, ParameterDescriptor(
+            description='Seed of the plant noise generator.',
+            integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)],
+            read_only=True)).value
+        real_time = self.declare_parameter('real_time', True, ParameterDescriptor(
+            description='Step every dt of wall time; false: every dt / time_scale.',
+            read_only=True)).value
+        time_scale = self.declare_parameter('time_scale', 1.0, ParameterDescriptor(
+            description='Rate multiplier used when real_time is false.',
+            floating_point_range=_float_range(0.01, 100.0), read_only=True)).value
+        self._command_timeout = self.declare_parameter('command_timeout', 0.5,
+                                                       ParameterDescriptor(
+            description='Seconds after the last valid command at which the input drops to '
+                        'zero; 0 holds the last command forever.',
+            floating_point_range=_float_range(0.0, 3600.0))).value
+        self._bag_path = self.declare_parameter('bag_path', default_bag_path(name),
+                                                ParameterDescriptor(
+            description="MCAP file to record to; '' disables recording.",
+            read_only=True)).value
+        initial = self.declare_parameter('initial_state', [float(v) for v in protocol.x0],
+                                         ParameterDescriptor(
+            description='Initial plant state (task state order); default the task x0.',
+            read_only=True)).value
+        self._diagnostics_period = self.declare_parameter('diagnostics_period', 1.0,
+                                                          ParameterDescriptor(
+            description='Seconds between simulator statuses on /diagnostics.',
+            floating_point_range=_float_range(0.05, 60.0), read_only=True)).value
+
+        x0 = np.asarray(list(initial), dtype=float)
+        if x0.shape != (protocol.nx,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f'parameter initial_state must hold {protocol.nx} finite values '
+                             f'for {name}, not {list(initial)}')
+        self._task = protocol
+        self._set_process_noise(float(noise))
+        self._period = protocol.dt if real_time else protocol.dt / time_scale
+        if real_time and time_scale != 1.0:
+            self.get_logger().warning('time_scale is used only with real_time:=false')
+        self._rng = np.random.default_rng(self._seed)
+        self._x = x0
+        self._zero = np.zeros(protocol.nu)
+        self._u_held = self._zero
+        self._last_command_ns: int | None = None
+        self._timed_out = False
+        self._steps = 0
+        self._accepted = 0
+        self._rejected = 0
+        self._saturated = 0
+        self._timeouts = 0
+        self._diagnostics_sent = 0
+        self._nonfinite = 0
+        self._rate_mark = (time.monotonic(), 0)
+        self._step_rate = 0.0
+
+    def _set_process_noise(self, value: float) -> None:
+        self._process_noise = value
+        cov = value * np.eye(self._task.nx)
+        self._task = self._task.with_options(process_noise=cov)
+        self._noise_chol = np.sqrt(value) * np.eye(self._task.nx) if value > 0 else None
+
+    def _validate_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
+        for p in parameters:
+            if p.name in ('process_noise', 'command_timeout'):
+                if not isinstance(p.value, float) or not math.isfinite(p.value) or p.value < 0:
+                    return SetParametersResult(
+                        successful=False, reason=f'{p.name} must be a finite float >= 0')
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: Sequence[Parameter]) -> None:
+        with self._lock:
+            for p in parameters:
+                if p.name == 'process_noise':
+                    self._set_process_noise(float(p.value))
+                elif p.name == 'command_timeout':
+                    self._command_timeout = float(p.value)
+        self.get_logger().info('parameters changed: ' + ', '.join(
+            f'{p.name}={p.value}' for p in parameters))
+        self._record_parameters()
+
+    def parameter_record(self) -> dict[str, str]:
+        """Return every parameter (JSON-encoded values) and the run's constants, for replay."""
+        record = {name: json.dumps(_json_value(p.value))
+                  for name, p in sorted(self.get_parameters_by_prefix('').items())}
+        record.update({
+            'node': json.dumps(self.get_fully_qualified_name()),
+            'task_dt': json.dumps(self._task.dt),
+            'step_period': json.dumps(self._period),
+            'joint_names': json.dumps(list(self._task.joint_names)),
+            'actuated_joints': json.dumps(list(self._task.actuated_joints)),
+            'u_min': json.dumps(self._task.u_min.tolist()),
+            'u_max': json.dumps(self._task.u_max.tolist()),
+            'time_ns': json.dumps(self.get_clock().now().nanoseconds),
+        })
+        return record
+
+    def _record_parameters(self) -> None:
+        if self._recorder is not None and not self._recorder.closed:
+            self._recorder.add_metadata(PARAMETERS_RECORD, self.parameter_record())
+
+    # ------------------------------------------------------------------ recording
+
+    def _open_bag(self, path_text: str) -> McapRecorder:
+        path = Path(path_text)
+        if path.suffix != '.mcap':
+            path = path.with_name(path.name + '.mcap')
+        stem, n = path.with_suffix(''), 1
+        while path.exists():
+            path = stem.with_name(f'{stem.name}-{n}').with_suffix('.mcap')
+            n += 1
+        recorder = McapRecorder(path)
+        self._bag_path = str(path)
+        offered = [i.qos_profile for i in self.get_publishers_info_by_topic(self._state_topic)]
+        recorder.add_topic(self._state_topic, JointState, offered or [STATE_QOS])
+        self._recorder = recorder
+        self._record_parameters()
+        return recorder
+
+    def _ensure_channel(self, topic: str, msg_type: type) -> None:
+        assert self._recorder is not None
+        if not self._recorder.has_topic(topic):
+            offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+            self._recorder.add_topic(topic, msg_type, offered)
+
+    def _record(self, topic: str, msg_type: type, data: bytes, info: dict[str, Any]) -> None:
+        if self._recorder is None or self._recorder.closed:
+            return
+        self._ensure_channel(topic, msg_type)
+        self._recorder.write(topic, data, self.get_clock().now().nanoseconds,
+                             info.get('source_timestamp') or None,
+                             info.get('publication_sequence_number') or 0)
+
+    def _on_recorded(self, topic: str, msg_type: type, data: bytes, info: dict[str, Any]) -> None:
+        self._record(topic, msg_type, data, info)
+
+    # ------------------------------------------------------------------ commands
+
+    def _on_command(self, data: bytes, info: dict[str, Any]) -> None:
+        self._record(self._command_topic, JointState, data, info)
+        now_ns = self.get_clock().now().nanoseconds
+        try:
+            u = command_from_msg(self._task, deserialize_message(data, JointState))
+        except MessageError as err:
+            self._reject(str(err))
+            return
+        except Exception as err:  # noqa: BLE001 - any undecodable bytes are a bad command
+            self._reject(f'undecodable command ({type(err).__name__}: {err})')
+            return
+        clipped = self._task.clip(u)
+        with self._lock:
+            if not np.array_equal(clipped, u):
+                self._saturated += 1
+            self._u_held = clipped
+            self._last_command_ns = now_ns
+            self._timed_out = False
+            self._accepted += 1
+
+    def _reject(self, reason: str) -> None:
+        with self._lock:
+            self._rejected += 1
+        self.get_logger().warning(f'rejected command ({self._rejected} so far): {reason}',
+                                  throttle_duration_sec=1.0)
+
+    def _input(self, now_ns: int) -> np.ndarray:
+        """Return the held command, or zero before the first and after the timeout."""
+        if self._last_command_ns is None:
+            return self._zero
+        timeout = self._command_timeout
+        if timeout > 0 and now_ns - self._last_command_ns > timeout * 1e9:
+            if not self._timed_out:
+                self._timed_out = True
+                self._timeouts += 1
+                self.get_logger().info(f'no command for {timeout:g} s: input set to zero')
+            return self._zero
+        return self._u_held
+
+    # ------------------------------------------------------------------ stepping
+
+    def _step(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        with self._lock:
+            u = self._input(now_ns)
+            x = self._task.dynamics(self._x[None, :], u[None, :])[0]
+            if self._noise_chol is not None:
+                x = x + self._noise_chol @ self._rng.standard_normal(self._task.nx)
+            if not np.all(np.isfinite(x)):
+                self._nonfinite += 1
+                self.get_logger().error('plant state became non-finite; state kept',
+                                        throttle_duration_sec=1.0)
+                x = self._x
+            self._x = x
+            self._steps += 1
+            step = self._steps
+        msg = state_to_msg(self._task, x, now_ns)
+        self._state_pub.publish(msg)
+        if self._recorder is not None and not self._recorder.closed:
+            self._recorder.write(self._state_topic, serialize(msg), now_ns, now_ns,
+                                 sequence=step)
+
+    def counters(self) -> dict[str, Any]:
+        """Return the simulator's counters and current input and state."""
+        now_ns = self.get_clock().now().nanoseconds
+        with self._lock:
+            age = (None if self._last_command_ns is None
+                   else (now_ns - self._last_command_ns) / 1e9)
+            return {
+                'task': self._task.name,
+                'steps': self._steps,
+                'sim_time': self._steps * self._task.dt,
+                'state_published': self._steps,
+                'accepted_commands': self._accepted,
+                'rejected_commands': self._rejected,
+                'saturated_commands': self._saturated,
+                'command_timeouts': self._timeouts,
+                'command_age': -1.0 if age is None else age,
+                'timed_out': self._timed_out or self._last_command_ns is None,
+                'input': [float(v) for v in self._input(now_ns)],
+                'state': [float(v) for v in self._x],
+                'nonfinite_steps': self._nonfinite,
+                'diagnostics_published': self._diagnostics_sent,
+                'process_noise': self._process_noise,
+            }
+
+    def _publish_diagnostics(self) -> None:
+        values = self.counters()
+        now = time.monotonic()
+        mark_time, mark_steps = self._rate_mark
+        if now > mark_time:
+            self._step_rate = (values['steps'] - mark_steps) / (now - mark_time)
+        self._rate_mark = (now, values['steps'])
+        values['step_rate'] = round(self._step_rate, 3)
+        values['expected_rate'] = round(1.0 / self._period, 3)
+        values['bag_path'] = self._bag_path or ''
+        if self._recorder is not None:
+            values['recorded_messages'] = sum(self._recorder.message_counts().values())
+        if values['command_age'] < 0:
+            level, text = 'OK', 'no command yet: zero input'
+        elif values['timed_out']:
+            level, text = 'WARN', f'command timed out after {self._command_timeout:g} s: zero input'
+        else:
+            level, text = 'OK', 'holding command'
+        if values['rejected_commands']:
+            text += f"; {values['rejected_commands']} commands rejected"
+        with self._lock:
+            self._diagnostics_sent += 1
+        values['diagnostics_published'] = self._diagnostics_sent
+        self._diag_pub.publish(diagnostics_to_msg(
+            STATUS_NAME, f'i2c_ros/{self._task.name}', level, text, values,
+            self.get_clock().now().nanoseconds))
+        if self._recorder is not None:
+            self._recorder.flush_if_due()
+
+    # ------------------------------------------------------------------ shutdown
+
+    @property
+    def bag_path(self) -> str:
+        """Return the file being recorded to (``''`` if recording is disabled)."""
+        return self._bag_path or ''
+
+    def stop_stepping(self) -> None:
+        """Cancel the step and diagnostics timers (subscriptions keep recording)."""
+        self._step_timer.cancel()
+        self._diag_timer.cancel()
+
+    def close(self) -> None:
+        """Stop stepping, write the summary record and finalise the bag. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self.stop_stepping()
+        recorder, summary = self._recorder, self.counters()
+        if recorder is not None and not recorder.closed:
+            summary['recorded'] = recorder.message_counts()
+            recorder.add_metadata(SUMMARY_RECORD, {k: json.dumps(v) for k, v in summary.items()})
+            recorder.close()
+            self.get_logger().info(f'bag {recorder.path} closed: {summary["recorded"]}')
+        self.get_logger().info(f"stopped after {summary['steps']} steps, "
+                               f"{summary['rejected_commands']} rejected commands")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run ``simulator_node`` until SIGINT or SIGTERM; finalise the bag and return 0."""
+    stop = threading.Event()
+
+    def request_stop(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: SimulatorNode | None = None
+    executor = SingleThreadedExecutor()
+    try:
+        try:
+            node = SimulatorNode()
+        except (ValueError, ParameterException) as err:
+            get_logger(NODE_NAME).fatal(str(err))
+            return 1
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        # Record what is already on its way (our own last status included), then close.
+        node.stop_stepping()
+        drain_until = time.monotonic() + DRAIN_SECONDS
+        while rclpy.ok() and time.monotonic() < drain_until:
+            executor.spin_once(timeout_sec=0.02)
+    finally:
+        if node is not None:
+            node.close()
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
