@@ -177,10 +177,9 @@ def type_hash(name: str) -> str:
 
 
 def ros_type_name(msg_type: Any) -> str:
-    """``pkg/msg/Type`` of a message class or instance, or a type name string as given."""
+    """Return ``pkg/msg/Type`` of a message class, an instance or a ``pkg/[msg/]Type`` name."""
     if isinstance(msg_type, str):
-        _split_type(msg_type)
-        return msg_type
+        return '/'.join(_split_type(msg_type))
     cls = msg_type if isinstance(msg_type, type) else type(msg_type)
     module = cls.__module__.split('.')
     if len(module) < 2:

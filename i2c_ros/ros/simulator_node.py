@@ -456,7 +456,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         try:
             node = SimulatorNode()
-        except (ValueError, ParameterException) as err:
+        except (ValueError, OSError, ParameterException) as err:
             get_logger(NODE_NAME).fatal(str(err))
             return 1
         executor.add_node(node)
