@@ -327,11 +327,16 @@ def _policy(task: Task, ctrl: Controller, dist: Distribution) -> Policy:
 def gps(task: Task, epsilon: float = 10.0, max_iter: int = 100, tol: float = 1e-4,
         patience: int = 3, linearization: str = 'cubature', eta0: float = 1.0,
         kl_tol: float = 0.05, initial_cov: np.ndarray | None = None,
-        entropy: float = 1.0) -> GPSResult:
+        entropy: float = 10.0) -> GPSResult:
     """Optimise the expected cost by KL-bounded linear-Gaussian steps (module docstring).
 
     ``epsilon``: KL step size per iteration (whole trajectory, nats); ``entropy``: the
-    maximum-entropy weight ``nu`` (in units of ``J``). Stops after
+    maximum-entropy weight ``nu`` (in units of ``J``). The default ``nu = 10`` is a
+    measured choice: with ``nu = 1`` (Levine & Koltun's unscaled temperature) 100
+    iterations end at ``J = 19.0e3`` on the pendulum and ``111.8e3`` on the cartpole
+    (``epsilon = 50``); with ``nu = 10`` at ``17.3e3`` and ``76.6e3``; ``nu = 100`` makes
+    the pendulum's expected cost erratic (inputs saturate under the wide controller).
+    Stops after
     ``max_iter`` iterations or when the relative change of the expected cost stays below
     ``tol`` for ``patience`` iterations (``converged``). ``initial_cov`` overrides the
     initial controller covariance (default ``input_prior_cov``). The returned ``xs``,

@@ -168,8 +168,12 @@ def tpfc(task: Task, us0: np.ndarray | None = None,
     are their rollout. ``ipopt_options`` override :data:`IPOPT_DEFAULTS` (CasADi
     ``nlpsol`` keys, e.g. ``{'ipopt.max_iter': 200}``). ``cost_history`` is IPOPT's
     objective per iteration (of possibly infeasible iterates); ``converged`` is IPOPT's
-    success flag; ``info`` holds the return status, the largest dynamics defect and the
-    LQR cost-to-go Hessians. Raises ``ValueError`` for tasks it cannot transcribe.
+    success flag; ``info`` holds the return status, the largest dynamics defect, IPOPT's
+    own wall time and the LQR cost-to-go Hessians. IPOPT's default bound relaxation is
+    switched off (``bound_relax_factor = 0``) so the returned inputs lie inside the limits
+    exactly: on the swing-ups a ``1e-8`` overshoot, clipped by the plant, grows to
+    ``1e-2`` in the state by the end of the horizon. Raises ``ValueError`` for tasks it
+    cannot transcribe.
     """
     start = time.perf_counter()
     nlp, bounds = transcribe(task)

@@ -67,3 +67,14 @@ def test_gps_reaches_lqr_on_linear_gaussian_task():
     np.testing.assert_allclose(res.policy.K, -L, atol=2e-2 * np.abs(L).max())
     np.testing.assert_allclose(res.policy.k, 0.0, atol=1e-3)
     assert max(res.kl) <= 20.0 * (1 + KL_TOL)
+
+
+def test_gps_taylor_linearisation_and_bad_options():
+    task = tasks.pendulum(horizon=20)
+    res = gps(task, epsilon=3.0, max_iter=5, linearization='taylor')
+    assert max(res.kl) <= 3.0 * (1 + KL_TOL)
+    assert res.expected_cost[-1] < res.expected_cost[0]
+    with pytest.raises(ValueError, match='linearization'):
+        gps(task, linearization='unscented')
+    with pytest.raises(ValueError, match='epsilon'):
+        gps(task, epsilon=0.0)

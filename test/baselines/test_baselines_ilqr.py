@@ -94,3 +94,20 @@ def test_ilqr_respects_limits_and_policy_reproduces_nominal(pendulum_pair):
     np.testing.assert_allclose(xs, a.xs, atol=1e-9)
     assert a.cost_history[0] > a.cost_history[-1] == pytest.approx(a.cost)
     assert np.all(np.diff(a.cost_history) <= 1e-9)
+
+
+def test_ilqr_and_tpfc_agree_on_short_cartpole_swing_up():
+    task = tasks.cartpole(horizon=100, dt=0.02)
+    a, b = ilqr(task), tpfc(task)
+    assert a.converged and b.converged
+    assert a.cost == pytest.approx(b.cost, rel=1e-2)
+    assert upright_cosine(task, a.xs) > 0.99
+
+
+def test_ilqr_leaves_the_hanging_cartpole_saddle():
+    """Gauss-Newton sees theta = pi as a minimum; one tiny first step must not stop it."""
+    task = tasks.cartpole()
+    res = ilqr(task)
+    assert res.cost_history[1] / res.cost_history[0] > 1 - 1e-6  # the tiny first step
+    assert res.converged and res.cost < 0.4 * res.cost_history[0]
+    assert upright_cosine(task, res.xs) > 0.99
