@@ -1,0 +1,1 @@
+"""ROS 2 glue: the planner and simulator nodes, parameters, messages and the recorder."""

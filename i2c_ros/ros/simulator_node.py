@@ -186,6 +186,11 @@ class SimulatorNode(Node):
                                          ParameterDescriptor(
             description='Initial plant state (task state order); default the task x0.',
             read_only=True)).value
+        self._wait_for_planner = self.declare_parameter('wait_for_planner', False,
+                                                        ParameterDescriptor(
+            description='Hold the plant at its initial state until a planner is matched '
+            '(a subscriber on state and a publisher on command), so that DDS discovery '
+            'does not eat the start of a run.', read_only=True)).value
         self._diagnostics_period = self.declare_parameter('diagnostics_period', 1.0,
                                                           ParameterDescriptor(
             description='Seconds between simulator statuses on /diagnostics.',
@@ -339,7 +344,16 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ stepping
 
+    def _planner_matched(self) -> bool:
+        return (self._state_pub.get_subscription_count() > 0
+                and self.count_publishers(self._command_topic) > 0)
+
     def _step(self) -> None:
+        if self._wait_for_planner:
+            if not self._planner_matched():
+                return
+            self._wait_for_planner = False
+            self.get_logger().info('planner matched; stepping')
         now_ns = self.get_clock().now().nanoseconds
         with self._lock:
             u = self._input(now_ns)

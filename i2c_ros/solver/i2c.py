@@ -117,7 +117,10 @@ class I2C:
     Options: ``inference`` in ``linearize|cubature|unscented``; ``mode`` in
     ``open_loop|feedback|expert``; ``certainty_equivalent`` (CE: the planner's model
     has no process noise; S otherwise); ``alpha`` (initial, default the task's),
-    ``alpha_adaptive`` and ``alpha_damping`` ``c`` (M-step, section 5); the input prior;
+    ``alpha_adaptive`` and ``alpha_damping`` ``c`` (M-step, section 5) with an optional
+    ceiling ``alpha_max`` (near a zero-cost optimum the expected cost is all posterior
+    covariance, which scales as ``1/alpha``, so the M-step alone would grow alpha without
+    bound, as in receding-horizon use once the task is solved); the input prior;
     ``gate`` in ``chi2|soft`` and ``p`` for the expert (sections 2 and 4);
     ``covariance_control`` uses the task's target terminal distribution (section 6).
     """
@@ -125,6 +128,7 @@ class I2C:
     def __init__(self, task: Task, inference: str = 'cubature', mode: str = 'expert',
                  certainty_equivalent: bool = True, alpha: float | None = None,
                  alpha_adaptive: bool = True, alpha_damping: float = 0.95,
+                 alpha_max: float = np.inf,
                  input_prior_mean: object = None, input_prior_cov: object = None,
                  gate: str = 'soft', p: float = 0.95, unscented: tuple = (1.0, 2.0, 1.0),
                  linearize_eps: float = 1e-6, covariance_control: bool = False,
@@ -147,6 +151,9 @@ class I2C:
         if not 0.0 <= alpha_damping <= 1.0:
             raise ValueError(f'alpha_damping must be in [0, 1], got {alpha_damping}')
         self.alpha_damping = float(alpha_damping)
+        if not alpha_max > 0.0:
+            raise ValueError(f'alpha_max must be positive, got {alpha_max}')
+        self.alpha_max = float(alpha_max)
         H, nu = task.horizon, task.nu
         mean = task.input_prior_mean if input_prior_mean is None else input_prior_mean
         mean = np.asarray(mean, dtype=float)
@@ -236,7 +243,8 @@ class I2C:
             alphas.append(alpha)
             costs.append(running + (0.0 if self.covariance_control else terminal))
             if self.alpha_adaptive:
-                alpha = alpha_update(alpha, costs[-1], self._n_obs, self.alpha_damping)
+                alpha = min(alpha_update(alpha, costs[-1], self._n_obs, self.alpha_damping),
+                            max(self.alpha_max, alpha))
             pm, pS = buffers.ms.copy(), buffers.Ss.copy()
         seconds = time.perf_counter() - start
         alphas.append(alpha)

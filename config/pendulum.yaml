@@ -1,0 +1,28 @@
+# planner_node for the pendulum swing-up: replans on every state (20 Hz = 1 / dt).
+planner_node:
+  ros__parameters:
+    task: pendulum
+    horizon: 100
+    replan_rate: 20.0
+    replan_trigger: state
+    iterations_per_replan: 10
+    warmup_iterations: 200
+    inference: cubature
+    mode: expert
+    gate: soft
+    certainty_equivalent: true
+    alpha_adaptive: true
+    alpha_damping: 0.95
+    alpha_max: 1.0
+    gate_probability: 0.95
+    expert_execution: true
+    state_timeout: 0.5
+    max_state_age: 1.0
+
+simulator_node:
+  ros__parameters:
+    task: pendulum
+    process_noise: 0.001
+    seed: 0
+    real_time: true
+    command_timeout: 0.5

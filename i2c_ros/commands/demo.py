@@ -1,0 +1,204 @@
+"""``i2c-ros demo``: the closed loop, simulator and planner as two processes over DDS.
+
+Starts ``planner_node`` (waits until it has warmed up) and ``simulator_node`` with the
+shipped config on a private ``ROS_DOMAIN_ID`` with localhost-only discovery, runs for the
+duration, stops both with SIGINT, reads the recorded MCAP bag and prints a summary.
+
+Latencies: ``command_latency_ms_*`` is the planner's own measure, state received (the DDS
+receive timestamp) to command published, over its last 2000 commands (issue definition);
+``round_trip_ms_*`` is the bag's: the command's record time at the simulator minus the
+stamp of the state it answers (two DDS hops and the simulator's executor included).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from i2c_ros.commands import CommandError
+from i2c_ros.resources import config_path
+
+HELP = 'run the closed-loop demo (planner + stochastic simulator over DDS) and summarise it'
+READY_TIMEOUT_S = 300.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``demo``."""
+    parser.add_argument('--task', choices=('pendulum', 'cartpole'), default='pendulum')
+    parser.add_argument('--duration', type=float, default=10.0, help='seconds of closed loop')
+    parser.add_argument('--bag', default=None, help='MCAP path (default bags/<task>-<UTC>.mcap)')
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID (default: a free-looking one from the pid)')
+    parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
+                        help='extra parameter, e.g. planner_node:iterations_per_replan:=5')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    """The environment of a private, localhost-only ROS 2 graph."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def node_command(module: str, params_file: Path, extra: list[str]) -> list[str]:
+    """The command line of one of our nodes with a parameter file and overrides."""
+    cmd = [sys.executable, '-m', f'i2c_ros.ros.{module}', '--ros-args',
+           '--params-file', str(params_file)]
+    for p in extra:
+        cmd += ['-p', p]
+    return cmd
+
+
+def _wait_ready(proc: subprocess.Popen, log: Path, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise CommandError(f'planner_node exited early ({proc.returncode}); see {log}')
+        if 'ready' in log.read_text(errors='replace'):
+            return
+        time.sleep(0.1)
+    raise CommandError(f'planner_node not ready after {timeout:.0f} s; see {log}')
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 15.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
+                    params: list[str], log_dir: Path) -> dict[str, int]:
+    """Run both nodes; returns their exit codes. The bag is finalised on return."""
+    cfg = config_path(task)
+    env = ros_env(domain_id)
+    by_node: dict[str, list[str]] = {'planner_node': [], 'simulator_node': []}
+    for p in params:
+        node, _, rest = p.partition(':')
+        if node not in by_node or ':=' not in rest:
+            raise CommandError(f'bad --param {p!r}; use NODE:NAME:=VALUE')
+        by_node[node].append(rest)
+    planner_log = log_dir / 'planner_node.log'
+    sim_log = log_dir / 'simulator_node.log'
+    procs: dict[str, subprocess.Popen] = {}
+    try:
+        with planner_log.open('w') as out:
+            procs['planner_node'] = subprocess.Popen(
+                node_command('planner_node', cfg, by_node['planner_node']), env=env,
+                stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        _wait_ready(procs['planner_node'], planner_log, READY_TIMEOUT_S)
+        with sim_log.open('w') as out:
+            procs['simulator_node'] = subprocess.Popen(
+                node_command('simulator_node', cfg,
+                             [f'bag_path:={bag}', 'wait_for_planner:=true',
+                              *by_node['simulator_node']]),
+                env=env, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        end = time.monotonic() + duration
+        while time.monotonic() < end:
+            for name, proc in procs.items():
+                if proc.poll() is not None:
+                    raise CommandError(f'{name} exited early ({proc.returncode}); see '
+                                       f'{log_dir / (name + ".log")}')
+            time.sleep(0.05)
+    finally:
+        codes = {name: _stop(p) for name, p in reversed(list(procs.items()))}
+    return codes
+
+
+def last_planner_status(bag: Path) -> dict[str, str]:
+    """The key-values of the last ``i2c_planner`` status recorded in ``bag``."""
+    from i2c_ros.bag.reader import open_bag
+
+    last: dict[str, str] = {}
+    for m in open_bag(bag).messages():
+        if m.topic.lstrip('/') != 'diagnostics':
+            continue
+        for status in m.message.status:
+            if status.name.endswith('i2c_planner'):
+                last = {kv.key: kv.value for kv in status.values}
+    return last
+
+
+def _number(text: str | None) -> float | None:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if np.isfinite(value) else None
+
+
+def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
+    """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`)."""
+    from i2c_ros.bag.analyze import analyze_bag, wrap_angle
+
+    analysis = analyze_bag(bag, task_name=task)
+    s, series = analysis.summary, analysis.series
+    upright = False
+    if series.states.size and series.angle_index is not None:
+        t = series.state_t
+        last = t >= t[-1] - 1.0
+        theta = np.array([wrap_angle(v) for v in series.states[last, series.angle_index]])
+        upright = bool(t[-1] - t[0] >= 1.0 and np.all(np.abs(theta) < 0.2))
+    diag_t = series.diag_t
+    replan_hz = None
+    if diag_t.size > 2 and s.get('replans'):
+        replan_hz = float((diag_t.size - 1) / (diag_t[-1] - diag_t[0]))
+    topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
+    planner = last_planner_status(bag)
+    return {
+        'task': task, 'duration_s': duration, 'upright': upright,
+        'time_to_upright_s': s.get('time_to_upright_s'), 'cost': s.get('cost'),
+        'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
+        'solve_ms_p99': s.get('solve_ms_p99'),
+        'command_latency_ms_p50': _number(planner.get('command_latency_ms_p50')),
+        'command_latency_ms_p99': _number(planner.get('command_latency_ms_p99')),
+        'round_trip_ms_p50': s.get('command_latency_ms_p50'),
+        'round_trip_ms_p99': s.get('command_latency_ms_p99'),
+        'states': topics.get('state', {}).get('count', 0),
+        'commands': topics.get('command', {}).get('count', 0),
+        'rejected_messages': int(s.get('rejected_states') or 0)
+        + int((s.get('simulator_status') or {}).get('rejected_commands', 0) or 0),
+        'overruns': s.get('overruns'), 'bag': str(bag),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo and print the summary."""
+    if args.duration <= 0:
+        raise ValueError('--duration must be positive')
+    stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
+    bag = Path(args.bag or f'bags/{args.task}-{stamp}.mcap').resolve()
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    if bag.exists():
+        raise CommandError(f'{bag} exists; choose another --bag')
+    domain = args.domain_id if args.domain_id is not None else 100 + os.getpid() % 100
+    log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
+    if not args.json:
+        print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID {domain} '
+              f'(logs in {log_dir})', file=sys.stderr)
+    codes = run_closed_loop(args.task, args.duration, bag, domain, args.param, log_dir)
+    result = summarise(args.task, args.duration, bag)
+    result['exit_codes'] = codes
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f'{key:>24}: {value}')
+    return 0 if all(c == 0 for c in codes.values()) else 1

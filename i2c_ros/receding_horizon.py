@@ -1,0 +1,141 @@
+"""Receding-horizon i2c: warm-started replanning and commands from the current plan.
+
+ROS-free: the planner node owns time, threads and messages and calls this. A :class:`Plan`
+is immutable; :meth:`RecedingHorizon.replan` builds a new one and swaps the reference in
+one assignment, so a command computed concurrently sees either the old or the new plan.
+Time: the plan's step index of a state stamped ``s`` is ``round((s - origin) / dt)``
+(:meth:`Plan.index`), the one place that maps stamps to steps.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from i2c_ros.policy import Action, Policy
+from i2c_ros.solver.i2c import I2C, Solution, SolverError
+from i2c_ros.tasks import Task
+
+COLD_OPTIONS = ('horizon', 'alpha', 'input_prior_cov', 'model_process_noise')
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solution, its executable policy and the stamp (ns) its step 0 stands for."""
+
+    solution: Solution
+    policy: Policy
+    origin_ns: int | None
+    dt_ns: int
+
+    def index(self, stamp_ns: int) -> int:
+        """Step index of a state stamped ``stamp_ns`` (clamped to the horizon)."""
+        if self.origin_ns is None:
+            return 0
+        i = int(round((stamp_ns - self.origin_ns) / self.dt_ns))
+        return min(max(i, 0), self.policy.horizon - 1)
+
+    def act(self, x: np.ndarray, stamp_ns: int) -> Action:
+        """The command for state ``x`` stamped ``stamp_ns``."""
+        return self.policy.act(self.index(stamp_ns), x)
+
+
+@dataclass(frozen=True)
+class ReplanResult:
+    """What one replan did (for diagnostics)."""
+
+    plan: Plan
+    solve_ms: float
+    iterations: int
+    cold: bool
+    shift: int
+
+
+class RecedingHorizon:
+    """Warm-started i2c replanning about the newest state (method sections 2-5)."""
+
+    def __init__(self, base_task: Task, options: Mapping[str, object]) -> None:
+        self.base_task = base_task
+        self.options: dict[str, object] = {}
+        self.plan: Plan | None = None
+        self._cold = True
+        self.configure(options)
+
+    def configure(self, options: Mapping[str, object]) -> None:
+        """Apply solver options; some (horizon, alpha, priors) restart the plan cold."""
+        merged = {**self.options, **options}
+        if any(merged.get(k) != self.options.get(k) for k in COLD_OPTIONS) and self.options:
+            self._cold = True
+        self.options = merged
+        o = merged
+        horizon = int(o.get('horizon') or 0) or self.base_task.horizon
+        task = self.base_task.with_options(horizon=horizon)
+        noise = float(o.get('model_process_noise') or 0.0)
+        if noise > 0.0:
+            task = task.with_options(process_noise=noise * np.eye(task.nx))
+        self.task = task
+        self.solver = I2C(
+            task, inference=str(o.get('inference', 'cubature')),
+            mode=str(o.get('mode', 'expert')), gate=str(o.get('gate', 'soft')),
+            certainty_equivalent=bool(o.get('certainty_equivalent', True)),
+            alpha=float(o.get('alpha') or 0.0) or None,
+            alpha_adaptive=bool(o.get('alpha_adaptive', True)),
+            alpha_damping=float(o.get('alpha_damping', 0.95)),
+            alpha_max=float(o.get('alpha_max') or np.inf),
+            input_prior_cov=float(o.get('input_prior_cov') or 0.0) or None,
+            p=float(o.get('gate_probability', 0.95)))
+        self.expert_execution = bool(o.get('expert_execution', True))
+        self.iterations = int(o.get('iterations_per_replan', 10))
+        self.warmup_iterations = int(o.get('warmup_iterations', 200))
+        if self.plan is not None and not self._cold:
+            self.plan = self._plan(self.plan.solution, self.plan.origin_ns)
+
+    def reset(self) -> None:
+        """Forget the warm start: the next replan starts cold from the input prior."""
+        self._cold = True
+
+    def _plan(self, sol: Solution, origin_ns: int | None) -> Plan:
+        policy = sol.policy.gated(self.expert_execution and self.solver.mode_name == 'expert',
+                                  self.solver.p)
+        return Plan(sol, policy, origin_ns, int(round(self.task.dt * 1e9)))
+
+    def warm_up(self, x0: np.ndarray | None = None) -> ReplanResult:
+        """Cold solve from ``x0`` (default the task's) before any state; origin unset."""
+        return self.replan(self.task.x0 if x0 is None else x0, None)
+
+    def replan(self, x: np.ndarray, stamp_ns: int | None) -> ReplanResult:
+        """Re-optimise from state ``x`` stamped ``stamp_ns``; raises :class:`SolverError`."""
+        start = time.perf_counter()
+        prev = self.plan
+        shift = 0
+        if self._cold or prev is None:
+            iterations = self.warmup_iterations
+            sol = self.solver.solve(iterations=iterations, x0=x)
+            cold = True
+        else:
+            iterations = self.iterations
+            if prev.origin_ns is not None and stamp_ns is not None:
+                shift = max(0, int(round((stamp_ns - prev.origin_ns) / prev.dt_ns)))
+            sol = self.solver.solve(iterations=iterations, x0=x, warm_start=prev.solution,
+                                    shift=shift)
+            cold = False
+        finite = all(np.all(np.isfinite(a)) for a in (
+            sol.policy.K, sol.policy.k, sol.policy.Sigma, sol.policy.mu, sol.policy.Su))
+        if not finite or not np.isfinite(sol.alpha):
+            self._cold = True
+            raise SolverError('the new policy is not finite')
+        plan = self._plan(sol, stamp_ns)
+        self.plan = plan
+        self._cold = False
+        return ReplanResult(plan, 1e3 * (time.perf_counter() - start), iterations, cold, shift)
+
+    def adopt_origin(self, stamp_ns: int) -> None:
+        """Give the warm-up plan its time origin (the first state's stamp)."""
+        plan = self.plan
+        if plan is not None and plan.origin_ns is None:
+            self.plan = Plan(plan.solution, plan.policy, stamp_ns, plan.dt_ns)
+
+
+__all__ = ['Plan', 'RecedingHorizon', 'ReplanResult', 'SolverError']

@@ -1,0 +1,273 @@
+"""``planner_node``: timer-driven receding-horizon i2c with the expert controller.
+
+Subscribes ``state`` (``sensor_msgs/JointState``); answers each state at once with
+``command`` (``JointState`` effort, stamped with the state's stamp) and
+``command_covariance``; replans on a timer in its own callback group (the compiled E-step
+releases the GIL) and publishes ``plan`` and ``/diagnostics`` after each replan.
+Parameters: :mod:`i2c_ros.ros.parameters`. Bad states are refused with a throttled
+warning and a counter; no non-finite command is ever published.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from collections import deque
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from i2c_ros import tasks
+from i2c_ros.receding_horizon import RecedingHorizon, SolverError
+from i2c_ros.ros import parameters
+from i2c_ros.ros.conversions import (
+    MessageError,
+    command_to_msg,
+    covariance_to_msg,
+    diagnostics_to_msg,
+    plan_to_msg,
+    stamp_to_ns,
+    state_from_msg,
+)
+
+THROTTLE_S = 2.0
+STATE_POLLS = 4
+
+
+class PlannerNode(Node):
+    """The i2c planner: commands on the state callback, replans on a timer."""
+
+    def __init__(self) -> None:
+        super().__init__('planner_node')
+        values = parameters.declare(self)
+        self.task = tasks.make(values['task'])
+        self.planner = RecedingHorizon(self.task, values)
+        self._values = values
+        self._pending: dict[str, object] = {}
+        self._pending_lock = threading.Lock()
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.counters = {'states': 0, 'commands': 0, 'rejected_states': 0, 'replans': 0,
+                         'overruns': 0, 'solver_failures': 0, 'timeouts': 0,
+                         'non_finite_commands': 0}
+        self._latency_ms: deque[float] = deque(maxlen=2000)
+        self._last_stamp = -1
+        self._last_state_time = time.monotonic()
+        self._newest: tuple[np.ndarray, int] | None = None
+        self._planned_stamp = -1
+        self._timed_out = False
+        self._last_inside = True
+        self._last_warn: dict[str, float] = {}
+        self._last_result = None
+        self._status = ('OK', 'warming up')
+
+        warm = self.planner.warm_up()
+        self.get_logger().info(
+            f'warm-up: {warm.iterations} iterations in {warm.solve_ms:.0f} ms '
+            f'(task {self.task.name}, horizon {self.planner.task.horizon})')
+
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._control = MutuallyExclusiveCallbackGroup()
+        self._planning = MutuallyExclusiveCallbackGroup()
+        self.pub_command = self.create_publisher(JointState, 'command', reliable)
+        self.pub_cov = self.create_publisher(Float64MultiArray, 'command_covariance', reliable)
+        self.pub_plan = self.create_publisher(JointTrajectory, 'plan', reliable)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self.create_subscription(JointState, 'state', self._on_state, reliable,
+                                 callback_group=self._control)
+        self._watchdog = self.create_timer(0.05, self._check_timeout,
+                                           callback_group=self._control)
+        self._timer = None
+        self._last_replan_start = 0.0
+        self._make_timer()
+        self.get_logger().info('ready')
+
+    def _make_timer(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            self._timer = None
+        rate = float(self._values['replan_rate'])
+        if self._values['replan_trigger'] == 'timer':
+            self._timer = self.create_timer(1.0 / rate, self._replan,
+                                            callback_group=self._planning)
+        else:
+            self._timer = self.create_timer(1.0 / (STATE_POLLS * rate), self._replan_on_state,
+                                            callback_group=self._planning)
+
+    def _replan_on_state(self) -> None:
+        """State-triggered mode: replan on a new state, at most at ``replan_rate``."""
+        period = 1.0 / float(self._values['replan_rate'])
+        newest = self._newest
+        fresh = newest is not None and newest[1] != self._planned_stamp
+        if fresh and time.monotonic() - self._last_replan_start >= 0.9 * period:
+            self._replan()
+
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -1e9) >= THROTTLE_S:
+            self._last_warn[key] = now
+            self.get_logger().warning(text)
+
+    def _on_parameters(self, params: list) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        reason = parameters.validate(changes)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        with self._pending_lock:
+            self._pending.update({k: v for k, v in changes.items() if k in parameters.BY_NAME})
+        return SetParametersResult(successful=True, reason='applies at the next replan')
+
+    def _on_state(self, msg: JointState, info: dict | None = None) -> None:
+        received_ns = int(info['received_timestamp']) if info else time.time_ns()
+        try:
+            x = state_from_msg(self.task, msg)
+        except MessageError as err:
+            return self._reject(str(err))
+        stamp = stamp_to_ns(msg.header.stamp)
+        if stamp <= self._last_stamp:
+            return self._reject('state stamped before the previous one')
+        age = (received_ns - stamp) * 1e-9
+        if age > float(self._values['max_state_age']):
+            return self._reject(f'state is {age:.3f} s old')
+        self._last_stamp = stamp
+        self._last_state_time = time.monotonic()
+        self._timed_out = False
+        self.counters['states'] += 1
+        self.planner.adopt_origin(stamp)
+        plan = self.planner.plan
+        action = plan.act(x, stamp)
+        u, cov = action.u, action.cov
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(cov))):
+            self.counters['non_finite_commands'] += 1
+            self._warn('nonfinite', 'policy gave a non-finite command; sending zero effort')
+            u, cov = np.zeros(self.task.nu), np.zeros((self.task.nu, self.task.nu))
+        self.pub_command.publish(command_to_msg(self.task, u, stamp))
+        self.pub_cov.publish(covariance_to_msg(cov))
+        self._latency_ms.append((time.time_ns() - received_ns) * 1e-6)
+        self.counters['commands'] += 1
+        self._last_inside = action.inside
+        self._newest = (x, stamp)
+
+    def _reject(self, reason: str) -> None:
+        self.counters['rejected_states'] += 1
+        self._warn('reject', f'refused a state: {reason} '
+                   f"({self.counters['rejected_states']} refused so far)")
+
+    def _check_timeout(self) -> None:
+        idle = time.monotonic() - self._last_state_time
+        if idle <= float(self._values['state_timeout']) or self._last_stamp < 0:
+            return
+        if not self._timed_out:
+            self._timed_out = True
+            self.counters['timeouts'] += 1
+            self.planner.reset()
+            self._newest = None
+            self._status = ('WARN', f'no state for {idle:.2f} s: zero effort')
+            self.publish_diagnostics()
+        self._warn('timeout', f'no state for {idle:.2f} s; commanding zero effort')
+        zero = np.zeros(self.task.nu)
+        now = self.get_clock().now().nanoseconds
+        self.pub_command.publish(command_to_msg(self.task, zero, now))
+        self.pub_cov.publish(covariance_to_msg(np.zeros((self.task.nu, self.task.nu))))
+
+    def _apply_pending(self) -> None:
+        with self._pending_lock:
+            changes, self._pending = self._pending, {}
+        if not changes:
+            return
+        self._values.update(changes)
+        self.planner.configure(self._values)
+        if 'replan_rate' in changes or 'replan_trigger' in changes:
+            self._make_timer()
+        self.get_logger().info(f'applied parameters {sorted(changes)}')
+
+    def _replan(self) -> None:
+        self._last_replan_start = time.monotonic()
+        self._apply_pending()
+        newest = self._newest
+        if newest is None or newest[1] == self._planned_stamp:
+            return
+        self._planned_stamp = newest[1]
+        x, stamp = newest
+        try:
+            result = self.planner.replan(x, stamp)
+        except (SolverError, ValueError, np.linalg.LinAlgError) as err:
+            self.counters['solver_failures'] += 1
+            self.planner.reset()
+            self._status = ('ERROR', f'solver failed ({err}); kept the last good policy')
+            self.get_logger().error(self._status[1])
+            self.publish_diagnostics()
+            return
+        self.counters['replans'] += 1
+        period_ms = 1e3 / float(self._values['replan_rate'])
+        if result.solve_ms > period_ms:
+            self.counters['overruns'] += 1
+        self._last_result = result
+        self._status = ('OK', 'cold start' if result.cold else 'replanned')
+        sol = result.plan.solution
+        self.pub_plan.publish(plan_to_msg(self.planner.task, sol.state_mean, sol.input_mean,
+                                          stamp))
+        self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        """One ``DiagnosticStatus`` named ``i2c_planner`` with the planner's figures."""
+        r = self._last_result
+        lat = np.array(self._latency_ms) if self._latency_ms else np.array([np.nan])
+        newest = self._newest
+        now = self.get_clock().now().nanoseconds
+        values = {
+            'task': self.task.name,
+            'solve_ms': r.solve_ms if r else float('nan'),
+            'iterations': r.iterations if r else 0,
+            'alpha': r.plan.solution.alpha if r else float('nan'),
+            'expected_cost': r.plan.solution.expected_cost if r else float('nan'),
+            'gate_inside': bool(self._last_inside),
+            'cold_start': bool(r.cold) if r else True,
+            'shift': r.shift if r else 0,
+            'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
+            'command_latency_ms_p50': float(np.percentile(lat, 50)),
+            'command_latency_ms_p99': float(np.percentile(lat, 99)),
+            **self.counters,
+        }
+        level, message = self._status
+        self.pub_diag.publish(diagnostics_to_msg('i2c_planner', self.get_name(), level,
+                                                 message, values, now))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the planner until SIGINT or SIGTERM, then finish in-flight callbacks and exit 0."""
+    sys.setswitchinterval(1e-4)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    executor = MultiThreadedExecutor(num_threads=3)
+    node = None
+    try:
+        node = PlannerNode()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.shutdown(timeout_sec=None)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
