@@ -14,6 +14,7 @@ planner_node:
     alpha_adaptive: true
     alpha_damping: 0.95
     alpha_max: 1.0
+    refresh_input_cov: true
     gate_probability: 0.95
     expert_execution: true
     state_timeout: 0.5

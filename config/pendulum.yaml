@@ -14,15 +14,19 @@ planner_node:
     alpha_adaptive: true
     alpha_damping: 0.95
     alpha_max: 1.0
+    refresh_input_cov: true
     gate_probability: 0.95
     expert_execution: true
     state_timeout: 0.5
     max_state_age: 1.0
 
+# The demo's plant noise is 1e-4 I: ten times below the Table-1 protocol (1e-3 I), ten
+# times above the research code's plant (1e-5 I). At 1e-3 the closed loop swings up as
+# fast but the task's cost holds the upright only loosely (README, "Closed loop").
 simulator_node:
   ros__parameters:
     task: pendulum
-    process_noise: 0.001
+    process_noise: 0.0001
     seed: 0
     real_time: true
     command_timeout: 0.5

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -89,12 +89,30 @@ class RecedingHorizon:
         self.expert_execution = bool(o.get('expert_execution', True))
         self.iterations = int(o.get('iterations_per_replan', 10))
         self.warmup_iterations = int(o.get('warmup_iterations', 200))
+        self.refresh_input_cov = bool(o.get('refresh_input_cov', True))
         if self.plan is not None and not self._cold:
             self.plan = self._plan(self.plan.solution, self.plan.origin_ns)
 
     def reset(self) -> None:
         """Forget the warm start: the next replan starts cold from the input prior."""
         self._cold = True
+
+    def _refreshed(self, sol: Solution) -> Solution:
+        """The warm start with each cell's conditional input covariance reset to the prior.
+
+        The posterior of one replan becomes the prior of the next (method section 5), so
+        without a reset every replan would add the cost's precision again and the plan
+        would stiffen without bound over a run. The means and gains are kept: ``K = Sp_ux
+        Sp_x^-1`` and ``Sigma_{u|x}`` becomes the input prior covariance.
+        """
+        if not self.refresh_input_cov:
+            return sol
+        nx = self.task.nx
+        S = sol.joint_cov.copy()
+        Sx, Sux = S[:, :nx, :nx], S[:, nx:, :nx]
+        K = np.swapaxes(np.linalg.solve(Sx, np.swapaxes(Sux, 1, 2)), 1, 2)
+        S[:, nx:, nx:] = self.solver.input_prior_cov + np.einsum('tij,tjk,tlk->til', K, Sx, K)
+        return replace(sol, joint_cov=S)
 
     def _plan(self, sol: Solution, origin_ns: int | None) -> Plan:
         policy = sol.policy.gated(self.expert_execution and self.solver.mode_name == 'expert',
@@ -118,8 +136,8 @@ class RecedingHorizon:
             iterations = self.iterations
             if prev.origin_ns is not None and stamp_ns is not None:
                 shift = max(0, int(round((stamp_ns - prev.origin_ns) / prev.dt_ns)))
-            sol = self.solver.solve(iterations=iterations, x0=x, warm_start=prev.solution,
-                                    shift=shift)
+            sol = self.solver.solve(iterations=iterations, x0=x,
+                                    warm_start=self._refreshed(prev.solution), shift=shift)
             cold = False
         finite = all(np.all(np.isfinite(a)) for a in (
             sol.policy.K, sol.policy.k, sol.policy.Sigma, sol.policy.mu, sol.policy.Su))

@@ -62,15 +62,16 @@ def node_command(module: str, params_file: Path, extra: list[str]) -> list[str]:
     return cmd
 
 
-def _wait_ready(proc: subprocess.Popen, log: Path, timeout: float) -> None:
+def _wait_for(proc: subprocess.Popen, log: Path, text: str, timeout: float) -> None:
+    """Wait until ``text`` appears in a node's log (it exits or times out: CommandError)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise CommandError(f'planner_node exited early ({proc.returncode}); see {log}')
-        if 'ready' in log.read_text(errors='replace'):
+            raise CommandError(f'{log.stem} exited early ({proc.returncode}); see {log}')
+        if text in log.read_text(errors='replace'):
             return
-        time.sleep(0.1)
-    raise CommandError(f'planner_node not ready after {timeout:.0f} s; see {log}')
+        time.sleep(0.05)
+    raise CommandError(f'{log.stem}: no {text!r} after {timeout:.0f} s; see {log}')
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 15.0) -> int:
@@ -103,13 +104,14 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
             procs['planner_node'] = subprocess.Popen(
                 node_command('planner_node', cfg, by_node['planner_node']), env=env,
                 stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        _wait_ready(procs['planner_node'], planner_log, READY_TIMEOUT_S)
+        _wait_for(procs['planner_node'], planner_log, 'ready', READY_TIMEOUT_S)
         with sim_log.open('w') as out:
             procs['simulator_node'] = subprocess.Popen(
                 node_command('simulator_node', cfg,
                              [f'bag_path:={bag}', 'wait_for_planner:=true',
                               *by_node['simulator_node']]),
                 env=env, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        _wait_for(procs['simulator_node'], sim_log, 'planner matched', READY_TIMEOUT_S)
         end = time.monotonic() + duration
         while time.monotonic() < end:
             for name, proc in procs.items():

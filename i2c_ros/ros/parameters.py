@@ -102,6 +102,9 @@ PLANNER = (
          'the M-step alone grows alpha without bound.', 0.0, 1e6),
     Spec('input_prior_cov', 0.0, 'Input prior variance for the cold start and the padded '
          'tail; 0 means the task default.', 0.0, 1e8),
+    Spec('refresh_input_cov', True, 'Warm starts keep the previous means and gains but reset '
+         'the conditional input covariance to the input prior, so that replans do not stiffen '
+         'the plan over a run.'),
     Spec('gate_probability', 0.95, 'Probability p of the expert gate region, '
          'chi2_nx^-1(p) (method section 4).', 0.5, 0.9999),
     Spec('expert_execution', True, 'Commands from the expert controller; false: the '

@@ -1,0 +1,41 @@
+"""The main job: ``i2c-ros demo`` closes the loop over DDS and swings the pendulum up."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+KEYS = {'task', 'duration_s', 'upright', 'time_to_upright_s', 'cost', 'replan_hz',
+        'solve_ms_p50', 'solve_ms_p99', 'command_latency_ms_p50', 'command_latency_ms_p99',
+        'states', 'commands', 'rejected_messages', 'bag'}
+
+
+def test_demo_swings_the_pendulum_up_within_5_s_and_holds_it(tmp_path, ros_domain_id):
+    bag = tmp_path / 'demo.mcap'
+    out = subprocess.run(
+        [sys.executable, '-m', 'i2c_ros.cli', 'demo', '--task', 'pendulum', '--duration', '8',
+         '--bag', str(bag), '--domain-id', str(ros_domain_id), '--json'],
+        capture_output=True, text=True, timeout=400)
+    assert out.returncode == 0, out.stderr[-3000:]
+    result = json.loads(out.stdout)
+    assert KEYS <= set(result)
+    assert result['upright'] is True
+    assert result['time_to_upright_s'] is not None and result['time_to_upright_s'] <= 5.0
+    assert result['states'] >= 140
+    assert result['commands'] >= 0.95 * result['states']
+    assert result['rejected_messages'] == 0
+    assert result['replan_hz'] > 15.0
+    assert bag.exists() and result['bag'] == str(bag)
+
+
+def test_demo_refuses_bad_arguments_cleanly(tmp_path):
+    out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'demo', '--duration', '-1',
+                          '--bag', str(tmp_path / 'x.mcap')], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode != 0
+    assert 'Traceback' not in out.stderr
+    assert 'duration' in out.stderr

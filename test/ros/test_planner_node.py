@@ -1,0 +1,187 @@
+"""planner_node over real DDS: parameters, bad input, timeouts, restarts."""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from sensor_msgs.msg import JointState
+
+from i2c_ros import tasks
+from i2c_ros.ros.conversions import ns_to_stamp, state_to_msg
+
+pytestmark = pytest.mark.ros
+PENDULUM = tasks.pendulum()
+
+
+def start_planner(processes, *params: str, name: str = 'planner'):
+    args = [sys.executable, '-m', 'i2c_ros.ros.planner_node', '--ros-args',
+            '-p', 'warmup_iterations:=40', '-p', 'state_timeout:=0.4']
+    for p in params:
+        args += ['-p', p]
+    return processes.start(args, name)
+
+
+class Client:
+    """Records what the planner publishes and talks to its parameter services."""
+
+    def __init__(self, ros):
+        self.ros = ros
+        node = ros.node
+        self.commands: list[JointState] = []
+        self.status: list[DiagnosticStatus] = []
+        node.create_subscription(JointState, 'command', self.commands.append, 50)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
+        self.state_pub = node.create_publisher(JointState, 'state', 10)
+        self.set_cli = node.create_client(SetParameters, '/planner_node/set_parameters')
+        self.get_cli = node.create_client(GetParameters, '/planner_node/get_parameters')
+
+    def _diag(self, msg: DiagnosticArray) -> None:
+        self.status += [s for s in msg.status if s.name == 'i2c_planner']
+
+    def last_values(self) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.status[-1].values} if self.status else {}
+
+    def wait_ready(self, proc, processes, timeout: float = 120.0) -> None:
+        ok = self.ros.spin_until(lambda: 'ready' in processes.log(proc)
+                                 and self.set_cli.service_is_ready()
+                                 and self.state_pub.get_subscription_count() > 0, timeout)
+        assert ok, processes.log(proc)[-2000:]
+
+    def call(self, client, request, timeout: float = 10.0):
+        future = client.call_async(request)
+        assert self.ros.spin_until(future.done, timeout), 'service call timed out'
+        return future.result()
+
+    def set(self, name: str, value):
+        if isinstance(value, bool):
+            pv = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+        elif isinstance(value, int):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+        elif isinstance(value, float):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        req = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
+        return self.call(self.set_cli, req).results[0]
+
+    def get(self, name: str):
+        value = self.call(self.get_cli, GetParameters.Request(names=[name])).values[0]
+        return {ParameterType.PARAMETER_INTEGER: value.integer_value,
+                ParameterType.PARAMETER_DOUBLE: value.double_value,
+                ParameterType.PARAMETER_STRING: value.string_value,
+                ParameterType.PARAMETER_BOOL: value.bool_value}[value.type]
+
+    def drive(self, seconds: float, x: np.ndarray | None = None) -> np.ndarray:
+        """Publish states of a noiseless pendulum under the planner's commands."""
+        x = PENDULUM.x0.copy() if x is None else x
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            u = np.array(self.commands[-1].effort) if self.commands else np.zeros(1)
+            x = PENDULUM.dynamics(x[None], u[None])[0]
+            self.state_pub.publish(state_to_msg(PENDULUM, x, time.time_ns()))
+            self.ros.spin_for(PENDULUM.dt)
+        return x
+
+
+def test_parameters_valid_invalid_and_read_only(ros, processes):
+    proc = start_planner(processes)
+    client = Client(ros)
+    client.wait_ready(proc, processes)
+    client.drive(1.0)
+    assert client.last_values().get('iterations') == '10'
+
+    result = client.set('iterations_per_replan', 3)
+    assert result.successful
+    client.drive(1.0)
+    assert client.last_values()['iterations'] == '3'
+    assert client.get('iterations_per_replan') == 3
+
+    refused = client.set('iterations_per_replan', 0)
+    assert not refused.successful and refused.reason
+    refused = client.set('mode', 'closed_loop')
+    assert not refused.successful and 'mode must be one of' in refused.reason
+    refused = client.set('alpha_damping', 'high')
+    assert not refused.successful
+    assert client.get('mode') == 'expert'
+    assert client.get('iterations_per_replan') == 3
+
+    read_only = client.set('task', 'cartpole')
+    assert not read_only.successful and read_only.reason
+    assert client.get('task') == 'pendulum'
+    assert processes.stop(proc) == 0
+
+
+def _bad_states(now_ns: int) -> list[JointState]:
+    nan = state_to_msg(PENDULUM, np.array([np.nan, 0.0]), now_ns)
+    inf = state_to_msg(PENDULUM, np.array([0.0, np.inf]), now_ns + 1)
+    short = state_to_msg(PENDULUM, np.array([3.0, 0.0]), now_ns + 2)
+    short.velocity = []
+    unknown = state_to_msg(PENDULUM, np.array([3.0, 0.0]), now_ns + 3)
+    unknown.name = ['elbow']
+    past = state_to_msg(PENDULUM, np.array([3.0, 0.0]), now_ns - 10_000_000_000)
+    return [nan, inf, short, unknown, past]
+
+
+def test_bad_states_are_counted_and_never_yield_non_finite_commands(ros, processes):
+    proc = start_planner(processes)
+    client = Client(ros)
+    client.wait_ready(proc, processes)
+    x = client.drive(0.5)
+    before = len(client.commands)
+    for msg in _bad_states(time.time_ns()):
+        client.state_pub.publish(msg)
+        ros.spin_for(0.05)
+    assert len(client.commands) == before
+    older = state_to_msg(PENDULUM, x, time.time_ns() - 200_000_000)
+    client.drive(0.5, x)
+    client.state_pub.publish(older)
+    client.drive(0.6, x)
+    values = client.last_values()
+    assert int(values['rejected_states']) >= 6
+    assert int(values['non_finite_commands']) == 0
+    efforts = np.array([c.effort[0] for c in client.commands if c.effort])
+    assert efforts.size > 10 and np.all(np.isfinite(efforts))
+    assert np.all(np.abs(efforts) <= 2.0)
+    assert proc.poll() is None
+    assert 'refused a state' in processes.log(proc)
+    assert processes.stop(proc) == 0
+
+
+def test_state_timeout_gives_zero_effort_and_a_simulator_restart_recovers(ros, processes,
+                                                                           tmp_path):
+    planner = start_planner(processes)
+    client = Client(ros)
+    client.wait_ready(planner, processes)
+    sim = processes.simulator('task:=pendulum', f'bag_path:={tmp_path / "a.mcap"}',
+                              'wait_for_planner:=true', name='sim1')
+    assert ros.spin_until(lambda: len(client.commands) > 20, 60), processes.log(sim)
+    assert processes.stop(sim) == 0
+    stopped = time.time_ns()
+
+    def late() -> list[JointState]:
+        return [c for c in client.commands
+                if c.header.stamp.sec * 10**9 + c.header.stamp.nanosec > stopped + 450_000_000]
+
+    assert ros.spin_until(lambda: len(late()) >= 3, 5.0)
+    assert all(c.effort[0] == 0.0 for c in late())
+    assert any(s.level == DiagnosticStatus.WARN for s in client.status)
+
+    restarted = time.time_ns()
+    sim2 = processes.simulator('task:=pendulum', f'bag_path:={tmp_path / "b.mcap"}',
+                               'wait_for_planner:=true', name='sim2')
+
+    def answered() -> list[JointState]:
+        return [c for c in client.commands
+                if c.header.stamp.sec * 10**9 + c.header.stamp.nanosec > restarted
+                and c.header.stamp != ns_to_stamp(0)]
+
+    assert ros.spin_until(lambda: len([c for c in answered() if c.effort[0] != 0.0]) > 10,
+                          60), processes.log(planner)[-2000:]
+    assert planner.poll() is None
+    assert processes.stop(sim2) == 0
+    assert processes.stop(planner) == 0
