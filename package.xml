@@ -14,6 +14,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <!-- Also from PyPI (no rosdep keys): numba, mcap, mcap-ros2-support; see requirements/base.txt. -->
 
   <test_depend>python3-pytest</test_depend>
 
