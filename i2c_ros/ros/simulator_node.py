@@ -8,7 +8,10 @@ Each step, on a steady wall timer of period ``dt`` (the task's; ``dt / time_scal
 
 (``f`` clips ``u`` to the limits, method section 7) and publishes ``state``
 (``sensor_msgs/JointState`` stamped with the node clock, layout of
-:mod:`i2c_ros.ros.conversions`).
+:mod:`i2c_ros.ros.conversions`). Plant time follows the wall clock: a late timer tick makes
+up the steps it missed (at most ``MAX_CATCH_UP``, with the held input, counted in
+``catch_up_steps``) and publishes the state reached, so that a loaded machine slows the
+state rate, not the plant.
 
 ``command`` (``JointState`` effort on the actuated joints) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
@@ -80,6 +83,8 @@ PARAMETERS_RECORD = 'i2c_ros.simulator_parameters'
 SUMMARY_RECORD = 'i2c_ros.simulator_summary'
 STATUS_NAME = 'simulator'
 DRAIN_SECONDS = 0.25
+MAX_CATCH_UP = 5
+"""Plant steps one late timer tick may make up (zero-order hold on the held input)."""
 RECORDED_TOPICS: dict[str, type] = {
     'command_covariance': Float64MultiArray,
     'plan': JointTrajectory,
@@ -138,6 +143,8 @@ class SimulatorNode(Node):
                                          RECORDER_QOS, raw=True)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._first_tick_ns: int | None = None
+        self._catch_up_steps = 0
         self._step_timer = self.create_timer(self._period, self._step, clock=steady)
         self._diag_timer = self.create_timer(self._diagnostics_period,
                                              self._publish_diagnostics, clock=steady)
@@ -355,18 +362,28 @@ class SimulatorNode(Node):
             self._wait_for_planner = False
             self.get_logger().info('planner matched; stepping')
         now_ns = self.get_clock().now().nanoseconds
+        tick = time.monotonic_ns()
+        if self._first_tick_ns is None:
+            self._first_tick_ns = tick - int(self._period * 1e9)
+        due = int((tick - self._first_tick_ns) / (self._period * 1e9)) - self._steps
         with self._lock:
             u = self._input(now_ns)
-            x = self._task.dynamics(self._x[None, :], u[None, :])[0]
-            if self._noise_chol is not None:
-                x = x + self._noise_chol @ self._rng.standard_normal(self._task.nx)
+            x = self._x
+            for _ in range(min(max(due, 1), MAX_CATCH_UP)):
+                x = self._task.dynamics(x[None, :], u[None, :])[0]
+                if self._noise_chol is not None:
+                    x = x + self._noise_chol @ self._rng.standard_normal(self._task.nx)
+                self._steps += 1
+            if due > MAX_CATCH_UP:
+                self._first_tick_ns += int((due - MAX_CATCH_UP) * self._period * 1e9)
+            if due > 1:
+                self._catch_up_steps += min(due, MAX_CATCH_UP) - 1
             if not np.all(np.isfinite(x)):
                 self._nonfinite += 1
                 self.get_logger().error('plant state became non-finite; state kept',
                                         throttle_duration_sec=1.0)
                 x = self._x
             self._x = x
-            self._steps += 1
             step = self._steps
         msg = state_to_msg(self._task, x, now_ns)
         self._state_pub.publish(msg)
@@ -394,6 +411,7 @@ class SimulatorNode(Node):
                 'input': [float(v) for v in self._input(now_ns)],
                 'state': [float(v) for v in self._x],
                 'nonfinite_steps': self._nonfinite,
+                'catch_up_steps': self._catch_up_steps,
                 'diagnostics_published': self._diagnostics_sent,
                 'process_noise': self._process_noise,
             }
