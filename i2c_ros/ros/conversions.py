@@ -8,6 +8,7 @@ State (``sensor_msgs/JointState``): the pendulum's joint ``pendulum`` carries
 """
 from __future__ import annotations
 
+from array import array
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -120,38 +121,38 @@ def covariance_from_msg(msg: Float64MultiArray) -> np.ndarray:
     return np.asarray(msg.data, dtype=float).reshape(rows, cols)
 
 
-def _duration(seconds: float) -> Duration:
-    ns = int(round(seconds * 1e9))
-    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
 def plan_to_msg(task: Task, states: np.ndarray, inputs: np.ndarray, stamp_ns: int,
-                frame_id: str = '') -> JointTrajectory:
+                frame_id: str = '', max_points: int = 0) -> JointTrajectory:
     """The planned posterior means as a ``JointTrajectory``.
 
     Point ``t`` holds state ``t`` (positions, velocities) and, for ``t < H``, the input
     ``t`` as ``effort`` on the actuated joints' entries (others zero);
-    ``time_from_start = t * dt``.
+    ``time_from_start = t * dt``. With ``max_points > 0`` only every ``k``-th step is sent,
+    ``k = ceil((H + 1) / max_points)`` (the last state always). Arrays go in as
+    ``array('d')``, the messages' fast path.
     """
     n = _joint_count(task)
     msg = JointTrajectory()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.header.frame_id = frame_id
     msg.joint_names = list(task.joint_names)
-    actuated = [task.joint_names.index(j) if j in task.joint_names else -1
-                for j in task.actuated_joints]
+    states = np.asarray(states, dtype=float)
+    effort = np.zeros((len(inputs), n))
+    for i, j in enumerate(task.actuated_joints):
+        if j in task.joint_names:
+            effort[:, task.joint_names.index(j)] = np.asarray(inputs)[:, i]
+    dt_ns = int(round(task.dt * 1e9))
+    steps = states.shape[0]
+    stride = -(-steps // max_points) if max_points > 0 else 1
     points = []
-    for t, x in enumerate(states):
+    for t in sorted({*range(0, steps, stride), steps - 1}):
         p = JointTrajectoryPoint()
-        p.positions = [float(v) for v in x[:n]]
-        p.velocities = [float(v) for v in x[n:]]
-        if t < len(inputs):
-            effort = [0.0] * n
-            for i, j in enumerate(actuated):
-                if j >= 0:
-                    effort[j] = float(inputs[t][i])
-            p.effort = effort
-        p.time_from_start = _duration(t * task.dt)
+        p.positions = array('d', states[t, :n].tobytes())
+        p.velocities = array('d', states[t, n:].tobytes())
+        if t < len(effort):
+            p.effort = array('d', effort[t].tobytes())
+        ns = t * dt_ns
+        p.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         points.append(p)
     msg.points = points
     return msg

@@ -109,6 +109,8 @@ PLANNER = (
          'chi2_nx^-1(p) (method section 4).', 0.5, 0.9999),
     Spec('expert_execution', True, 'Commands from the expert controller; false: the '
          'time-varying linear-Gaussian controller.', applies='at the next replan'),
+    Spec('plan_points', 101, 'Most points of a published plan (every k-th step is sent); '
+         '0 sends every step.', 0, 100000, applies='at the next replan'),
     Spec('state_timeout', 0.5, 'Seconds without a state before commands go to zero effort.',
          0.01, 60.0, applies='at once'),
     Spec('max_state_age', 1.0, 'States stamped more than this many seconds before the '

@@ -217,7 +217,7 @@ class PlannerNode(Node):
         self._status = ('OK', 'cold start' if result.cold else 'replanned')
         sol = result.plan.solution
         self.pub_plan.publish(plan_to_msg(self.planner.task, sol.state_mean, sol.input_mean,
-                                          stamp))
+                                          stamp, max_points=int(self._values['plan_points'])))
         self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:

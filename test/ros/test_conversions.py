@@ -1,0 +1,62 @@
+"""Messages to arrays and back (i2c_ros.ros.conversions)."""
+import numpy as np
+import pytest
+
+from i2c_ros import tasks
+from i2c_ros.ros import conversions as c
+
+CARTPOLE = tasks.cartpole()
+
+
+def test_state_round_trip_in_any_joint_order():
+    x = np.array([0.1, 3.0, -0.2, 0.5])
+    msg = c.state_to_msg(CARTPOLE, x, 1_500_000_000)
+    assert c.stamp_to_ns(msg.header.stamp) == 1_500_000_000
+    msg.name, msg.position, msg.velocity = (['pole', 'cart'], msg.position[::-1],
+                                            msg.velocity[::-1])
+    np.testing.assert_array_equal(c.state_from_msg(CARTPOLE, msg), x)
+
+
+@pytest.mark.parametrize(('edit', 'reason'), [
+    (lambda m: setattr(m, 'position', [np.nan, 1.0]), 'non-finite'),
+    (lambda m: setattr(m, 'velocity', [0.0]), 'must match'),
+    (lambda m: setattr(m, 'name', ['cart', 'elbow']), 'unknown joint'),
+    (lambda m: (setattr(m, 'name', ['cart']), setattr(m, 'position', [0.0]),
+                setattr(m, 'velocity', [0.0])), 'lacks joints'),
+])
+def test_bad_states_raise_a_readable_error(edit, reason):
+    msg = c.state_to_msg(CARTPOLE, np.zeros(4), 0)
+    edit(msg)
+    with pytest.raises(c.MessageError, match=reason):
+        c.state_from_msg(CARTPOLE, msg)
+
+
+def test_command_and_covariance_round_trip():
+    u = np.array([1.25])
+    assert c.command_from_msg(CARTPOLE, c.command_to_msg(CARTPOLE, u, 7))[0] == 1.25
+    bad = c.command_to_msg(CARTPOLE, np.array([np.inf]), 7)
+    with pytest.raises(c.MessageError):
+        c.command_from_msg(CARTPOLE, bad)
+    cov = np.array([[2.0, 0.5], [0.5, 1.0]])
+    msg = c.covariance_to_msg(cov)
+    assert [d.label for d in msg.layout.dim] == ['rows', 'cols']
+    np.testing.assert_array_equal(c.covariance_from_msg(msg), cov)
+
+
+def test_plan_is_decimated_with_correct_times():
+    states = np.arange(501 * 4, dtype=float).reshape(501, 4)
+    inputs = np.ones((500, 1))
+    msg = c.plan_to_msg(CARTPOLE, states, inputs, 0, max_points=101)
+    assert len(msg.points) == 101
+    p = msg.points[10]
+    assert p.time_from_start.nanosec == 10 * 5 * 4_000_000 % 1_000_000_000
+    assert list(p.positions) == list(states[50, :2]) and list(p.effort) == [1.0, 0.0]
+    assert list(msg.points[-1].velocities) == list(states[500, 2:])
+    assert len(c.plan_to_msg(CARTPOLE, states, inputs, 0).points) == 501
+
+
+def test_diagnostics_values_are_strings():
+    msg = c.diagnostics_to_msg('i2c_planner', 'hw', 'WARN', 'late', {'a': True, 'b': 1.5}, 0)
+    status = msg.status[0]
+    assert status.level == c.LEVELS['WARN']
+    assert {kv.key: kv.value for kv in status.values} == {'a': 'true', 'b': '1.5'}
