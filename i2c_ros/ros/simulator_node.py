@@ -55,12 +55,13 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
@@ -81,6 +82,8 @@ NODE_NAME = 'simulator_node'
 TASKS = ('pendulum', 'cartpole')
 PARAMETERS_RECORD = 'i2c_ros.simulator_parameters'
 SUMMARY_RECORD = 'i2c_ros.simulator_summary'
+PLANNER_PARAMETERS_RECORD = 'i2c_ros.planner_parameters'
+PLANNER_NODE = 'planner_node'
 STATUS_NAME = 'simulator'
 DRAIN_SECONDS = 0.25
 MAX_CATCH_UP = 5
@@ -351,6 +354,34 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ stepping
 
+    def _fetch_planner_parameters(self) -> None:
+        """Record the planner's parameters (``i2c_ros.planner_parameters``) for replay.
+
+        Asks ``/planner_node`` through its parameter services, without blocking the step.
+        """
+        if self._recorder is None:
+            return
+        lister = self.create_client(ListParameters, f'/{PLANNER_NODE}/list_parameters')
+        getter = self.create_client(GetParameters, f'/{PLANNER_NODE}/get_parameters')
+        if not (lister.service_is_ready() and getter.service_is_ready()):
+            self.get_logger().info('planner parameter services not found; not recorded')
+            return
+
+        def got(future, names: list[str]) -> None:
+            values = future.result().values if future.result() else []
+            record = {n: json.dumps(_json_value(parameter_value_to_python(v)))
+                      for n, v in zip(names, values, strict=False)}
+            if record and self._recorder is not None and not self._recorder.closed:
+                self._recorder.add_metadata(PLANNER_PARAMETERS_RECORD, record)
+
+        def listed(future) -> None:
+            names = list(future.result().result.names) if future.result() else []
+            if names:
+                pending = getter.call_async(GetParameters.Request(names=names))
+                pending.add_done_callback(lambda f: got(f, names))
+
+        lister.call_async(ListParameters.Request()).add_done_callback(listed)
+
     def _planner_matched(self) -> bool:
         return (self._state_pub.get_subscription_count() > 0
                 and self.count_publishers(self._command_topic) > 0)
@@ -361,6 +392,7 @@ class SimulatorNode(Node):
                 return
             self._wait_for_planner = False
             self.get_logger().info('planner matched; stepping')
+            self._fetch_planner_parameters()
         now_ns = self.get_clock().now().nanoseconds
         tick = time.monotonic_ns()
         if self._first_tick_ns is None:
