@@ -124,26 +124,32 @@ class RecedingHorizon:
         return self.replan(self.task.x0 if x0 is None else x0, None)
 
     def replan(self, x: np.ndarray, stamp_ns: int | None) -> ReplanResult:
-        """Re-optimise from state ``x`` stamped ``stamp_ns``; raises :class:`SolverError`."""
+        """Re-optimise from state ``x`` stamped ``stamp_ns``.
+
+        On failure (:class:`SolverError`) the current plan stays and the next replan starts
+        cold from the input prior.
+        """
         start = time.perf_counter()
         prev = self.plan
         shift = 0
-        if self._cold or prev is None:
-            iterations = self.warmup_iterations
-            sol = self.solver.solve(iterations=iterations, x0=x)
-            cold = True
-        else:
-            iterations = self.iterations
-            if prev.origin_ns is not None and stamp_ns is not None:
-                shift = max(0, int(round((stamp_ns - prev.origin_ns) / prev.dt_ns)))
-            sol = self.solver.solve(iterations=iterations, x0=x,
-                                    warm_start=self._refreshed(prev.solution), shift=shift)
-            cold = False
-        finite = all(np.all(np.isfinite(a)) for a in (
-            sol.policy.K, sol.policy.k, sol.policy.Sigma, sol.policy.mu, sol.policy.Su))
-        if not finite or not np.isfinite(sol.alpha):
+        cold = self._cold or prev is None
+        try:
+            if cold:
+                iterations = self.warmup_iterations
+                sol = self.solver.solve(iterations=iterations, x0=x)
+            else:
+                iterations = self.iterations
+                if prev.origin_ns is not None and stamp_ns is not None:
+                    shift = max(0, int(round((stamp_ns - prev.origin_ns) / prev.dt_ns)))
+                sol = self.solver.solve(iterations=iterations, x0=x,
+                                        warm_start=self._refreshed(prev.solution), shift=shift)
+            finite = all(np.all(np.isfinite(a)) for a in (
+                sol.policy.K, sol.policy.k, sol.policy.Sigma, sol.policy.mu, sol.policy.Su))
+            if not finite or not np.isfinite(sol.alpha):
+                raise SolverError('the new policy is not finite')
+        except (SolverError, ValueError, np.linalg.LinAlgError) as err:
             self._cold = True
-            raise SolverError('the new policy is not finite')
+            raise SolverError(str(err)) from err
         plan = self._plan(sol, stamp_ns)
         self.plan = plan
         self._cold = False

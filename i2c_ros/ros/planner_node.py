@@ -202,9 +202,8 @@ class PlannerNode(Node):
         x, stamp = newest
         try:
             result = self.planner.replan(x, stamp)
-        except (SolverError, ValueError, np.linalg.LinAlgError) as err:
+        except SolverError as err:
             self.counters['solver_failures'] += 1
-            self.planner.reset()
             self._status = ('ERROR', f'solver failed ({err}); kept the last good policy')
             self.get_logger().error(self._status[1])
             self.publish_diagnostics()
