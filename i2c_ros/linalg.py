@@ -1,19 +1,23 @@
 """Small dense linear algebra for the compiled per-step kernels.
 
-The matrices of one i2c cell are tiny (``n = nx + nu`` of 3 to 40), where a hand-written
-Cholesky beats a LAPACK call's overhead; every kernel here is numba-compiled, ``nogil``
-and cached, and reports a non-positive-definite matrix through its return value instead
-of raising (method page section 2 asks for symmetrised, positive-definite covariances).
+The matrices of one i2c cell are tiny (``n = nx + nu`` of 3 to 50), where hand-written
+loops beat a LAPACK or BLAS call's overhead and its temporaries; every kernel here is
+numba-compiled (``nogil``, cached, :mod:`i2c_ros.jit`), writes into buffers given by the
+caller instead of allocating, and reports a non-positive-definite matrix through its
+return value instead of raising (method page section 2 asks for symmetrised,
+positive-definite covariances). Arguments may be views (``a[:k, :k]`` of a larger
+work buffer): only their shapes count.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
+
+from i2c_ros.jit import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def symmetrize(a: np.ndarray) -> None:
     """In place ``a <- (a + a') / 2``."""
     n = a.shape[0]
@@ -24,13 +28,10 @@ def symmetrize(a: np.ndarray) -> None:
             a[j, i] = v
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
     """Lower Cholesky factor of symmetric ``a`` into ``out``; False if not positive definite."""
     n = a.shape[0]
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = 0.0
     for j in range(n):
         s = a[j, j]
         for k in range(j):
@@ -44,10 +45,12 @@ def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
             for k in range(j):
                 s -= out[i, k] * out[j, k]
             out[i, j] = s / d
+        for i in range(j):
+            out[i, j] = 0.0
     return True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def cho_solve(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """Solve ``(L L') X = B`` for ``X`` (``B`` of shape ``(n, m)``) into ``out``."""
     n, m = b.shape
@@ -64,7 +67,47 @@ def cho_solve(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
             out[i, c] = s / low[i, i]
 
 
-@njit(cache=True, nogil=True)
+@kernel
+def cho_solve_right(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``X = B (L L')^-1`` for ``B`` of shape ``(m, n)`` into ``out`` (``out`` may be ``b``).
+
+    Row ``r`` of ``X`` solves ``(L L') x = b_r'``: the transpose of :func:`cho_solve` on
+    ``B'`` without forming either transpose. The rows advance together, one unknown at a
+    time, so that their independent substitution chains overlap in the CPU.
+    """
+    m, n = b.shape
+    for i in range(n):
+        d = low[i, i]
+        for r in range(m):
+            s = b[r, i]
+            for k in range(i):
+                s -= low[i, k] * out[r, k]
+            out[r, i] = s / d
+    for i in range(n - 1, -1, -1):
+        d = low[i, i]
+        for r in range(m):
+            s = out[r, i]
+            for k in range(i + 1, n):
+                s -= low[k, i] * out[r, k]
+            out[r, i] = s / d
+
+
+@kernel
+def whitened_norm2(low: np.ndarray, d: np.ndarray, y: np.ndarray) -> float:
+    """``d' (L L')^-1 d = |L^-1 d|^2`` by forward substitution (``y``: scratch of ``d``'s size)."""
+    n = d.shape[0]
+    q = 0.0
+    for i in range(n):
+        s = d[i]
+        for k in range(i):
+            s -= low[i, k] * y[k]
+        v = s / low[i, i]
+        y[i] = v
+        q += v * v
+    return q
+
+
+@kernel
 def spd_solve(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> bool:
     """Solve ``A X = B`` for symmetric positive-definite ``A``; False if ``A`` is not."""
     n = a.shape[0]
@@ -75,13 +118,13 @@ def spd_solve(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def spd_inverse(a: np.ndarray, out: np.ndarray) -> bool:
     """Inverse of a symmetric positive-definite matrix; False if it is not."""
     return spd_solve(a, np.eye(a.shape[0]), out)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def quad_form(d: np.ndarray, a_inv: np.ndarray) -> float:
     """``d' A^-1 d`` given ``A^-1``."""
     n = d.shape[0]
@@ -92,7 +135,7 @@ def quad_form(d: np.ndarray, a_inv: np.ndarray) -> float:
     return s
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def all_finite(a: np.ndarray) -> bool:
     """Whether every entry of ``a`` is finite."""
     for v in a.ravel():

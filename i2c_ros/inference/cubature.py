@@ -7,17 +7,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from i2c_ros.jit import kernel
 from i2c_ros.linalg import cholesky
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def cubature_points(m: np.ndarray, S: np.ndarray, pts: np.ndarray, wm: np.ndarray,
-                    wc: np.ndarray) -> bool:
-    """Fill ``pts (2n, n)`` and weights; False if ``S`` is not positive definite."""
+                    wc: np.ndarray, low: np.ndarray) -> bool:
+    """Fill ``pts (2n, n)`` and weights (``low``: ``(n, n)`` scratch); False if ``S`` is not PD."""
     n = m.shape[0]
-    low = np.empty((n, n))
     if not cholesky(S, low):
         return False
     c = math.sqrt(n)

@@ -7,10 +7,11 @@ functions, so all rules agree on linear dynamics. Moments: ``y(m)``, ``J S J'``,
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from i2c_ros.jit import kernel
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def linearize_points(m: np.ndarray, eps: float, pts: np.ndarray) -> None:
     """Fill ``pts (2n+1, n)`` with the central-difference stencil around ``m``."""
     n = m.shape[0]
@@ -25,28 +26,36 @@ def linearize_points(m: np.ndarray, eps: float, pts: np.ndarray) -> None:
         pts[2 * n, j] = m[j]
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def linearized_moments(S: np.ndarray, pts: np.ndarray, Y: np.ndarray, my: np.ndarray,
                        Syy: np.ndarray, Csy: np.ndarray) -> None:
-    """Moments ``(y(m), J S J', S J')`` from the stencil's outputs ``Y (2n+1, ny)``."""
+    """Moments ``(y(m), J S J', S J')`` from the stencil's outputs ``Y (2n+1, ny)``.
+
+    The Jacobian ``J[k, i] = (Y[i, k] - Y[n+i, k]) / (2 h_i)`` is formed on the fly (no
+    temporary); ``J S J'`` is computed as ``J (S J')`` and mirrored.
+    """
     n = S.shape[0]
     ny = Y.shape[1]
-    jac = np.empty((ny, n))
-    for i in range(n):
-        h2 = pts[i, i] - pts[n + i, i]
-        for k in range(ny):
-            jac[k, i] = (Y[i, k] - Y[n + i, k]) / h2
     for k in range(ny):
         my[k] = Y[2 * n, k]
     for i in range(n):
         for k in range(ny):
-            s = 0.0
-            for j in range(n):
-                s += S[i, j] * jac[k, j]
-            Csy[i, k] = s
+            Csy[i, k] = 0.0
+    for j in range(n):
+        h2 = pts[j, j] - pts[n + j, j]
+        for k in range(ny):
+            jkj = (Y[j, k] - Y[n + j, k]) / h2
+            for i in range(n):
+                Csy[i, k] += S[i, j] * jkj
     for a in range(ny):
         for b in range(ny):
-            s = 0.0
-            for j in range(n):
-                s += jac[a, j] * Csy[j, b]
-            Syy[a, b] = s
+            Syy[a, b] = 0.0
+    for j in range(n):
+        h2 = pts[j, j] - pts[n + j, j]
+        for a in range(ny):
+            jaj = (Y[j, a] - Y[n + j, a]) / h2
+            for b in range(a, ny):
+                Syy[a, b] += jaj * Csy[j, b]
+    for a in range(ny):
+        for b in range(a + 1, ny):
+            Syy[b, a] = Syy[a, b]

@@ -2,16 +2,17 @@
 
 Every rule returns the moments ``(mean, cov, cross-cov with the input)`` of ``y = h(s)``
 for ``s ~ N(m, S)`` from ``h`` evaluated at a rule-specific point set, so the solver
-evaluates the (batched) dynamics and features once per point set.
+evaluates the (batched) dynamics and features once per point set. The solver's hot loop
+calls :func:`fill_points` with a scratch buffer; :func:`make_points` allocates it.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from i2c_ros.inference.cubature import cubature_points
 from i2c_ros.inference.linearize import linearize_points, linearized_moments
 from i2c_ros.inference.unscented import unscented_points
+from i2c_ros.jit import kernel
 
 LINEARIZE = 0
 CUBATURE = 1
@@ -28,29 +29,37 @@ def rule_id(name: str) -> int:
             f"unknown inference {name!r}; choose one of {', '.join(RULES)}") from None
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def n_points(rule: int, n: int) -> int:
     """Number of points of ``rule`` in dimension ``n``."""
     return 2 * n if rule == CUBATURE else 2 * n + 1
 
 
-@njit(cache=True, nogil=True)
-def make_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: np.ndarray,
-                wm: np.ndarray, wc: np.ndarray) -> bool:
-    """Points (and weights) of ``rule`` for ``N(m, S)``.
+@kernel
+def fill_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: np.ndarray,
+                wm: np.ndarray, wc: np.ndarray, low: np.ndarray) -> bool:
+    """Points (and weights) of ``rule`` for ``N(m, S)``, ``low`` an ``(n, n)`` scratch.
 
     ``prm = [ut_alpha, ut_beta, ut_kappa, lin_eps]``. False if ``S`` is not positive
     definite (linearisation does not factor ``S`` and always succeeds).
     """
     if rule == CUBATURE:
-        return cubature_points(m, S, pts, wm, wc)
+        return cubature_points(m, S, pts, wm, wc, low)
     if rule == UNSCENTED:
-        return unscented_points(m, S, prm[0], prm[1], prm[2], pts, wm, wc)
+        return unscented_points(m, S, prm[0], prm[1], prm[2], pts, wm, wc, low)
     linearize_points(m, prm[3], pts)
     return True
 
 
-@njit(cache=True, nogil=True)
+@kernel
+def make_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: np.ndarray,
+                wm: np.ndarray, wc: np.ndarray) -> bool:
+    """:func:`fill_points` with its own scratch."""
+    n = m.shape[0]
+    return fill_points(rule, m, S, prm, pts, wm, wc, np.empty((n, n)))
+
+
+@kernel
 def moments(rule: int, m: np.ndarray, S: np.ndarray, pts: np.ndarray, Y: np.ndarray,
             wm: np.ndarray, wc: np.ndarray, my: np.ndarray, Syy: np.ndarray,
             Csy: np.ndarray) -> None:

@@ -11,17 +11,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from i2c_ros.jit import kernel
 from i2c_ros.linalg import cholesky
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def unscented_points(m: np.ndarray, S: np.ndarray, a: float, beta: float, kappa: float,
-                     pts: np.ndarray, wm: np.ndarray, wc: np.ndarray) -> bool:
-    """Fill ``pts (2n+1, n)`` and weights; False if ``S`` is not positive definite."""
+                     pts: np.ndarray, wm: np.ndarray, wc: np.ndarray, low: np.ndarray) -> bool:
+    """Fill ``pts (2n+1, n)`` and weights (``low``: ``(n, n)`` scratch); False if not PD."""
     n = m.shape[0]
-    low = np.empty((n, n))
     if not cholesky(S, low):
         return False
     lam = a * a * (n + kappa) - n

@@ -8,9 +8,13 @@ Terminal: the prediction of ``x_H`` is kept apart from its posterior (terminal-c
 or covariance-control fusion). Backward: Rauch-Tung-Striebel (:func:`rts_step`).
 
 The state of a solve lives in arrays over the horizon. The per-step arithmetic is in
-small numba kernels; :func:`forward_backward_compiled` runs the whole pass compiled for
-built-in models (``nogil``), :func:`forward_backward_plain` runs the same kernels from a
-Python loop around user dynamics written in numpy.
+small numba kernels that write into the caller's buffers and take their temporaries from
+a work array (:func:`workspace`), so a pass allocates nothing per step.
+:func:`forward_backward_compiled` runs the whole pass compiled for built-in models
+(``nogil``) and, fused into its backward sweep, the expected cost of the M-step (method
+section 5); :func:`em_compiled` runs whole EM iterations without returning to Python;
+:func:`forward_backward_plain` runs the same kernels from a Python loop around user
+dynamics written in numpy. :func:`controller` reads the policy out of the posterior.
 """
 from __future__ import annotations
 
@@ -19,11 +23,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from i2c_ros.inference.rules import make_points, moments, n_points
-from i2c_ros.linalg import all_finite, cho_solve, cholesky, spd_solve, symmetrize
+from i2c_ros.inference.rules import fill_points, moments, n_points
+from i2c_ros.jit import kernel
+from i2c_ros.linalg import (
+    all_finite,
+    cho_solve_right,
+    cholesky,
+    symmetrize,
+    whitened_norm2,
+)
 from i2c_ros.solver.covariance_control import fuse_target
+from i2c_ros.solver.mstep import alpha_update
 from i2c_ros.tasks import compiled as models
 
 FF = 0
@@ -39,6 +50,8 @@ TERMINAL_TARGET = 1
 OK = 0
 NOT_PD = 1
 NOT_FINITE = 2
+
+WORK_SLOTS = 6
 
 
 @dataclass
@@ -65,9 +78,17 @@ class Pass:
                    np.empty((H, n, n)), np.empty(nx), np.empty((nx, nx)), np.empty(H))
 
 
-@njit(cache=True, nogil=True)
+@kernel
+def workspace(n: int, nz: int, nzt: int) -> np.ndarray:
+    """Scratch of the per-step kernels: ``WORK_SLOTS`` square slots of the largest size."""
+    d = max(n, nz, nzt, 1)
+    return np.empty((WORK_SLOTS, d, d))
+
+
+@kernel
 def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndarray,
-                pm: np.ndarray, pS: np.ndarray, m_s: np.ndarray, S_s: np.ndarray) -> float:
+                pm: np.ndarray, pS: np.ndarray, m_s: np.ndarray, S_s: np.ndarray,
+                work: np.ndarray) -> float:
     """Joint prior of a cell (method section 2, step 1); returns ``w`` (-1: not PD).
 
     ``(pm, pS)`` is the previous posterior joint of the cell (its input block is the
@@ -90,39 +111,48 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
                 S_s[i, j] = pS[i, j] if j >= nx else 0.0
                 S_s[j, i] = S_s[i, j]
         return 0.0
-    sbx = np.ascontiguousarray(pS[:nx, :nx])
-    sbux = np.ascontiguousarray(pS[nx:, :nx])
-    kbt = np.empty((nx, nu))
-    low = np.empty((nx, nx))
-    if not cholesky(sbx, low):
+    low = work[0, :nx, :nx]
+    if not cholesky(pS[:nx, :nx], low):
         return -1.0
-    cho_solve(low, np.ascontiguousarray(sbux.T), kbt)
-    d = mx - pm[:nx]
+    gain = work[1, :nu, :nx]
+    cho_solve_right(low, pS[nx:, :nx], gain)
+    d = work[2, 0, :nx]
+    y = work[2, 1, :nx]
+    for i in range(nx):
+        d[i] = mx[i] - pm[i]
     w = 1.0
     if mode == EXPERT:
         if gate == GATE_CHI2:
-            y = np.empty((nx, 1))
-            cho_solve(low, d.reshape(nx, 1), y)
-            q = 0.0
-            for i in range(nx):
-                q += d[i] * y[i, 0]
-            w = 1.0 if q <= thresh else 0.0
+            w = 1.0 if whitened_norm2(low, d, y) <= thresh else 0.0
         else:
-            y = np.empty((nx, 1))
-            if not spd_solve(sbx + Sx, d.reshape(nx, 1), y):
-                return -1.0
-            q = 0.0
+            a = work[3, :nx, :nx]
             for i in range(nx):
-                q += d[i] * y[i, 0]
-            w = math.exp(-0.5 * q)
-    gain = w * kbt.T
-    mu = pm[nx:] + gain @ d
-    ksx = gain @ Sx
-    su = pS[nx:, nx:] - gain @ sbux.T + ksx @ gain.T
+                for j in range(nx):
+                    a[i, j] = pS[i, j] + Sx[i, j]
+            low2 = work[4, :nx, :nx]
+            if not cholesky(a, low2):
+                return -1.0
+            w = math.exp(-0.5 * whitened_norm2(low2, d, y))
+    ksx = work[3, :nu, :nx]
     for i in range(nu):
-        m_s[nx + i] = mu[i]
+        for j in range(nx):
+            gain[i, j] *= w
+    for i in range(nu):
+        s = pm[nx + i]
+        for j in range(nx):
+            s += gain[i, j] * d[j]
+        m_s[nx + i] = s
+        for j in range(nx):
+            s = 0.0
+            for k in range(nx):
+                s += gain[i, k] * Sx[k, j]
+            ksx[i, j] = s
+    for i in range(nu):
         for j in range(nu):
-            S_s[nx + i, nx + j] = su[i, j]
+            s = 0.0
+            for k in range(nx):
+                s += ksx[i, k] * gain[j, k] - gain[i, k] * pS[nx + j, k]
+            S_s[nx + i, nx + j] = pS[nx + i, nx + j] + s
         for j in range(nx):
             S_s[nx + i, j] = ksx[i, j]
             S_s[j, nx + i] = ksx[i, j]
@@ -130,143 +160,370 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
     return w
 
 
-@njit(cache=True, nogil=True)
+@kernel
+def selection(F: np.ndarray, sel: np.ndarray) -> None:
+    """``sel[c]``: the row of the only nonzero of column ``c`` of ``F``, or all ``-1``.
+
+    The square-root factor of a diagonal weight (every built-in task) is such a scaled
+    selection; :func:`cost_update` then skips the products with its zeros.
+    """
+    nz, r = F.shape
+    for c in range(r):
+        sel[c] = -1
+        count = 0
+        for k in range(nz):
+            if F[k, c] != 0.0:
+                sel[c] = k
+                count += 1
+        if count != 1:
+            for j in range(r):
+                sel[j] = -1
+            return
+
+
+@kernel
 def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
-                Csz: np.ndarray, zstar: np.ndarray, Fa: np.ndarray, m_out: np.ndarray,
-                S_out: np.ndarray) -> bool:
+                Csz: np.ndarray, zstar: np.ndarray, Fa: np.ndarray, sel: np.ndarray,
+                m_out: np.ndarray, S_out: np.ndarray, work: np.ndarray) -> bool:
     """Measurement update with the cost observation (method section 2, step 2).
 
     ``G = C_sz (S_z + Sigma_xi)^-1`` with precision ``Sigma_xi^-1 = alpha W = Fa Fa'``,
     computed as ``C_sz Fa (I + Fa' S_z Fa)^-1 Fa'`` so that a singular ``W`` is fine.
+    ``sel`` from :func:`selection`: when ``Fa`` is a scaled selection, the products with
+    ``Fa`` only touch its nonzeros (the same numbers as the dense products).
     """
-    r = Fa.shape[1]
-    cf = Csz @ Fa
-    b = np.eye(r) + Fa.T @ Sz @ Fa
-    low = np.empty((r, r))
+    n = m.shape[0]
+    nz, r = Fa.shape
+    cf = work[0, :n, :r]
+    b = work[2, :r, :r]
+    low = work[3, :r, :r]
+    xt = work[4, :n, :r]
+    v = work[5, 0, :r]
+    if r > 0 and sel[0] >= 0:
+        for c in range(r):
+            kc = sel[c]
+            fc = Fa[kc, c]
+            for i in range(n):
+                cf[i, c] = Csz[i, kc] * fc
+            for a in range(c + 1):
+                ka = sel[a]
+                val = (1.0 if a == c else 0.0) + Fa[ka, a] * (Sz[ka, kc] * fc)
+                b[a, c] = val
+                b[c, a] = val
+            v[c] = fc * (zstar[kc] - mz[kc])
+    else:
+        szf = work[1, :nz, :r]
+        for i in range(n):
+            for c in range(r):
+                s = 0.0
+                for k in range(nz):
+                    s += Csz[i, k] * Fa[k, c]
+                cf[i, c] = s
+        for i in range(nz):
+            for c in range(r):
+                s = 0.0
+                for k in range(nz):
+                    s += Sz[i, k] * Fa[k, c]
+                szf[i, c] = s
+        for a in range(r):
+            for c in range(a, r):
+                s = 1.0 if a == c else 0.0
+                for k in range(nz):
+                    s += Fa[k, a] * szf[k, c]
+                b[a, c] = s
+                b[c, a] = s
+        for c in range(r):
+            s = 0.0
+            for k in range(nz):
+                s += Fa[k, c] * (zstar[k] - mz[k])
+            v[c] = s
     if not cholesky(b, low):
         return False
-    x = np.empty((r, m.shape[0]))
-    cho_solve(low, np.ascontiguousarray(cf.T), x)
-    v = Fa.T @ (zstar - mz)
-    m_out[:] = m + x.T @ v
-    S_out[:, :] = S - cf @ x
-    symmetrize(S_out)
+    cho_solve_right(low, cf, xt)
+    for i in range(n):
+        s = m[i]
+        for c in range(r):
+            s += xt[i, c] * v[c]
+        m_out[i] = s
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            for c in range(r):
+                s += xt[i, c] * cf[j, c] + xt[j, c] * cf[i, c]
+            val = 0.5 * ((S[i, j] + S[j, i]) - s)
+            S_out[i, j] = val
+            S_out[j, i] = val
     return True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
-            m_p: np.ndarray, S_p: np.ndarray, gain: np.ndarray) -> bool:
+            m_p: np.ndarray, S_p: np.ndarray, gain: np.ndarray, work: np.ndarray) -> bool:
     """``S_+ = P + Sigma_eta`` (symmetrised) and ``J = C_sx S_+^-1`` (method section 2, step 3)."""
-    m_p[:] = my
-    S_p[:, :] = Syy + Seta
-    symmetrize(S_p)
-    jt = np.empty((S_p.shape[0], Csy.shape[0]))
-    if not spd_solve(S_p, np.ascontiguousarray(Csy.T), jt):
+    nx = my.shape[0]
+    for i in range(nx):
+        m_p[i] = my[i]
+    for i in range(nx):
+        for j in range(i, nx):
+            v = 0.5 * ((Syy[i, j] + Seta[i, j]) + (Syy[j, i] + Seta[j, i]))
+            S_p[i, j] = v
+            S_p[j, i] = v
+    low = work[0, :nx, :nx]
+    if not cholesky(S_p, low):
         return False
-    gain[:, :] = jt.T
+    cho_solve_right(low, Csy, gain)
     return True
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def rts_step(mf: np.ndarray, Sf: np.ndarray, gain: np.ndarray, mpred: np.ndarray,
              Spred: np.ndarray, mnext: np.ndarray, Snext: np.ndarray, ms: np.ndarray,
-             Ss: np.ndarray) -> None:
+             Ss: np.ndarray, work: np.ndarray) -> None:
     """RTS smoother step: ``mp_s = m_s' + J (mp_x - m_+)``, ``Sp_s = S_s' + J (Sp_x - S_+) J'``."""
-    ms[:] = mf + gain @ (mnext - mpred)
-    Ss[:, :] = Sf + gain @ (Snext - Spred) @ gain.T
-    symmetrize(Ss)
+    n, nx = gain.shape
+    dm = work[0, 0, :nx]
+    D = work[1, :nx, :nx]
+    T = work[2, :n, :nx]
+    for i in range(nx):
+        dm[i] = mnext[i] - mpred[i]
+        for j in range(nx):
+            D[i, j] = Snext[i, j] - Spred[i, j]
+    for i in range(n):
+        s = 0.0
+        for k in range(nx):
+            s += gain[i, k] * dm[k]
+        ms[i] = mf[i] + s
+        for j in range(nx):
+            s = 0.0
+            for k in range(nx):
+                s += gain[i, k] * D[k, j]
+            T[i, j] = s
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            for k in range(nx):
+                s += T[i, k] * gain[j, k] + T[j, k] * gain[i, k]
+            val = 0.5 * ((Sf[i, j] + Sf[j, i]) + s)
+            Ss[i, j] = val
+            Ss[j, i] = val
 
 
-@njit(cache=True, nogil=True)
-def _eval_g(model: int, p: np.ndarray, nx: int, pts: np.ndarray, phi: np.ndarray,
-            Z: np.ndarray) -> None:
-    nphi = phi.shape[1]
-    models.features(model, p, pts[:, :nx], phi)
+@kernel
+def expected_quadratic_of(mz: np.ndarray, Sz: np.ndarray, W: np.ndarray,
+                          zstar: np.ndarray) -> float:
+    """``tr(W E[(z - z*)(z - z*)'])`` from the moments ``(mz, Sz)`` of ``z`` (section 5)."""
+    nz = mz.shape[0]
+    total = 0.0
+    for i in range(nz):
+        ei = mz[i] - zstar[i]
+        for j in range(nz):
+            total += W[i, j] * (ei * (mz[j] - zstar[j]) + Sz[j, i])
+    return total
+
+
+@kernel
+def _eval_g(model: int, p: np.ndarray, nx: int, pts: np.ndarray, Z: np.ndarray) -> None:
+    """``Z = [phi(x); u]`` of a built-in model at joint points ``pts``."""
+    nphi = Z.shape[1] - (pts.shape[1] - nx)
+    models.features(model, p, pts[:, :nx], Z[:, :nphi])
     for b in range(pts.shape[0]):
-        for i in range(nphi):
-            Z[b, i] = phi[b, i]
         for i in range(pts.shape[1] - nx):
             Z[b, nphi + i] = pts[b, nx + i]
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def forward_backward_compiled(
         model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gate: int,
         thresh: float, x0: np.ndarray, S0: np.ndarray, prior_m: np.ndarray,
         prior_S: np.ndarray, Fa: np.ndarray, zstar: np.ndarray, FaT: np.ndarray,
         zTstar: np.ndarray, Seta: np.ndarray, terminal: int, target_m: np.ndarray,
-        target_S: np.ndarray, beta: float, mf: np.ndarray, Sf: np.ndarray,
-        mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray, ms: np.ndarray,
-        Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray, weight: np.ndarray) -> int:
-    """One E-step on a built-in model, fully compiled; returns a status code."""
+        target_S: np.ndarray, beta: float, W: np.ndarray, Qf: np.ndarray, mf: np.ndarray,
+        Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray,
+        ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray, weight: np.ndarray,
+        cost: np.ndarray) -> int:
+    """One E-step on a built-in model, fully compiled; returns a status code.
+
+    Fused into the backward sweep: the expected running cost under each cell's
+    posterior with weights ``W`` and, when ``Qf`` is not empty, the expected terminal
+    cost (method section 5), into ``cost = [running, terminal]`` (NaN when a posterior
+    covariance is not positive definite). The prior may be the posterior buffers
+    themselves (``prior_m is ms``): the forward sweep has read it before the backward
+    sweep overwrites it.
+    """
     H, n = prior_m.shape
     nx = x0.shape[0]
-    nu = n - nx
-    nphi = Fa.shape[0] - nu
+    nz = Fa.shape[0]
+    nzt = FaT.shape[0]
     npt = n_points(rule, n)
+    work = workspace(n, nz, nzt)
     pts = np.empty((npt, n))
     wm = np.empty(npt)
     wc = np.empty(npt)
-    phi = np.empty((npt, nphi))
-    Z = np.empty((npt, nphi + nu))
+    Z = np.empty((npt, nz))
     Y = np.empty((npt, nx))
-    mz = np.empty(nphi + nu)
-    Sz = np.empty((nphi + nu, nphi + nu))
-    Csz = np.empty((n, nphi + nu))
+    mz = np.empty(nz)
+    Sz = np.empty((nz, nz))
+    Csz = np.empty((n, nz))
     m_s = np.empty(n)
     S_s = np.empty((n, n))
     P = np.empty((nx, nx))
     Csx = np.empty((n, nx))
-    mx = x0.copy()
-    Sx = S0.copy()
+    cells = np.empty(H)
+    low = work[0, :n, :n]
+    sel = np.empty(Fa.shape[1], np.int64)
+    selection(Fa, sel)
+    selt = np.empty(FaT.shape[1], np.int64)
+    selection(FaT, selt)
+    mx = x0
+    Sx = S0
     for t in range(H):
-        w = joint_prior(mode, gate, thresh, mx, Sx, prior_m[t], prior_S[t], m_s, S_s)
+        w = joint_prior(mode, gate, thresh, mx, Sx, prior_m[t], prior_S[t], m_s, S_s, work)
         if w < 0.0:
             return NOT_PD
         weight[t] = w
-        if not make_points(rule, m_s, S_s, prm, pts, wm, wc):
+        if not fill_points(rule, m_s, S_s, prm, pts, wm, wc, low):
             return NOT_PD
-        _eval_g(model, p, nx, pts, phi, Z)
+        _eval_g(model, p, nx, pts, Z)
         moments(rule, m_s, S_s, pts, Z, wm, wc, mz, Sz, Csz)
-        if not cost_update(m_s, S_s, mz, Sz, Csz, zstar, Fa, mf[t], Sf[t]):
+        if not cost_update(m_s, S_s, mz, Sz, Csz, zstar, Fa, sel, mf[t], Sf[t], work):
             return NOT_PD
-        if not make_points(rule, mf[t], Sf[t], prm, pts, wm, wc):
+        if not fill_points(rule, mf[t], Sf[t], prm, pts, wm, wc, low):
             return NOT_PD
         models.dynamics(model, p, pts[:, :nx], pts[:, nx:], Y)
         moments(rule, mf[t], Sf[t], pts, Y, wm, wc, mpred[t], P, Csx)
-        if not predict(mpred[t], P, Csx, Seta, mpred[t], Spred[t], gain[t]):
+        if not predict(mpred[t], P, Csx, Seta, mpred[t], Spred[t], gain[t], work):
             return NOT_PD
-        mx[:] = mpred[t]
-        Sx[:, :] = Spred[t]
+        mx = mpred[t]
+        Sx = Spred[t]
+    nptx = n_points(rule, nx)
+    ptx = np.empty((nptx, nx))
+    zt = np.empty((nptx, nzt))
+    mzt = np.empty(nzt)
+    szt = np.empty((nzt, nzt))
+    czt = np.empty((nx, nzt))
+    lowx = work[0, :nx, :nx]
     if terminal == TERMINAL_TARGET:
         if not fuse_target(mx, Sx, target_m, target_S, beta, mT, ST):
             return NOT_PD
     else:
-        nzt = FaT.shape[0]
-        nptx = n_points(rule, nx)
-        ptx = np.empty((nptx, nx))
-        wmx = np.empty(nptx)
-        wcx = np.empty(nptx)
-        zt = np.empty((nptx, nzt))
-        mzt = np.empty(nzt)
-        szt = np.empty((nzt, nzt))
-        czt = np.empty((nx, nzt))
-        if not make_points(rule, mx, Sx, prm, ptx, wmx, wcx):
+        if not fill_points(rule, mx, Sx, prm, ptx, wm, wc, lowx):
             return NOT_PD
         models.features(model, p, ptx, zt)
-        moments(rule, mx, Sx, ptx, zt, wmx, wcx, mzt, szt, czt)
-        if not cost_update(mx, Sx, mzt, szt, czt, zTstar, FaT, mT, ST):
+        moments(rule, mx, Sx, ptx, zt, wm, wc, mzt, szt, czt)
+        if not cost_update(mx, Sx, mzt, szt, czt, zTstar, FaT, selt, mT, ST, work):
             return NOT_PD
-    mnext = mT.copy()
-    Snext = ST.copy()
+    ok = True
     for t in range(H - 1, -1, -1):
-        rts_step(mf[t], Sf[t], gain[t], mpred[t], Spred[t], mnext, Snext, ms[t], Ss[t])
-        mnext[:] = ms[t, :nx]
-        Snext[:, :] = Ss[t, :nx, :nx]
+        if t == H - 1:
+            rts_step(mf[t], Sf[t], gain[t], mpred[t], Spred[t], mT, ST, ms[t], Ss[t], work)
+        else:
+            rts_step(mf[t], Sf[t], gain[t], mpred[t], Spred[t], ms[t + 1, :nx],
+                     Ss[t + 1, :nx, :nx], ms[t], Ss[t], work)
+        if fill_points(rule, ms[t], Ss[t], prm, pts, wm, wc, low):
+            _eval_g(model, p, nx, pts, Z)
+            moments(rule, ms[t], Ss[t], pts, Z, wm, wc, mz, Sz, Csz)
+            cells[t] = expected_quadratic_of(mz, Sz, W, zstar)
+        else:
+            ok = False
+    running = 0.0
+    for t in range(H):
+        running += cells[t]
+    terminal_cost = 0.0
+    if Qf.shape[0] > 0:
+        if fill_points(rule, mT, ST, prm, ptx, wm, wc, lowx):
+            models.features(model, p, ptx, zt)
+            moments(rule, mT, ST, ptx, zt, wm, wc, mzt, szt, czt)
+            terminal_cost = expected_quadratic_of(mzt, szt, Qf, zTstar)
+        else:
+            ok = False
+    cost[0] = running if ok else np.nan
+    cost[1] = terminal_cost if ok else np.nan
     if not (all_finite(ms) and all_finite(Ss) and all_finite(mT) and all_finite(ST)):
         return NOT_FINITE
     return OK
+
+
+@kernel
+def em_compiled(
+        model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gate: int,
+        thresh: float, x0: np.ndarray, S0: np.ndarray, F: np.ndarray, zstar: np.ndarray,
+        FT: np.ndarray, zTstar: np.ndarray, Seta: np.ndarray, terminal: int,
+        target_m: np.ndarray, target_S: np.ndarray, betas: np.ndarray, W: np.ndarray,
+        Qf: np.ndarray, alpha: float, adaptive: bool, damping: float, alpha_max: float,
+        n_obs: int, mf: np.ndarray, Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray,
+        gain: np.ndarray, ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray,
+        weight: np.ndarray, alphas: np.ndarray, costs: np.ndarray) -> tuple[int, int]:
+    """``len(betas)`` EM iterations (method sections 2 and 5) without leaving compiled code.
+
+    On entry ``(ms, Ss)`` hold the prior joint of the first iteration; each E-step's
+    posterior becomes the next prior in place. ``F``, ``FT``: square-root factors of the
+    running and terminal weights (``Fa = sqrt(alpha) F``); ``betas``: the covariance-control
+    temperature of each iteration. Writes ``alphas`` (the alpha of each iteration, then
+    the final one) and ``costs`` (expected cost under each posterior). Returns
+    ``(status, iteration)``: ``(OK, len(betas))`` or the failing status and 1-based
+    iteration.
+    """
+    iterations = betas.shape[0]
+    Fa = np.empty_like(F)
+    FaT = np.empty_like(FT)
+    cost = np.empty(2)
+    for it in range(iterations):
+        r = math.sqrt(alpha)
+        for i in range(F.shape[0]):
+            for j in range(F.shape[1]):
+                Fa[i, j] = r * F[i, j]
+        for i in range(FT.shape[0]):
+            for j in range(FT.shape[1]):
+                FaT[i, j] = r * FT[i, j]
+        status = forward_backward_compiled(
+            model, p, rule, prm, mode, gate, thresh, x0, S0, ms, Ss, Fa, zstar, FaT, zTstar,
+            Seta, terminal, target_m, target_S, betas[it], W, Qf, mf, Sf, mpred, Spred, gain,
+            ms, Ss, mT, ST, weight, cost)
+        if status != OK:
+            return status, it + 1
+        alphas[it] = alpha
+        costs[it] = cost[0] + cost[1]
+        if adaptive:
+            alpha = min(alpha_update(alpha, costs[it], n_obs, damping), max(alpha_max, alpha))
+    alphas[iterations] = alpha
+    return OK, iterations
+
+
+@kernel
+def controller(ms: np.ndarray, Ss: np.ndarray, nx: int, K: np.ndarray, k: np.ndarray,
+               Sigma: np.ndarray, Sx_inv: np.ndarray) -> bool:
+    """The conditional ``p(u | x)`` of every posterior cell (method section 2, "Controller").
+
+    ``K_t = Sp_ux Sp_x^-1``, ``k_t = mp_u - K_t mp_x``, ``Sigma_t = Sp_u - K_t Sp_ux'``
+    (symmetrised) and ``Sp_x^-1`` for the expert gate; False if an ``Sp_x`` is not PD.
+    """
+    H, n = ms.shape
+    nu = n - nx
+    low = np.empty((nx, nx))
+    eye = np.zeros((nx, nx))
+    for i in range(nx):
+        eye[i, i] = 1.0
+    for t in range(H):
+        if not cholesky(Ss[t, :nx, :nx], low):
+            return False
+        cho_solve_right(low, Ss[t, nx:, :nx], K[t])
+        cho_solve_right(low, eye, Sx_inv[t])
+        for i in range(nu):
+            s = 0.0
+            for j in range(nx):
+                s += K[t, i, j] * ms[t, j]
+            k[t, i] = ms[t, nx + i] - s
+        for i in range(nu):
+            for j in range(i, nu):
+                a = 0.0
+                b = 0.0
+                for c in range(nx):
+                    a += K[t, i, c] * Ss[t, nx + j, c]
+                    b += K[t, j, c] * Ss[t, nx + i, c]
+                v = 0.5 * ((Ss[t, nx + i, nx + j] - a) + (Ss[t, nx + j, nx + i] - b))
+                Sigma[t, i, j] = v
+                Sigma[t, j, i] = v
+    return True
 
 
 Function = Callable[[np.ndarray], np.ndarray]
@@ -283,30 +540,37 @@ def forward_backward_plain(
     H, n = prior_m.shape
     nx = x0.shape[0]
     nz = Fa.shape[0]
+    work = workspace(n, nz, FaT.shape[0])
+    low = work[0, :n, :n]
+    sel, selt = np.empty(Fa.shape[1], np.int64), np.empty(FaT.shape[1], np.int64)
+    selection(Fa, sel)
+    selection(FaT, selt)
     npt = n_points(rule, n)
     pts, wm, wc = np.empty((npt, n)), np.empty(npt), np.empty(npt)
     mz, Sz, Csz = np.empty(nz), np.empty((nz, nz)), np.empty((n, nz))
     m_s, S_s = np.empty(n), np.empty((n, n))
     P, Csx = np.empty((nx, nx)), np.empty((n, nx))
-    mx, Sx = x0.copy(), S0.copy()
+    mx, Sx = x0, S0
     for t in range(H):
-        w = joint_prior(mode, gate, thresh, mx, Sx, prior_m[t], prior_S[t], m_s, S_s)
+        w = joint_prior(mode, gate, thresh, mx, Sx, prior_m[t], prior_S[t], m_s, S_s, work)
         if w < 0.0:
             return NOT_PD
         out.weight[t] = w
-        if not make_points(rule, m_s, S_s, prm, pts, wm, wc):
+        if not fill_points(rule, m_s, S_s, prm, pts, wm, wc, low):
             return NOT_PD
         Z = np.concatenate([phi(pts[:, :nx]), pts[:, nx:]], axis=1)
         moments(rule, m_s, S_s, pts, Z, wm, wc, mz, Sz, Csz)
-        if not cost_update(m_s, S_s, mz, Sz, Csz, zstar, Fa, out.mf[t], out.Sf[t]):
+        if not cost_update(m_s, S_s, mz, Sz, Csz, zstar, Fa, sel, out.mf[t], out.Sf[t],
+                           work):
             return NOT_PD
-        if not make_points(rule, out.mf[t], out.Sf[t], prm, pts, wm, wc):
+        if not fill_points(rule, out.mf[t], out.Sf[t], prm, pts, wm, wc, low):
             return NOT_PD
         Y = np.ascontiguousarray(f(pts[:, :nx], pts[:, nx:]), dtype=float)
         moments(rule, out.mf[t], out.Sf[t], pts, Y, wm, wc, out.mpred[t], P, Csx)
-        if not predict(out.mpred[t], P, Csx, Seta, out.mpred[t], out.Spred[t], out.gain[t]):
+        if not predict(out.mpred[t], P, Csx, Seta, out.mpred[t], out.Spred[t], out.gain[t],
+                       work):
             return NOT_PD
-        mx, Sx = out.mpred[t].copy(), out.Spred[t].copy()
+        mx, Sx = out.mpred[t], out.Spred[t]
     if terminal == TERMINAL_TARGET:
         if not fuse_target(mx, Sx, target_m, target_S, beta, out.mT, out.ST):
             return NOT_PD
@@ -315,16 +579,17 @@ def forward_backward_plain(
         nptx = n_points(rule, nx)
         ptx, wmx, wcx = np.empty((nptx, nx)), np.empty(nptx), np.empty(nptx)
         mzt, szt, czt = np.empty(nzt), np.empty((nzt, nzt)), np.empty((nx, nzt))
-        if not make_points(rule, mx, Sx, prm, ptx, wmx, wcx):
+        if not fill_points(rule, mx, Sx, prm, ptx, wmx, wcx, work[0, :nx, :nx]):
             return NOT_PD
         zt = np.ascontiguousarray(phi_T(ptx), dtype=float)
         moments(rule, mx, Sx, ptx, zt, wmx, wcx, mzt, szt, czt)
-        if not cost_update(mx, Sx, mzt, szt, czt, zTstar, FaT, out.mT, out.ST):
+        if not cost_update(mx, Sx, mzt, szt, czt, zTstar, FaT, selt, out.mT, out.ST,
+                           work):
             return NOT_PD
-    mnext, Snext = out.mT.copy(), out.ST.copy()
+    mnext, Snext = out.mT, out.ST
     for t in range(H - 1, -1, -1):
         rts_step(out.mf[t], out.Sf[t], out.gain[t], out.mpred[t], out.Spred[t], mnext,
-                 Snext, out.ms[t], out.Ss[t])
-        mnext, Snext = out.ms[t, :nx].copy(), out.Ss[t, :nx, :nx].copy()
+                 Snext, out.ms[t], out.Ss[t], work)
+        mnext, Snext = out.ms[t, :nx], out.Ss[t, :nx, :nx]
     finite = all(np.all(np.isfinite(a)) for a in (out.ms, out.Ss, out.mT, out.ST))
     return OK if finite else NOT_FINITE

@@ -11,6 +11,7 @@ the prior update between iterations) and 6 (covariance control). The public cont
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,6 +22,8 @@ from i2c_ros.solver import estep
 from i2c_ros.solver.covariance_control import beta_schedule
 from i2c_ros.solver.mstep import alpha_update, compiled_features, expected_cost
 from i2c_ros.tasks import Task
+
+COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
 
 
 class SolverError(RuntimeError):
@@ -180,6 +183,12 @@ class I2C:
         self._FT = _sqrt_factor(task.Qf)
         nz, nzt = task.nz, task.nzT
         self._n_obs = nz * H + (0 if self.covariance_control else nzt)
+        self._zstar = np.ascontiguousarray(task.z_target, dtype=float)
+        self._zTstar = np.ascontiguousarray(task.zT_target, dtype=float)
+
+    @property
+    def _model_noise(self) -> np.ndarray:
+        return np.ascontiguousarray(self.model_noise, dtype=float)
 
     @property
     def model_noise(self) -> np.ndarray:
@@ -229,52 +238,100 @@ class I2C:
         else:
             pm, pS = self.shifted_prior(warm_start, shift)
             alpha = warm_start.alpha
+        offset = warm_start.iterations if warm_start else 0
+        betas = np.array([beta_schedule(it + offset) for it in range(1, int(iterations) + 1)])
         buffers = estep.Pass.empty(task.horizon, nx, task.nu)
-        alphas, costs = [], []
         start = time.perf_counter()
-        for it in range(1, int(iterations) + 1):
-            beta = beta_schedule(it + (warm_start.iterations if warm_start else 0))
-            status = self._estep(x0, S0, pm, pS, alpha, beta, buffers)
+        if self.compiled:
+            alphas, costs = self._em_compiled(x0, S0, pm, pS, alpha, betas, buffers)
+        else:
+            alphas, costs = self._em_plain(x0, S0, pm, pS, alpha, betas, buffers)
+        seconds = time.perf_counter() - start
+        return self._solution(buffers, x0, S0, float(alphas[-1]), alphas, costs,
+                              int(iterations) + offset, seconds, int(iterations))
+
+    def _terminal_args(self) -> tuple[int, np.ndarray, np.ndarray]:
+        task = self.task
+        target = task.covariance_target
+        terminal = estep.TERMINAL_TARGET if self.covariance_control else estep.TERMINAL_COST
+        tm = target.mean if target is not None else np.zeros(task.nx)
+        tS = target.cov if target is not None else np.eye(task.nx)
+        return terminal, np.ascontiguousarray(tm, float), np.ascontiguousarray(tS, float)
+
+    def _cost_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """Running weight ``W`` and terminal ``Qf`` of the M-step (``Qf`` empty: none)."""
+        task = self.task
+        Qf = np.zeros((0, 0)) if self.covariance_control else task.Qf
+        return np.ascontiguousarray(task.W, float), np.ascontiguousarray(Qf, float)
+
+    @staticmethod
+    def _failed(status: int, iteration: int) -> SolverError:
+        what = 'a covariance lost positive definiteness' if status == estep.NOT_PD \
+            else 'the posterior became non-finite'
+        return SolverError(f'E-step failed at iteration {iteration}: {what}')
+
+    def _em_compiled(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+                     alpha: float, betas: np.ndarray, out: estep.Pass
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """All EM iterations in one compiled call (:func:`estep.em_compiled`)."""
+        task = self.task
+        c = task.compiled
+        terminal, tm, tS = self._terminal_args()
+        W, Qf = self._cost_weights()
+        out.ms[:] = pm
+        out.Ss[:] = pS
+        alphas = np.empty(betas.size + 1)
+        alphas[0] = alpha
+        costs = np.empty(betas.size)
+        params = np.ascontiguousarray(c.params, float)
+        x0, S0, noise = np.ascontiguousarray(x0), np.ascontiguousarray(S0), self._model_noise
+        for i in range(0, betas.size, COMPILED_CHUNK):
+            j = min(i + COMPILED_CHUNK, betas.size)
+            status, it = estep.em_compiled(
+                c.model_id, params, self.rule, self.prm, self.mode, self.gate,
+                self.threshold, x0, S0, self._F, self._zstar, self._FT, self._zTstar, noise,
+                terminal, tm, tS, betas[i:j], W, Qf, float(alphas[i]), self.alpha_adaptive,
+                self.alpha_damping, self.alpha_max, self._n_obs, out.mf, out.Sf, out.mpred,
+                out.Spred, out.gain, out.ms, out.Ss, out.mT, out.ST, out.weight,
+                alphas[i:j + 1], costs[i:j])
             if status != estep.OK:
-                what = 'a covariance lost positive definiteness' if status == estep.NOT_PD \
-                    else 'the posterior became non-finite'
-                raise SolverError(f'E-step failed at iteration {it}: {what}')
-            running, terminal = self._expected_cost(buffers)
+                raise self._failed(status, i + it)
+        return alphas, costs
+
+    def _em_plain(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+                  alpha: float, betas: np.ndarray, out: estep.Pass
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """The EM loop in Python around user numpy dynamics (same kernels, same result)."""
+        alphas, costs = [], []
+        for it, beta in enumerate(betas, start=1):
+            status = self._estep(x0, S0, pm, pS, alpha, float(beta), out)
+            if status != estep.OK:
+                raise self._failed(status, it)
+            running, terminal = self._expected_cost(out)
             alphas.append(alpha)
             costs.append(running + (0.0 if self.covariance_control else terminal))
             if self.alpha_adaptive:
                 alpha = min(alpha_update(alpha, costs[-1], self._n_obs, self.alpha_damping),
                             max(self.alpha_max, alpha))
-            pm, pS = buffers.ms.copy(), buffers.Ss.copy()
-        seconds = time.perf_counter() - start
+            pm, pS = out.ms.copy(), out.Ss.copy()
         alphas.append(alpha)
-        return self._solution(buffers, x0, S0, alpha, np.array(alphas), np.array(costs),
-                              int(iterations) + (warm_start.iterations if warm_start else 0),
-                              seconds, int(iterations))
+        return np.array(alphas), np.array(costs)
 
     def _estep(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
                alpha: float, beta: float, out: estep.Pass) -> int:
+        """One E-step of the plain path (:func:`estep.forward_backward_plain`)."""
         task = self.task
         Fa = np.ascontiguousarray(np.sqrt(alpha) * self._F)
         FaT = np.ascontiguousarray(np.sqrt(alpha) * self._FT)
-        target = task.covariance_target
-        terminal = estep.TERMINAL_TARGET if self.covariance_control else estep.TERMINAL_COST
-        tm = target.mean if target is not None else np.zeros(task.nx)
-        tS = target.cov if target is not None else np.eye(task.nx)
-        zstar = np.asarray(task.z_target, dtype=float)
-        zT = np.asarray(task.zT_target, dtype=float)
-        args = (self.rule, self.prm, self.mode, self.gate, self.threshold, x0, S0,
-                np.ascontiguousarray(pm), np.ascontiguousarray(pS), Fa, zstar, FaT, zT,
-                self.model_noise, terminal, np.asarray(tm, float), np.asarray(tS, float),
-                float(beta))
-        if self.compiled:
-            c = task.compiled
-            return int(estep.forward_backward_compiled(
-                c.model_id, c.params, *args, out.mf, out.Sf, out.mpred, out.Spred, out.gain,
-                out.ms, out.Ss, out.mT, out.ST, out.weight))
-        return estep.forward_backward_plain(task.dynamics, task.phi, task.phi_T, *args, out)
+        terminal, tm, tS = self._terminal_args()
+        return estep.forward_backward_plain(
+            task.dynamics, task.phi, task.phi_T, self.rule, self.prm, self.mode, self.gate,
+            self.threshold, x0, S0, np.ascontiguousarray(pm), np.ascontiguousarray(pS), Fa,
+            self._zstar, FaT, self._zTstar, self._model_noise, terminal, tm, tS, float(beta),
+            out)
 
-    def _features(self):
+    def _features(self) -> Callable[[np.ndarray], np.ndarray]:
+        """``g`` on joint points ``(..., n)`` for the M-step: compiled or the task's numpy."""
         task = self.task
         nx = task.nx
         if self.compiled:
@@ -289,12 +346,27 @@ class I2C:
         return g
 
     def _expected_cost(self, out: estep.Pass) -> tuple[float, float]:
+        """Expected running and terminal cost of a pass (the M-step's reference computation)."""
         task = self.task
-        Qf = np.zeros((0, 0)) if self.covariance_control else np.asarray(task.Qf, float)
-        return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, task.W,
-                             np.asarray(task.z_target, float), Qf,
-                             np.asarray(task.zT_target, float), task.nx, self._features(),
+        W, Qf = self._cost_weights()
+        return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, W,
+                             self._zstar, Qf, self._zTstar, task.nx, self._features(),
                              task.phi_T)
+
+    def _controller(self, ms: np.ndarray, Ss: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``K, k, Sigma_{u|x}, Sp_x^-1`` of every cell (method section 2, "Controller")."""
+        H, nx, nu = self.task.horizon, self.task.nx, self.task.nu
+        K, k = np.empty((H, nu, nx)), np.empty((H, nu))
+        Sigma, Sx_inv = np.empty((H, nu, nu)), np.empty((H, nx, nx))
+        if estep.controller(ms, Ss, nx, K, k, Sigma, Sx_inv):
+            return K, k, Sigma, Sx_inv
+        Sx, Sux, Su = Ss[:, :nx, :nx], Ss[:, nx:, :nx], Ss[:, nx:, nx:]
+        K = np.swapaxes(np.linalg.solve(Sx, np.swapaxes(Sux, 1, 2)), 1, 2)
+        k = ms[:, nx:] - np.einsum('tij,tj->ti', K, ms[:, :nx])
+        Sigma = Su - np.einsum('tij,tkj->tik', K, Sux)
+        Sigma = 0.5 * (Sigma + np.swapaxes(Sigma, 1, 2))
+        return K, k, Sigma, np.linalg.inv(Sx)
 
     def _solution(self, out: estep.Pass, x0: np.ndarray, S0: np.ndarray, alpha: float,
                   alphas: np.ndarray, costs: np.ndarray, total_iterations: int,
@@ -303,13 +375,8 @@ class I2C:
         nx = task.nx
         ms, Ss = out.ms.copy(), out.Ss.copy()
         Sx = Ss[:, :nx, :nx]
-        Sux = Ss[:, nx:, :nx]
         Su = Ss[:, nx:, nx:]
-        K = np.swapaxes(np.linalg.solve(Sx, np.swapaxes(Sux, 1, 2)), 1, 2)
-        k = ms[:, nx:] - np.einsum('tij,tj->ti', K, ms[:, :nx])
-        Sigma = Su - np.einsum('tij,tkj->tik', K, Sux)
-        Sigma = 0.5 * (Sigma + np.swapaxes(Sigma, 1, 2))
-        Sx_inv = np.linalg.inv(Sx)
+        K, k, Sigma, Sx_inv = self._controller(ms, Ss)
         expert = self.mode == estep.EXPERT
         policy = Policy(K=K, k=k, Sigma=Sigma, mx=ms[:, :nx].copy(), Sx=Sx.copy(),
                         mu=ms[:, nx:].copy(), Su=Su.copy(), u_min=np.asarray(task.u_min),

@@ -9,16 +9,17 @@ damped by clipping the ratio of ``1/alpha`` to ``[c, 2 - c]`` (``c = 1`` freezes
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 
-from i2c_ros.inference.rules import make_points, moments, n_points
+from i2c_ros.inference.rules import fill_points, moments, n_points
+from i2c_ros.jit import kernel
 from i2c_ros.tasks import compiled as models
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def posterior_points(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     """Point sets ``(H, npt, n)`` and weights ``(H, npt)`` of every cell's posterior."""
@@ -27,13 +28,14 @@ def posterior_points(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray
     pts = np.empty((H, npt, n))
     wm = np.empty((H, npt))
     wc = np.empty((H, npt))
+    low = np.empty((n, n))
     ok = True
     for t in range(H):
-        ok = make_points(rule, ms[t], Ss[t], prm, pts[t], wm[t], wc[t]) and ok
+        ok = fill_points(rule, ms[t], Ss[t], prm, pts[t], wm[t], wc[t], low) and ok
     return pts, wm, wc, ok
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def expected_quadratic(rule: int, m: np.ndarray, S: np.ndarray, pts: np.ndarray,
                        Z: np.ndarray, wm: np.ndarray, wc: np.ndarray, W: np.ndarray,
                        zstar: np.ndarray) -> float:
@@ -51,7 +53,7 @@ def expected_quadratic(rule: int, m: np.ndarray, S: np.ndarray, pts: np.ndarray,
     return total
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def running_expected_cost(rule: int, ms: np.ndarray, Ss: np.ndarray, pts: np.ndarray,
                           Z: np.ndarray, wm: np.ndarray, wc: np.ndarray, W: np.ndarray,
                           zstar: np.ndarray) -> float:
@@ -62,7 +64,7 @@ def running_expected_cost(rule: int, ms: np.ndarray, Ss: np.ndarray, pts: np.nda
     return total
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def compiled_features(model: int, p: np.ndarray, nx: int, pts: np.ndarray,
                       nphi: int) -> np.ndarray:
     """``g = [phi(x); u]`` of a built-in model on points ``(H, npt, n)``."""
@@ -97,12 +99,14 @@ def expected_cost(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray,
     return float(running), float(terminal)
 
 
+@kernel
 def alpha_update(alpha: float, expected: float, n_obs: int, damping: float) -> float:
     """Damped M-step ``alpha_new = n_obs / expected``, ``1/alpha`` ratio clipped to ``[c, 2-c]``.
 
-    ``c = 1`` (or a non-finite expected cost) keeps alpha.
+    ``c = 1`` (or a non-finite expected cost) keeps alpha. Compiled, so that the compiled
+    EM loop (:func:`i2c_ros.solver.estep.em_compiled`) and the Python one share it.
     """
-    if damping >= 1.0 or not np.isfinite(expected) or expected <= 0.0:
+    if damping >= 1.0 or not math.isfinite(expected) or expected <= 0.0:
         return alpha
     ratio = (expected / n_obs) * alpha
     ratio = min(max(ratio, damping), 2.0 - damping)

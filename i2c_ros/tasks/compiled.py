@@ -1,22 +1,24 @@
 """Compiled dynamics and features of the built-in tasks (the fast path).
 
-Numba kernels (``nogil``, cached) that mirror the numpy functions of :mod:`pendulum`,
-:mod:`cartpole` and :mod:`linear` exactly; the solver's compiled E-step calls them by
-model id so that the compiled code is cacheable between runs.
+Numba kernels (``nogil``, cached, :mod:`i2c_ros.jit`) that mirror the numpy functions of
+:mod:`pendulum`, :mod:`cartpole` and :mod:`linear` exactly; the solver's compiled E-step
+calls them by model id so that the compiled code is cacheable between runs. They write
+into the caller's buffers (which may be views of larger ones) and never allocate.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
+
+from i2c_ros.jit import kernel
 
 PENDULUM = 0
 CARTPOLE = 1
 LINEAR = 2
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def dynamics(model: int, p: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
     """``out[b] = f(x[b], u[b])`` for model ``model`` with parameters ``p``."""
     if model == PENDULUM:
@@ -60,7 +62,7 @@ def dynamics(model: int, p: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.nd
                 out[b, i] = acc
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def features(model: int, p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """State features ``phi(x)`` (running and terminal are the same for built-ins)."""
     if model == PENDULUM:
@@ -81,7 +83,7 @@ def features(model: int, p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
                 out[b, i] = x[b, i]
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def n_features(model: int, p: np.ndarray) -> int:
     """Dimension of ``phi`` for a built-in model."""
     if model == PENDULUM:

@@ -1,0 +1,290 @@
+"""Speed benchmarks of the solver (method page section 9: the authors' reference speed).
+
+Figures, each the median over ``runs`` repetitions:
+
+- milliseconds per EM iteration (``Solution.ms_per_iteration`` of a ``solve`` of
+  ``iterations`` iterations, compiled path, mode expert) for the pendulum (H = 100) and
+  the cartpole (H = 500) with cubature and linearisation, and the speed-up over the
+  authors' numpy code (46 ms and 254 ms per cubature iteration);
+- the warm-started replanning cycle of each shipped planner config
+  (``config/<task>.yaml``): :class:`RecedingHorizon` built from its parameters, warmed up,
+  then ``replan(x, stamp)`` with the stamp advanced by one replan period and ``x`` taken
+  from a rollout of the current plan on the noisy plant, so that every replan is a real
+  warm start with a shift;
+- the time to compute one command (``Plan.act``), in microseconds;
+- scaling: ms per iteration against the horizon (pendulum, with a straight-line fit) and
+  against the state dimension (linear-quadratic tasks, ``nu = nx / 2``).
+"""
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+AUTHORS_MS_PER_ITER = {'pendulum': 46.0, 'cartpole': 254.0}
+HORIZONS = (50, 100, 200, 500, 1000, 2000)
+STATE_DIMS = (2, 4, 8, 16, 32)
+QUICK_HORIZONS = (50, 100, 200)
+QUICK_STATE_DIMS = (2, 4, 8)
+DIM_HORIZON = 100
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How much to measure: repetitions, EM iterations per timed solve, curve points."""
+
+    runs: int = 20
+    iterations: int = 20
+    horizons: tuple[int, ...] = HORIZONS
+    state_dims: tuple[int, ...] = STATE_DIMS
+    curve_runs: int = 7
+    act_calls: int = 2000
+
+    @classmethod
+    def quick(cls, runs: int = 3) -> Settings:
+        """A few repetitions on small sizes (the test's smoke run)."""
+        return cls(runs=runs, iterations=3, horizons=QUICK_HORIZONS,
+                   state_dims=QUICK_STATE_DIMS, curve_runs=min(runs, 3), act_calls=200)
+
+
+def median(values: Sequence[float]) -> float:
+    """The median of a non-empty sequence."""
+    return float(statistics.median(values))
+
+
+def cpu_model() -> str:
+    """The CPU model from ``/proc/cpuinfo`` (else :func:`platform.processor`)."""
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as f:
+            for line in f:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown'
+
+
+def load_average() -> list[float]:
+    """1, 5 and 15 minute load averages (empty where the OS has none)."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):
+        return []
+
+
+def machine_info() -> dict[str, object]:
+    """CPU, cores, versions and load: what a figure needs to be read."""
+    import numba
+
+    from i2c_ros.jit import cache_location
+
+    return {'cpu': cpu_model(), 'cores': os.cpu_count(), 'platform': platform.platform(),
+            'python': sys.version.split()[0], 'numpy': np.__version__,
+            'numba': numba.__version__, 'load_average': load_average(),
+            'numba_cache': cache_location()}
+
+
+def ms_per_iteration(task: object, inference: str, runs: int, iterations: int,
+                     mode: str = 'expert') -> list[float]:
+    """``Solution.ms_per_iteration`` of ``runs`` cold solves of ``iterations`` iterations."""
+    from i2c_ros.solver.i2c import I2C
+
+    solver = I2C(task, inference=inference, mode=mode)
+    solver.solve(iterations=1)
+    return [solver.solve(iterations=iterations).ms_per_iteration for _ in range(runs)]
+
+
+def planner_parameters(task: str) -> tuple[dict, dict]:
+    """``planner_node`` and ``simulator_node`` parameters of the shipped config of ``task``."""
+    import yaml
+
+    from i2c_ros.resources import config_path
+
+    with open(config_path(task), encoding='utf-8') as f:
+        doc = yaml.safe_load(f)
+    return (doc['planner_node']['ros__parameters'],
+            doc.get('simulator_node', {}).get('ros__parameters', {}))
+
+
+def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
+               ) -> dict[str, object]:
+    """Warm-started replanning cycles of the shipped config of ``task_name``.
+
+    The plant (the task's dynamics plus the simulator's process noise) runs under the
+    current plan for one replan period, then the planner replans from the state it
+    reached, stamped at that time: ``runs`` timed ``replan`` calls. Also the time of
+    ``Plan.act`` on the last plan.
+    """
+    from i2c_ros import tasks
+    from i2c_ros.receding_horizon import RecedingHorizon
+
+    params, sim = planner_parameters(task_name)
+    task = tasks.make(params['task'])
+    planner = RecedingHorizon(task, params)
+    warm = planner.warm_up()
+    period_s = 1.0 / float(params['replan_rate'])
+    steps = max(1, int(round(period_s / task.dt)))
+    dt_ns = int(round(task.dt * 1e9))
+    rng = np.random.default_rng(seed)
+    noise = float(sim.get('process_noise', 0.0))
+    scale = np.sqrt(noise) if noise > 0.0 else 0.0
+    x = np.asarray(task.x0, dtype=float)
+    stamp = 0
+    planner.adopt_origin(stamp)
+    times, shifts, iterations = [], [], 0
+    for _ in range(runs):
+        for _ in range(steps):
+            u = planner.plan.act(x, stamp).u
+            x = task.dynamics(x[None], u[None])[0] + scale * rng.standard_normal(task.nx)
+            stamp += dt_ns
+        start = time.perf_counter()
+        result = planner.replan(x, stamp)
+        times.append(1e3 * (time.perf_counter() - start))
+        shifts.append(result.shift)
+        iterations = result.iterations
+    plan = planner.plan
+    act = []
+    for _ in range(act_calls):
+        start = time.perf_counter()
+        plan.act(x, stamp)
+        act.append(1e6 * (time.perf_counter() - start))
+    return {'task': task_name, 'replan_ms': median(times), 'replan_ms_max': max(times),
+            'period_ms': 1e3 * period_s, 'iterations_per_replan': iterations,
+            'horizon': planner.task.horizon, 'shift_steps': median(shifts),
+            'warmup_ms': warm.solve_ms, 'warmup_iterations': warm.iterations,
+            'act_us': median(act), 'runs': runs}
+
+
+def linear_fit(xs: Sequence[float], ys: Sequence[float]) -> dict[str, float]:
+    """Least-squares ``y = a + b x``: slope, intercept, ``R^2``, largest relative residual."""
+    x = np.asarray(xs, dtype=float)
+    y = np.asarray(ys, dtype=float)
+    b, a = np.polyfit(x, y, 1)
+    fit = a + b * x
+    ss_res = float(np.sum((y - fit) ** 2))
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    return {'slope': float(b), 'intercept': float(a),
+            'r2': 1.0 - ss_res / ss_tot if ss_tot > 0.0 else 1.0,
+            'max_rel_deviation': float(np.max(np.abs(y - fit) / np.abs(y)))}
+
+
+def horizon_curve(horizons: Sequence[int], runs: int, iterations: int) -> dict[str, object]:
+    """Milliseconds per cubature iteration of the pendulum against the horizon, fitted."""
+    from i2c_ros import tasks
+
+    points = []
+    for H in horizons:
+        ms = median(ms_per_iteration(tasks.pendulum(horizon=int(H)), 'cubature', runs,
+                                     iterations))
+        points.append({'horizon': int(H), 'ms_per_iter': ms, 'us_per_step': 1e3 * ms / H})
+    fit = linear_fit([p['horizon'] for p in points], [p['ms_per_iter'] for p in points])
+    return {'task': 'pendulum', 'inference': 'cubature', 'points': points, 'fit': fit}
+
+
+def linear_task(nx: int, horizon: int = DIM_HORIZON, seed: int = 0) -> object:
+    """A random, mildly unstable linear-quadratic task with ``nu = max(1, nx // 2)``."""
+    from i2c_ros import tasks
+
+    nu = max(1, nx // 2)
+    rng = np.random.default_rng(seed)
+    A = np.eye(nx) + 0.05 * rng.standard_normal((nx, nx))
+    B = 0.1 * rng.standard_normal((nx, nu))
+    return tasks.linear_quadratic(A, B, np.eye(nx), np.eye(nu), np.eye(nx), horizon=horizon,
+                                  x0=np.ones(nx), input_prior_cov=1.0)
+
+
+def dimension_curve(dims: Sequence[int], runs: int, iterations: int) -> dict[str, object]:
+    """Milliseconds per cubature iteration against the state dimension (H fixed)."""
+    points = []
+    for nx in dims:
+        task = linear_task(int(nx))
+        ms = median(ms_per_iteration(task, 'cubature', runs, iterations))
+        points.append({'nx': int(nx), 'nu': task.nu, 'n': task.nx + task.nu,
+                       'ms_per_iter': ms})
+    return {'task': 'linear_quadratic', 'inference': 'cubature', 'horizon': DIM_HORIZON,
+            'points': points}
+
+
+def run(settings: Settings, progress: Callable[[str], None] | None = None
+        ) -> dict[str, object]:
+    """All benchmarks; a flat dict of the headline figures plus details."""
+    from i2c_ros import tasks
+
+    say = progress or (lambda text: None)
+    result: dict[str, object] = {}
+    for name in ('pendulum', 'cartpole'):
+        for inference in ('cubature', 'linearize'):
+            say(f'{name} {inference}')
+            values = ms_per_iteration(tasks.make(name), inference, settings.runs,
+                                      settings.iterations)
+            result[f'{name}_{inference}_ms_per_iter'] = median(values)
+            result[f'{name}_{inference}_ms_per_iter_min'] = min(values)
+        authors = AUTHORS_MS_PER_ITER[name]
+        result[f'{name}_cubature_speedup_vs_authors'] = \
+            authors / result[f'{name}_cubature_ms_per_iter']
+    replans = {}
+    for name in ('pendulum', 'cartpole'):
+        say(f'{name} replanning')
+        replans[name] = replanning(name, settings.runs, settings.act_calls)
+        result[f'{name}_replan_ms'] = replans[name]['replan_ms']
+        result[f'{name}_act_us'] = replans[name]['act_us']
+    result['act_us'] = max(result['pendulum_act_us'], result['cartpole_act_us'])
+    result['replanning'] = replans
+    say('horizon curve')
+    result['horizon_curve'] = horizon_curve(settings.horizons, settings.curve_runs,
+                                            settings.iterations)
+    say('state-dimension curve')
+    result['dimension_curve'] = dimension_curve(settings.state_dims, settings.curve_runs,
+                                                max(1, settings.iterations // 4))
+    result['authors_ms_per_iter'] = dict(AUTHORS_MS_PER_ITER)
+    result['settings'] = {'runs': settings.runs, 'iterations': settings.iterations,
+                          'curve_runs': settings.curve_runs, 'mode': 'expert'}
+    result['machine'] = machine_info()
+    return result
+
+
+def format_report(r: dict) -> str:
+    """The readable table of :func:`run`'s result."""
+    m = r['machine']
+    s = r['settings']
+    lines = [f"i2c speed ({m['cpu']}, {m['cores']} cores, load {m['load_average']}; "
+             f"python {m['python']}, numpy {m['numpy']}, numba {m['numba']})",
+             f"medians over {s['runs']} runs of {s['iterations']} EM iterations, mode expert",
+             '',
+             f"{'task':10s} {'inference':10s} {'ms/iter':>9s} {'authors':>9s} {'speed-up':>9s}"]
+    for name in ('pendulum', 'cartpole'):
+        for inference in ('cubature', 'linearize'):
+            ms = r[f'{name}_{inference}_ms_per_iter']
+            if inference == 'cubature':
+                ref = AUTHORS_MS_PER_ITER[name]
+                lines.append(f'{name:10s} {inference:10s} {ms:9.3f} {ref:9.1f} '
+                             f'{ref / ms:8.0f}x')
+            else:
+                lines.append(f"{name:10s} {inference:10s} {ms:9.3f} {'':>9s} {'':>9s}")
+    lines += ['', f"{'replanning':10s} {'horizon':>8s} {'iters':>6s} {'shift':>6s} "
+              f"{'median ms':>10s} {'max ms':>8s} {'period ms':>10s} {'act us':>8s}"]
+    for name, p in r['replanning'].items():
+        lines.append(f"{name:10s} {p['horizon']:8d} {p['iterations_per_replan']:6d} "
+                     f"{p['shift_steps']:6.0f} {p['replan_ms']:10.2f} {p['replan_ms_max']:8.2f} "
+                     f"{p['period_ms']:10.1f} {p['act_us']:8.1f}")
+    hc = r['horizon_curve']
+    lines += ['', f"ms per iteration against the horizon ({hc['task']}, {hc['inference']})",
+              f"{'H':>6s} {'ms/iter':>9s} {'us/step':>8s}"]
+    for p in hc['points']:
+        lines.append(f"{p['horizon']:6d} {p['ms_per_iter']:9.3f} {p['us_per_step']:8.2f}")
+    fit = hc['fit']
+    lines.append(f"linear fit: {fit['slope'] * 1e3:.3f} us/step + {fit['intercept']:.3f} ms, "
+                 f"R^2 = {fit['r2']:.5f}, max deviation {100 * fit['max_rel_deviation']:.1f} %")
+    dc = r['dimension_curve']
+    lines += ['', f"ms per iteration against the state dimension ({dc['task']}, "
+              f"H = {dc['horizon']}, {dc['inference']})",
+              f"{'nx':>4s} {'nu':>4s} {'ms/iter':>9s}"]
+    for p in dc['points']:
+        lines.append(f"{p['nx']:4d} {p['nu']:4d} {p['ms_per_iter']:9.3f}")
+    return '\n'.join(lines)

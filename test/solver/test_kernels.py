@@ -1,0 +1,181 @@
+"""The allocation-free kernels equal their reference computations.
+
+Fused M-step (expected cost in the compiled backward sweep) against ``mstep.expected_cost``;
+the compiled EM loop against E-steps driven from Python; the controller read-out, the
+selection fast path of the cost update and the small linear algebra against numpy.
+"""
+import numpy as np
+import pytest
+
+from i2c_ros import I2C, tasks
+from i2c_ros.inference.rules import RULES
+from i2c_ros.linalg import cho_solve_right, cholesky, whitened_norm2
+from i2c_ros.solver import estep
+from i2c_ros.solver.mstep import alpha_update, compiled_features, expected_cost
+
+
+def _spd(rng, n):
+    L = rng.standard_normal((n, n))
+    return L @ L.T + 0.5 * np.eye(n)
+
+
+def test_small_linear_algebra_matches_numpy():
+    rng = np.random.default_rng(0)
+    for n in (1, 3, 6):
+        A = _spd(rng, n)
+        low = np.full((n, n), np.nan)
+        assert cholesky(A, low)
+        np.testing.assert_allclose(low, np.linalg.cholesky(A), rtol=1e-12, atol=1e-14)
+        B = rng.standard_normal((4, n))
+        X = np.empty_like(B)
+        cho_solve_right(low, B, X)
+        np.testing.assert_allclose(X, np.linalg.solve(A, B.T).T, rtol=1e-10, atol=1e-12)
+        d = rng.standard_normal(n)
+        q = whitened_norm2(low, d, np.empty(n))
+        assert q == pytest.approx(d @ np.linalg.solve(A, d), rel=1e-12)
+        work = np.zeros((2, n + 2, n + 2))
+        view = work[1, :n, :n]
+        assert cholesky(A, view)
+        np.testing.assert_array_equal(view, low)
+    assert not cholesky(-np.eye(2), np.empty((2, 2)))
+
+
+def test_cost_update_selection_path_equals_the_dense_products():
+    rng = np.random.default_rng(1)
+    n, nz = 5, 6
+    S = _spd(rng, n)
+    m = rng.standard_normal(n)
+    Sz = _spd(rng, nz)
+    Csz = rng.standard_normal((n, nz)) * 0.1
+    mz, zstar = rng.standard_normal(nz), rng.standard_normal(nz)
+    Fa = np.zeros((nz, nz))
+    Fa[[0, 1, 4, 5, 2, 3], np.arange(nz)] = [1.0, 2.0, 0.5, 3.0, 1.5, 0.7]
+    sel = np.empty(nz, np.int64)
+    estep.selection(Fa, sel)
+    assert (sel >= 0).all()
+    dense = np.full(nz, -1, np.int64)
+    work = estep.workspace(n, nz, nz)
+    out = [(np.empty(n), np.empty((n, n))) for _ in range(2)]
+    assert estep.cost_update(m, S, mz, Sz, Csz, zstar, Fa, sel, *out[0], work)
+    assert estep.cost_update(m, S, mz, Sz, Csz, zstar, Fa, dense, *out[1], work)
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_allclose(out[0][1], out[1][1], rtol=0, atol=1e-15)
+    prec = Fa @ Fa.T
+    G = Csz @ np.linalg.inv(Sz + np.linalg.inv(prec))
+    np.testing.assert_allclose(out[0][0], m + G @ (zstar - mz), rtol=1e-10)
+    np.testing.assert_allclose(out[0][1], S - G @ Csz.T, rtol=1e-9, atol=1e-12)
+    Fa[0, 1] = 0.1
+    estep.selection(Fa, sel)
+    assert (sel == -1).all()
+
+
+def _pass_inputs(solver, sol):
+    task = solver.task
+    c = task.compiled
+    terminal, tm, tS = solver._terminal_args()
+    W, Qf = solver._cost_weights()
+    Fa = np.ascontiguousarray(np.sqrt(sol.alpha) * solver._F)
+    FaT = np.ascontiguousarray(np.sqrt(sol.alpha) * solver._FT)
+    return (c.model_id, c.params, solver.rule, solver.prm, solver.mode, solver.gate,
+            solver.threshold, task.x0, task.x0_cov, sol.joint_mean.copy(),
+            sol.joint_cov.copy(), Fa, solver._zstar, FaT, solver._zTstar,
+            solver._model_noise, terminal, tm, tS, 0.5, W, Qf)
+
+
+@pytest.mark.parametrize(('name', 'inference'), [
+    ('pendulum', 'cubature'), ('cartpole', 'cubature'), ('pendulum', 'linearize'),
+    ('cartpole', 'unscented'), ('linear_covariance', 'cubature')])
+def test_fused_mstep_equals_the_reference_expected_cost(name, inference):
+    task = tasks.make(name, horizon=25)
+    covariance = name == 'linear_covariance'
+    solver = I2C(task, inference=inference, covariance_control=covariance,
+                 alpha_adaptive=not covariance)
+    sol = solver.solve(iterations=3)
+    out = estep.Pass.empty(task.horizon, task.nx, task.nu)
+    cost = np.empty(2)
+    status = estep.forward_backward_compiled(
+        *_pass_inputs(solver, sol), out.mf, out.Sf, out.mpred, out.Spred, out.gain, out.ms,
+        out.Ss, out.mT, out.ST, out.weight, cost)
+    assert status == estep.OK
+    W, Qf = solver._cost_weights()
+    c = task.compiled
+
+    def g(pts):
+        return compiled_features(c.model_id, c.params, task.nx, pts, task.nphi)
+
+    ref = expected_cost(solver.rule, solver.prm, out.ms, out.Ss, out.mT, out.ST, W,
+                        solver._zstar, Qf, solver._zTstar, task.nx, g, task.phi_T)
+    assert cost[0] == pytest.approx(ref[0], rel=1e-12)
+    assert cost[1] == pytest.approx(ref[1], rel=1e-12, abs=1e-300)
+    if covariance:
+        assert cost[1] == 0.0
+
+
+def test_compiled_em_loop_equals_python_driven_esteps():
+    task = tasks.cartpole(horizon=30)
+    solver = I2C(task, inference='cubature', mode='expert', alpha_damping=0.5)
+    fast = solver.solve(iterations=5)
+    pm, pS = solver.cold_prior()
+    alpha = solver.alpha0
+    out = estep.Pass.empty(task.horizon, task.nx, task.nu)
+    alphas, costs = [], []
+    W, Qf = solver._cost_weights()
+    for it in range(1, 6):
+        assert solver._estep(task.x0, task.x0_cov, pm, pS, alpha, 1.0 / it, out) == estep.OK
+        running, terminal = expected_cost(solver.rule, solver.prm, out.ms, out.Ss, out.mT,
+                                          out.ST, W, solver._zstar, Qf, solver._zTstar,
+                                          task.nx, solver._features(), task.phi_T)
+        alphas.append(alpha)
+        costs.append(running + terminal)
+        alpha = alpha_update(alpha, costs[-1], solver._n_obs, solver.alpha_damping)
+        pm, pS = out.ms.copy(), out.Ss.copy()
+    np.testing.assert_allclose(fast.alpha_history, alphas + [alpha], rtol=1e-9)
+    np.testing.assert_allclose(fast.expected_cost_history, costs, rtol=1e-9)
+    np.testing.assert_allclose(fast.joint_mean, out.ms, rtol=1e-9, atol=1e-12)
+
+
+def test_controller_readout_equals_numpy():
+    sol = I2C(tasks.cartpole(horizon=40)).solve(iterations=3)
+    nx = 4
+    ms, Ss = sol.joint_mean, sol.joint_cov
+    Sx, Sux, Su = Ss[:, :nx, :nx], Ss[:, nx:, :nx], Ss[:, nx:, nx:]
+    K = np.swapaxes(np.linalg.solve(Sx, np.swapaxes(Sux, 1, 2)), 1, 2)
+    k = ms[:, nx:] - np.einsum('tij,tj->ti', K, ms[:, :nx])
+    Sigma = Su - np.einsum('tij,tkj->tik', K, Sux)
+    np.testing.assert_allclose(sol.policy.K, K, rtol=1e-7, atol=1e-9 * np.abs(K).max())
+    np.testing.assert_allclose(sol.policy.k, k, rtol=1e-7, atol=1e-9 * np.abs(k).max())
+    np.testing.assert_allclose(sol.policy.Sigma, 0.5 * (Sigma + np.swapaxes(Sigma, 1, 2)),
+                               rtol=1e-6, atol=1e-12)
+    inv = np.linalg.inv(Sx)
+    np.testing.assert_allclose(sol.policy.Sx_inv, inv, rtol=1e-6, atol=1e-9 * np.abs(inv).max())
+
+
+def test_controller_falls_back_to_numpy_when_a_state_block_is_not_pd():
+    ms = np.zeros((2, 3))
+    Ss = np.stack([np.eye(3), np.diag([1.0, -1.0, 1.0])])
+    K, k, Sigma, Sxi = (np.empty((2, 1, 2)), np.empty((2, 1)), np.empty((2, 1, 1)),
+                        np.empty((2, 2, 2)))
+    assert not estep.controller(ms, Ss, 2, K, k, Sigma, Sxi)
+
+
+def test_linearized_moments_equal_the_explicit_jacobian():
+    rng = np.random.default_rng(2)
+    n, ny = 4, 3
+    m, S = rng.standard_normal(n), _spd(rng, n)
+    from i2c_ros.inference.rules import make_points, moments, n_points
+
+    rule = RULES['linearize']
+    npt = n_points(rule, n)
+    pts, wm, wc = np.empty((npt, n)), np.empty(npt), np.empty(npt)
+    prm = np.array([1.0, 2.0, 1.0, 1e-6])
+    assert make_points(rule, m, S, prm, pts, wm, wc)
+    Y = np.ascontiguousarray(np.stack([np.sin(pts[:, 0]) * pts[:, 1], pts[:, 2] ** 2,
+                                       np.cos(pts[:, 3])], axis=1))
+    my, Syy, Csy = np.empty(ny), np.empty((ny, ny)), np.empty((n, ny))
+    moments(rule, m, S, pts, Y, wm, wc, my, Syy, Csy)
+    h2 = np.diag(pts[:n]) - np.diag(pts[n:2 * n])
+    J = ((Y[:n] - Y[n:2 * n]) / h2[:, None]).T
+    np.testing.assert_array_equal(my, Y[2 * n])
+    np.testing.assert_allclose(Csy, S @ J.T, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(Syy, J @ S @ J.T, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(Syy, Syy.T)

@@ -1,0 +1,40 @@
+"""``i2c-ros bench --quick --json``: contract keys, positive finite values (no timing targets)."""
+import json
+import math
+import subprocess
+import sys
+
+KEYS = ('pendulum_cubature_ms_per_iter', 'cartpole_cubature_ms_per_iter',
+        'pendulum_linearize_ms_per_iter', 'cartpole_linearize_ms_per_iter',
+        'pendulum_replan_ms', 'cartpole_replan_ms', 'act_us')
+
+
+def test_bench_quick_json_has_the_contract_keys():
+    out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--quick', '--json'],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    for key in KEYS:
+        value = result[key]
+        assert isinstance(value, float) and math.isfinite(value) and value > 0.0, key
+    for name in ('pendulum', 'cartpole'):
+        replan = result['replanning'][name]
+        assert replan['shift_steps'] >= 1
+        assert replan['iterations_per_replan'] >= 1
+    curve = result['horizon_curve']
+    assert [p['horizon'] for p in curve['points']] == sorted(p['horizon'] for p in curve['points'])
+    assert all(p['ms_per_iter'] > 0.0 for p in curve['points'])
+    assert 0.0 < curve['fit']['r2'] <= 1.0
+    assert all(p['ms_per_iter'] > 0.0 for p in result['dimension_curve']['points'])
+    machine = result['machine']
+    assert machine['cores'] >= 1 and machine['numba'] and machine['numpy']
+
+
+def test_bench_table_and_bad_runs():
+    out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--quick', '--runs',
+                          '1'], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert 'cartpole' in out.stdout and 'speed-up' in out.stdout and 'R^2' in out.stdout
+    bad = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--runs', '0'],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and 'Traceback' not in bad.stderr
