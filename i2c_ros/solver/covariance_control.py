@@ -1,15 +1,78 @@
 """Covariance control: the terminal posterior set by the target (method page section 6).
 
-``p(x_H) ∝ N(x; mu*, Sigma*) N(x; m_+, S_+)^beta`` with ``0 <= beta <= 1``: the
-tempered forward prediction fused with the target. ``beta = 0`` is the exact hard
-constraint for a linear-Gaussian system; ``beta`` is annealed towards 0 over iterations.
+The paper (section IV-C) fuses the target with the tempered forward prediction,
+``p(x_H) ∝ N(x; mu*, Sigma*) N(x; m_+, S_+)^beta`` (:func:`fuse_target`, annealing
+``beta = 1 / iteration``), and lets the EM iterations ("forward and backward Riccati
+equations until both boundary conditions hold") do the rest. Taken literally - every
+posterior joint becomes the next prior, the cost is applied again, the smoother uses the
+plant noise - the *posterior* terminal marginal meets the target but the closed loop of
+the policy read out of it does not: on the linear system of method section 7 the
+closed-loop ``KL(N(m_H^cl, S_H^cl) || N(mu*, Sigma*))`` stalls at 0.064 / 7.3 / 195 for
+``alpha`` = 1e-3 / 1e-2 / 0.1. :func:`solve` implements the iteration below instead;
+``docs/results/covariance.md`` has the numbers.
+
+Derivation. The problem: among policies ``pi_t(u | x)``, minimise the i2c objective
+``sum_t E[alpha/2 u'Ru (+ state costs)] + E KL(pi_t(.|x_t) || p0)`` (``p0`` the input
+prior) subject to the *closed-loop* terminal marginal ``x_H ~ N(mu*, Sigma*)``, closed
+loop meaning the plant ``x' = f(x, u) + eta``. In the state-action occupancy measures
+the objective is convex and the constraints are linear, so a Lagrange multiplier on
+``x_H`` exists; for a linear-Gaussian system it is quadratic,
+``l(x) = 1/2 x'Lam x - eta'x`` (the paper: ``Sigma_xi_T`` "acts as the Lagrange
+multiplier"). For fixed ``l`` the optimal policy is the soft (maximum-entropy) optimal
+controller with terminal cost ``l``: ``pi_t ∝ p0(u) exp(-c(u) - E_eta V_{t+1}(f(x,u) +
+eta))``, and for quadratic ``V`` the noise only adds a constant, so ``pi`` is the
+conditional of the **certainty-equivalent** smoother. (The smoother of the S setting
+instead conditions the noise on the future, ``V <- -log E exp(-V)``, the risk-seeking
+recursion ``P <- (P^-1 + Sigma_eta)^-1`` of section IV-B: its posterior state
+marginals are reachable by no policy.)
+
+Let iteration ``i + 1`` use the closed-loop (FB) prior built from the previous
+posterior's conditional ``pi_i`` and **not** apply the cost again (``pi_i`` contains it).
+For deterministic dynamics the prior process telescopes, ``Q_i(tau) ∝ p(x_0) e^{V_0(x_0)}
+prod_t p0(u_t) e^{-c(u_t)} delta(x_{t+1} - f) e^{-l_i(x_H)}``, so a CE smoother given a
+terminal posterior ``p_H`` returns the conditionals of ``Q_i(tau) g(x_H)``,
+``g = p_H / N(m_+, S_+)``: the policy ``pi(l_i - log g)``. The multiplier accumulates in
+the prior, ``l_{i+1} = l_i - log g_i``. We choose
+
+    g_i = N(mu*, Sigma*) N(m_ref, S_ref)^(beta - 1),
+    i.e.  S_H^-1 = S_+^-1 + Sigma*^-1 + (beta - 1) S_ref^-1  (same for S^-1 m),
+
+with ``N(m_ref, S_ref)`` the **closed-loop prediction** of ``pi_i``: the forward pass of
+the same prior with the planner's process noise (S setting: the plant's). With
+``beta = 0`` the increment vanishes exactly when the closed loop meets the target, so
+the fixed point satisfies the constraint, and its policy is ``pi(l*)``, the constrained
+optimum. Without noise (CE) ``m_ref, S_ref = m_+, S_+`` and the rule is the paper's
+fusion. ``beta = 1 / iteration`` (:func:`beta_schedule`) moves the fixed point of
+iteration ``i`` to a closed loop ``Sigma* (1 - beta)``; ``beta = 0`` (``'exact'``) is the
+hard constraint from the start.
+
+The old iteration fails on both counts: re-applying ``alpha R`` every iteration gives
+the inputs a precision ``i alpha R`` after ``i`` iterations (no fixed point), and the
+noise-conditioned smoother fused with the filtered prediction targets the posterior, not
+the closed loop. Measured on the linear system (``alpha = 1e-3``, S setting): this
+scheme reaches KL 1.7e-4 after 15 iterations (the authors' code: about 2e-4) and 7e-7
+after 30, and its converged policy equals an independent root-find of the multiplier
+(dual) to 1e-12; the S-setting smoother without the cost re-applied also meets the
+constraint but at 2 % more input cost (31.85 vs 32.46).
+
+Every iteration after the first uses the FB prior whatever ``mode`` the solver has (the
+multiplier lives in the conditional) and keeps ``alpha`` fixed (it is the temperature of
+the objective, not a free parameter); passes run on the plain numpy path.
 """
 from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from i2c_ros.linalg import spd_inverse, symmetrize
+
+if TYPE_CHECKING:
+    from i2c_ros.solver.i2c import I2C, Solution
+
+SCHEDULES = ('anneal', 'exact')
 
 
 @njit(cache=True, nogil=True)
@@ -39,3 +102,119 @@ def fuse_target(m_pred: np.ndarray, S_pred: np.ndarray, target_mean: np.ndarray,
 def beta_schedule(iteration: int) -> float:
     """Annealing temperature of iteration ``iteration >= 1``: ``1 / iteration`` (section 6)."""
     return 1.0 / max(int(iteration), 1)
+
+
+def schedule_beta(schedule: str, iteration: int) -> float:
+    """``beta`` of an iteration: :func:`beta_schedule` (``'anneal'``) or 0 (``'exact'``)."""
+    return 0.0 if schedule == 'exact' else beta_schedule(iteration)
+
+
+def _natural(m: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    L = np.linalg.inv(0.5 * (S + S.T))
+    return L @ m, 0.5 * (L + L.T)
+
+
+def terminal_posterior(pred: tuple[np.ndarray, np.ndarray],
+                       reference: tuple[np.ndarray, np.ndarray],
+                       target: tuple[np.ndarray, np.ndarray],
+                       beta: float) -> tuple[np.ndarray, np.ndarray]:
+    """``p(x_H) ∝ N(m_+, S_+) N(mu*, Sigma*) N(m_ref, S_ref)^(beta - 1)`` (module docstring).
+
+    ``pred`` is the smoother's own (CE) terminal prediction, ``reference`` the closed-loop
+    prediction with the planner's noise, ``target`` ``(mu*, Sigma*)``. With
+    ``reference = pred`` this is :func:`fuse_target`. Raises ``ValueError`` if the
+    result is not positive definite.
+    """
+    hp, Lp = _natural(*pred)
+    hr, Lr = _natural(*reference)
+    ht, Lt = _natural(*target)
+    L = Lp + Lt + (beta - 1.0) * Lr
+    h = hp + ht + (beta - 1.0) * hr
+    lam = np.linalg.eigvalsh(0.5 * (L + L.T))
+    if lam.min() <= 0.0:
+        raise ValueError('covariance-control terminal posterior is not positive definite')
+    S = np.linalg.inv(0.5 * (L + L.T))
+    S = 0.5 * (S + S.T)
+    return S @ h, S
+
+
+def _pass(solver: I2C, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+          mode: int, alpha: float, noise: np.ndarray, target: tuple[np.ndarray, np.ndarray],
+          beta: float, out) -> None:
+    """One E-step (plain path) with the given prior mode, cost scale, noise and terminal."""
+    from i2c_ros.solver import estep
+    from i2c_ros.solver.i2c import SolverError
+
+    task = solver.task
+    Fa = np.ascontiguousarray(np.sqrt(alpha) * solver._F)
+    FaT = np.ascontiguousarray(np.sqrt(alpha) * solver._FT)
+    status = estep.forward_backward_plain(
+        task.dynamics, task.phi, task.phi_T, solver.rule, solver.prm, mode, solver.gate,
+        solver.threshold, x0, S0, np.ascontiguousarray(pm), np.ascontiguousarray(pS), Fa,
+        np.ascontiguousarray(task.z_target, float), FaT,
+        np.ascontiguousarray(task.zT_target, float), np.ascontiguousarray(noise, float),
+        estep.TERMINAL_TARGET, np.ascontiguousarray(target[0], float),
+        np.ascontiguousarray(target[1], float), float(beta), out)
+    if status != estep.OK:
+        what = 'a covariance lost positive definiteness' if status == estep.NOT_PD \
+            else 'the posterior became non-finite'
+        raise SolverError(f'covariance-control E-step failed: {what}')
+
+
+def solve(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray,
+          warm_start: Solution | None = None, shift: int = 0) -> Solution:
+    """Covariance-control EM iterations (module docstring); called by :meth:`I2C.solve`.
+
+    Cold start: iteration 1 is the usual open-loop E-step from the input prior with the
+    cost applied once; warm start: every iteration uses the FB prior of ``warm_start``
+    (shifted by ``shift``) and no cost update. ``extras`` of the solution hold, per
+    iteration, ``reference_history`` (closed-loop prediction ``(m, S)`` of the policy the
+    iteration started from), ``beta_history`` and ``controller_history``
+    (``K, k, Sigma`` of the policy it produced).
+    """
+    from i2c_ros.solver import estep
+
+    task = solver.task
+    target = (np.asarray(task.covariance_target.mean, float),
+              np.asarray(task.covariance_target.cov, float))
+    schedule = solver.covariance_schedule
+    if warm_start is None:
+        pm, pS = solver.cold_prior()
+        offset = 0
+    else:
+        pm, pS = solver.shifted_prior(warm_start, shift)
+        offset = warm_start.iterations
+    alpha = solver.alpha0
+    noise = np.asarray(solver.model_noise, float)
+    noisy = bool(np.any(noise != 0.0))
+    zero = np.zeros_like(noise)
+    out = estep.Pass.empty(task.horizon, task.nx, task.nu)
+    ref = estep.Pass.empty(task.horizon, task.nx, task.nu)
+    refs, betas, controllers, costs = [], [], [], []
+    start = time.perf_counter()
+    for it in range(1, int(iterations) + 1):
+        first = warm_start is None and it == 1
+        mode = estep.FF if first else estep.FB
+        scale = alpha if first else 0.0
+        beta = schedule_beta(schedule, it + offset)
+        _pass(solver, x0, S0, pm, pS, mode, scale, zero, target, 1.0, out)
+        pred = (out.mpred[-1].copy(), out.Spred[-1].copy())
+        reference = pred
+        if noisy:
+            _pass(solver, x0, S0, pm, pS, mode, scale, noise, target, 1.0, ref)
+            reference = (ref.mpred[-1].copy(), ref.Spred[-1].copy())
+        terminal = terminal_posterior(pred, reference, target, beta)
+        _pass(solver, x0, S0, pm, pS, mode, scale, zero, terminal, 0.0, out)
+        pm, pS = out.ms.copy(), out.Ss.copy()
+        K, k, Sigma, _ = solver._controller(pm, pS)
+        refs.append(reference)
+        betas.append(beta)
+        controllers.append((K, k, Sigma))
+        costs.append(solver._expected_cost(out)[0])
+    seconds = time.perf_counter() - start
+    alphas = np.full(int(iterations) + 1, alpha)
+    sol = solver._solution(out, x0, S0, alpha, alphas, np.array(costs),
+                           int(iterations) + offset, seconds, int(iterations))
+    sol.extras.update({'reference_history': refs, 'beta_history': np.array(betas),
+                       'controller_history': controllers, 'schedule': schedule})
+    return sol

@@ -18,6 +18,7 @@ import numpy as np
 
 from i2c_ros.inference.rules import rule_id
 from i2c_ros.policy import Policy, chi2_threshold
+from i2c_ros.solver import covariance_control as cc
 from i2c_ros.solver import estep
 from i2c_ros.solver.covariance_control import beta_schedule
 from i2c_ros.solver.mstep import alpha_update, compiled_features, expected_cost
@@ -125,7 +126,9 @@ class I2C:
     covariance, which scales as ``1/alpha``, so the M-step alone would grow alpha without
     bound, as in receding-horizon use once the task is solved); the input prior;
     ``gate`` in ``chi2|soft`` and ``p`` for the expert (sections 2 and 4);
-    ``covariance_control`` uses the task's target terminal distribution (section 6).
+    ``covariance_control`` uses the task's target terminal distribution (section 6):
+    ``True``/``'anneal'`` with ``beta = 1 / iteration``, ``'exact'`` with ``beta = 0``
+    (:mod:`~i2c_ros.solver.covariance_control` has the iteration and its derivation).
     """
 
     def __init__(self, task: Task, inference: str = 'cubature', mode: str = 'expert',
@@ -134,7 +137,7 @@ class I2C:
                  alpha_max: float = np.inf,
                  input_prior_mean: object = None, input_prior_cov: object = None,
                  gate: str = 'soft', p: float = 0.95, unscented: tuple = (1.0, 2.0, 1.0),
-                 linearize_eps: float = 1e-6, covariance_control: bool = False,
+                 linearize_eps: float = 1e-6, covariance_control: bool | str = False,
                  compiled: bool | None = None) -> None:
         validate_task(task)
         self.task = task
@@ -174,6 +177,10 @@ class I2C:
         self.prm = np.array([a, b, k, float(linearize_eps)])
         if covariance_control and task.covariance_target is None:
             raise ValueError(f'task {task.name!r} has no covariance target')
+        if isinstance(covariance_control, str):
+            _choice('covariance_control', covariance_control, dict.fromkeys(cc.SCHEDULES, 0))
+        self.covariance_schedule = covariance_control if isinstance(covariance_control, str) \
+            else 'anneal'
         self.covariance_control = bool(covariance_control)
         use_compiled = task.compiled is not None if compiled is None else bool(compiled)
         if use_compiled and task.compiled is None:
@@ -232,6 +239,8 @@ class I2C:
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'x0 must be {nx} finite numbers')
         S0 = _check_cov('x0_cov', task.x0_cov if x0_cov is None else x0_cov, nx)
+        if self.covariance_control:
+            return cc.solve(self, int(iterations), x0, S0, warm_start, shift)
         if warm_start is None:
             pm, pS = self.cold_prior()
             alpha = self.alpha0
