@@ -44,7 +44,7 @@ def test_quick_table_shape_and_summary_keys(quick_table):
     assert list(summary) == list(TASKS)
     for task in TASKS:
         assert tuple(summary[task]) == NINE
-        for column, cell in summary[task].items():
+        for cell in summary[task].values():
             assert set(cell) == SUMMARY_KEYS
             assert cell['p10'] <= cell['p50'] <= cell['p90']
             assert 0.0 <= cell['success_rate'] <= 1.0
