@@ -1,7 +1,8 @@
 """Numba set-up for the compiled solver: one decorator and a cache that always works.
 
 Every compiled kernel of the package is decorated with :func:`kernel`
-(``numba.njit(cache=True, nogil=True)``): ``nogil`` lets the ROS planner node solve in
+(``numba.njit(cache=True, nogil=True)``) or, when it allocates nothing, :func:`leaf`
+(the same without reference counting): ``nogil`` lets the ROS planner node solve in
 one thread while another one publishes commands (method page section 9 on speed), and
 ``cache`` keeps the machine code between runs so that a node does not stall for the
 compilation. Numba stores that code next to the sources (``__pycache__``) and otherwise
@@ -64,11 +65,44 @@ def configure_cache() -> Path | None:
 CACHE_DIR = configure_cache()
 
 
+def _options() -> dict[str, object]:
+    return {'cache': True, 'nogil': True, 'error_model': 'numpy'}
+
+
 def kernel(fn: Callable) -> Callable:
-    """Compile ``fn`` in nopython mode, GIL released, machine code cached on disk."""
+    """Compile ``fn`` in nopython mode, GIL released, machine code cached on disk.
+
+    ``error_model='numpy'``: a float division by zero gives ``inf``/``nan`` (caught by the
+    solver's finiteness checks) instead of a branch to raise ``ZeroDivisionError``.
+    """
     from numba import njit
 
-    return njit(cache=True, nogil=True, error_model='numpy')(fn)
+    return njit(**_options())(fn)
+
+
+def _nrt_option_available() -> bool:
+    try:
+        from numba.core.cpu import CPUTargetOptions
+    except ImportError:
+        return False
+    return hasattr(CPUTargetOptions, '_nrt')
+
+
+def leaf(fn: Callable) -> Callable:
+    """:func:`kernel` for code that allocates nothing: compiled without reference counting.
+
+    The per-step kernels take many arrays (and views of work buffers); with numba's
+    runtime every call pays atomic reference-count updates on each of them, which is
+    most of the cost of a small kernel. Without the runtime (numba's ``_nrt=False``,
+    used when this numba offers it) such a kernel cannot allocate arrays, which the
+    compiler enforces; callers own every buffer.
+    """
+    from numba import njit
+
+    options = _options()
+    if _nrt_option_available():
+        options['_nrt'] = False
+    return njit(**options)(fn)
 
 
 def cache_location() -> str:

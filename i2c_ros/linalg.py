@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import kernel
+from i2c_ros.jit import kernel, leaf
 
 
-@kernel
+@leaf
 def symmetrize(a: np.ndarray) -> None:
     """In place ``a <- (a + a') / 2``."""
     n = a.shape[0]
@@ -28,7 +28,7 @@ def symmetrize(a: np.ndarray) -> None:
             a[j, i] = v
 
 
-@kernel
+@leaf
 def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
     """Lower Cholesky factor of symmetric ``a`` into ``out``; False if not positive definite."""
     n = a.shape[0]
@@ -50,7 +50,7 @@ def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
     return True
 
 
-@kernel
+@leaf
 def cho_solve(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """Solve ``(L L') X = B`` for ``X`` (``B`` of shape ``(n, m)``) into ``out``."""
     n, m = b.shape
@@ -67,7 +67,7 @@ def cho_solve(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
             out[i, c] = s / low[i, i]
 
 
-@kernel
+@leaf
 def cho_solve_right(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """``X = B (L L')^-1`` for ``B`` of shape ``(m, n)`` into ``out`` (``out`` may be ``b``).
 
@@ -92,7 +92,7 @@ def cho_solve_right(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
             out[r, i] = s / d
 
 
-@kernel
+@leaf
 def whitened_norm2(low: np.ndarray, d: np.ndarray, y: np.ndarray) -> float:
     """``d' (L L')^-1 d = |L^-1 d|^2`` by forward substitution (``y``: scratch of ``d``'s size)."""
     n = d.shape[0]
@@ -124,7 +124,7 @@ def spd_inverse(a: np.ndarray, out: np.ndarray) -> bool:
     return spd_solve(a, np.eye(a.shape[0]), out)
 
 
-@kernel
+@leaf
 def quad_form(d: np.ndarray, a_inv: np.ndarray) -> float:
     """``d' A^-1 d`` given ``A^-1``."""
     n = d.shape[0]

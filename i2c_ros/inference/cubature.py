@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import kernel
+from i2c_ros.jit import leaf
 from i2c_ros.linalg import cholesky
 
 
-@kernel
+@leaf
 def cubature_points(m: np.ndarray, S: np.ndarray, pts: np.ndarray, wm: np.ndarray,
                     wc: np.ndarray, low: np.ndarray) -> bool:
     """Fill ``pts (2n, n)`` and weights (``low``: ``(n, n)`` scratch); False if ``S`` is not PD."""

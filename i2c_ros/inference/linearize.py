@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2c_ros.jit import kernel
+from i2c_ros.jit import leaf
 
 
-@kernel
+@leaf
 def linearize_points(m: np.ndarray, eps: float, pts: np.ndarray) -> None:
     """Fill ``pts (2n+1, n)`` with the central-difference stencil around ``m``."""
     n = m.shape[0]
@@ -26,7 +26,7 @@ def linearize_points(m: np.ndarray, eps: float, pts: np.ndarray) -> None:
         pts[2 * n, j] = m[j]
 
 
-@kernel
+@leaf
 def linearized_moments(S: np.ndarray, pts: np.ndarray, Y: np.ndarray, my: np.ndarray,
                        Syy: np.ndarray, Csy: np.ndarray) -> None:
     """Moments ``(y(m), J S J', S J')`` from the stencil's outputs ``Y (2n+1, ny)``.

@@ -12,7 +12,7 @@ import numpy as np
 from i2c_ros.inference.cubature import cubature_points
 from i2c_ros.inference.linearize import linearize_points, linearized_moments
 from i2c_ros.inference.unscented import unscented_points
-from i2c_ros.jit import kernel
+from i2c_ros.jit import kernel, leaf
 
 LINEARIZE = 0
 CUBATURE = 1
@@ -29,13 +29,13 @@ def rule_id(name: str) -> int:
             f"unknown inference {name!r}; choose one of {', '.join(RULES)}") from None
 
 
-@kernel
+@leaf
 def n_points(rule: int, n: int) -> int:
     """Number of points of ``rule`` in dimension ``n``."""
     return 2 * n if rule == CUBATURE else 2 * n + 1
 
 
-@kernel
+@leaf
 def fill_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: np.ndarray,
                 wm: np.ndarray, wc: np.ndarray, low: np.ndarray) -> bool:
     """Points (and weights) of ``rule`` for ``N(m, S)``, ``low`` an ``(n, n)`` scratch.
@@ -59,11 +59,16 @@ def make_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: n
     return fill_points(rule, m, S, prm, pts, wm, wc, np.empty((n, n)))
 
 
-@kernel
+@leaf
 def moments(rule: int, m: np.ndarray, S: np.ndarray, pts: np.ndarray, Y: np.ndarray,
             wm: np.ndarray, wc: np.ndarray, my: np.ndarray, Syy: np.ndarray,
             Csy: np.ndarray) -> None:
-    """Mean ``my``, covariance ``Syy`` and cross-covariance ``Csy (n, ny)`` of ``y``."""
+    """Mean ``my``, covariance ``Syy`` and cross-covariance ``Csy (n, ny)`` of ``y``.
+
+    ``pts`` from :func:`fill_points`: the sigma points come in pairs ``m +- d_p``
+    (``p < n``) with equal weights, plus the centre (``d = 0``) for unscented, so
+    ``Csy = sum_p wc_p d_p (y(m + d_p) - y(m - d_p))'`` over the first ``n`` points.
+    """
     if rule == LINEARIZE:
         linearized_moments(S, pts, Y, my, Syy, Csy)
         return
@@ -84,6 +89,6 @@ def moments(rule: int, m: np.ndarray, S: np.ndarray, pts: np.ndarray, Y: np.ndar
     for i in range(n):
         for k in range(ny):
             s = 0.0
-            for p in range(npts):
-                s += wc[p] * (pts[p, i] - m[i]) * (Y[p, k] - my[k])
+            for p in range(n):
+                s += wc[p] * (pts[p, i] - m[i]) * (Y[p, k] - Y[n + p, k])
             Csy[i, k] = s

@@ -12,11 +12,11 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import kernel
+from i2c_ros.jit import leaf
 from i2c_ros.linalg import cholesky
 
 
-@kernel
+@leaf
 def unscented_points(m: np.ndarray, S: np.ndarray, a: float, beta: float, kappa: float,
                      pts: np.ndarray, wm: np.ndarray, wc: np.ndarray, low: np.ndarray) -> bool:
     """Fill ``pts (2n+1, n)`` and weights (``low``: ``(n, n)`` scratch); False if not PD."""

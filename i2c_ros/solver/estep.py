@@ -11,10 +11,13 @@ The state of a solve lives in arrays over the horizon. The per-step arithmetic i
 small numba kernels that write into the caller's buffers and take their temporaries from
 a work array (:func:`workspace`), so a pass allocates nothing per step.
 :func:`forward_backward_compiled` runs the whole pass compiled for built-in models
-(``nogil``) and, fused into its backward sweep, the expected cost of the M-step (method
-section 5); :func:`em_compiled` runs whole EM iterations without returning to Python;
-:func:`forward_backward_plain` runs the same kernels from a Python loop around user
-dynamics written in numpy. :func:`controller` reads the policy out of the posterior.
+(``nogil``; :func:`forward_sweep`, the terminal update, :func:`backward_sweep`) and,
+fused into its backward sweep, the expected cost of the M-step (method section 5);
+:func:`em_compiled` runs whole EM iterations without returning to Python, its temporaries
+allocated once (:func:`scratch`). :func:`forward_backward_plain` runs the same kernels
+from a Python loop around user dynamics written in numpy. :func:`controller` reads the
+policy out of the posterior. Kernels that allocate nothing are compiled without numba's
+reference counting (:func:`i2c_ros.jit.leaf`).
 """
 from __future__ import annotations
 
@@ -25,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments, n_points
-from i2c_ros.jit import kernel
+from i2c_ros.jit import kernel, leaf
 from i2c_ros.linalg import (
     all_finite,
     cho_solve_right,
@@ -85,7 +88,7 @@ def workspace(n: int, nz: int, nzt: int) -> np.ndarray:
     return np.empty((WORK_SLOTS, d, d))
 
 
-@kernel
+@leaf
 def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndarray,
                 pm: np.ndarray, pS: np.ndarray, m_s: np.ndarray, S_s: np.ndarray,
                 work: np.ndarray) -> float:
@@ -160,7 +163,7 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
     return w
 
 
-@kernel
+@leaf
 def selection(F: np.ndarray, sel: np.ndarray) -> None:
     """``sel[c]``: the row of the only nonzero of column ``c`` of ``F``, or all ``-1``.
 
@@ -181,7 +184,7 @@ def selection(F: np.ndarray, sel: np.ndarray) -> None:
             return
 
 
-@kernel
+@leaf
 def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
                 Csz: np.ndarray, zstar: np.ndarray, Fa: np.ndarray, sel: np.ndarray,
                 m_out: np.ndarray, S_out: np.ndarray, work: np.ndarray) -> bool:
@@ -256,7 +259,7 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
     return True
 
 
-@kernel
+@leaf
 def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
             m_p: np.ndarray, S_p: np.ndarray, gain: np.ndarray, work: np.ndarray) -> bool:
     """``S_+ = P + Sigma_eta`` (symmetrised) and ``J = C_sx S_+^-1`` (method section 2, step 3)."""
@@ -275,7 +278,7 @@ def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
     return True
 
 
-@kernel
+@leaf
 def rts_step(mf: np.ndarray, Sf: np.ndarray, gain: np.ndarray, mpred: np.ndarray,
              Spred: np.ndarray, mnext: np.ndarray, Snext: np.ndarray, ms: np.ndarray,
              Ss: np.ndarray, work: np.ndarray) -> None:
@@ -302,13 +305,13 @@ def rts_step(mf: np.ndarray, Sf: np.ndarray, gain: np.ndarray, mpred: np.ndarray
         for j in range(i, n):
             s = 0.0
             for k in range(nx):
-                s += T[i, k] * gain[j, k] + T[j, k] * gain[i, k]
-            val = 0.5 * ((Sf[i, j] + Sf[j, i]) + s)
+                s += T[i, k] * gain[j, k]
+            val = 0.5 * (Sf[i, j] + Sf[j, i]) + s
             Ss[i, j] = val
             Ss[j, i] = val
 
 
-@kernel
+@leaf
 def expected_quadratic_of(mz: np.ndarray, Sz: np.ndarray, W: np.ndarray,
                           zstar: np.ndarray) -> float:
     """``tr(W E[(z - z*)(z - z*)'])`` from the moments ``(mz, Sz)`` of ``z`` (section 5)."""
@@ -321,7 +324,7 @@ def expected_quadratic_of(mz: np.ndarray, Sz: np.ndarray, W: np.ndarray,
     return total
 
 
-@kernel
+@leaf
 def _eval_g(model: int, p: np.ndarray, nx: int, pts: np.ndarray, Z: np.ndarray) -> None:
     """``Z = [phi(x); u]`` of a built-in model at joint points ``pts``."""
     nphi = Z.shape[1] - (pts.shape[1] - nx)
@@ -332,48 +335,38 @@ def _eval_g(model: int, p: np.ndarray, nx: int, pts: np.ndarray, Z: np.ndarray) 
 
 
 @kernel
-def forward_backward_compiled(
-        model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gate: int,
-        thresh: float, x0: np.ndarray, S0: np.ndarray, prior_m: np.ndarray,
-        prior_S: np.ndarray, Fa: np.ndarray, zstar: np.ndarray, FaT: np.ndarray,
-        zTstar: np.ndarray, Seta: np.ndarray, terminal: int, target_m: np.ndarray,
-        target_S: np.ndarray, beta: float, W: np.ndarray, Qf: np.ndarray, mf: np.ndarray,
-        Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray,
-        ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray, weight: np.ndarray,
-        cost: np.ndarray) -> int:
-    """One E-step on a built-in model, fully compiled; returns a status code.
+def scratch(rule: int, H: int, nx: int, n: int, nz: int, nzt: int, r: int,
+            rt: int) -> tuple:
+    """Every temporary of a compiled pass, allocated once per solve (see :func:`e_step`).
 
-    Fused into the backward sweep: the expected running cost under each cell's
-    posterior with weights ``W`` and, when ``Qf`` is not empty, the expected terminal
-    cost (method section 5), into ``cost = [running, terminal]`` (NaN when a posterior
-    covariance is not positive definite). The prior may be the posterior buffers
-    themselves (``prior_m is ms``): the forward sweep has read it before the backward
-    sweep overwrites it.
+    ``(work, pts, wm, wc, Z, Y, mz, Sz, Csz, m_s, S_s, P, Csx, cells, ptx, zt, mzt, szt,
+    czt, sel, selt)``: joint points and weights, feature and dynamics values at them,
+    their moments, the joint prior, per-cell expected costs, the terminal point set and
+    moments, and the :func:`selection` patterns of the running and terminal factors.
     """
+    npt = n_points(rule, n)
+    nptx = n_points(rule, nx)
+    return (workspace(n, nz, nzt), np.empty((npt, n)), np.empty(npt), np.empty(npt),
+            np.empty((npt, nz)), np.empty((npt, nx)), np.empty(nz), np.empty((nz, nz)),
+            np.empty((n, nz)), np.empty(n), np.empty((n, n)), np.empty((nx, nx)),
+            np.empty((n, nx)), np.empty(H), np.empty((nptx, nx)), np.empty((nptx, nzt)),
+            np.empty(nzt), np.empty((nzt, nzt)), np.empty((nx, nzt)), np.empty(r, np.int64),
+            np.empty(rt, np.int64))
+
+
+@leaf
+def forward_sweep(model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int,
+                  gate: int, thresh: float, x0: np.ndarray, S0: np.ndarray,
+                  prior_m: np.ndarray, prior_S: np.ndarray, Fa: np.ndarray,
+                  zstar: np.ndarray, Seta: np.ndarray, mf: np.ndarray, Sf: np.ndarray,
+                  mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray,
+                  weight: np.ndarray, scr: tuple) -> int:
+    """Forward filter over the cells (method section 2, steps 1-3) of a built-in model."""
+    (work, pts, wm, wc, Z, Y, mz, Sz, Csz, m_s, S_s, P, Csx, _, _, _, _, _, _, sel,
+     _) = scr
     H, n = prior_m.shape
     nx = x0.shape[0]
-    nz = Fa.shape[0]
-    nzt = FaT.shape[0]
-    npt = n_points(rule, n)
-    work = workspace(n, nz, nzt)
-    pts = np.empty((npt, n))
-    wm = np.empty(npt)
-    wc = np.empty(npt)
-    Z = np.empty((npt, nz))
-    Y = np.empty((npt, nx))
-    mz = np.empty(nz)
-    Sz = np.empty((nz, nz))
-    Csz = np.empty((n, nz))
-    m_s = np.empty(n)
-    S_s = np.empty((n, n))
-    P = np.empty((nx, nx))
-    Csx = np.empty((n, nx))
-    cells = np.empty(H)
     low = work[0, :n, :n]
-    sel = np.empty(Fa.shape[1], np.int64)
-    selection(Fa, sel)
-    selt = np.empty(FaT.shape[1], np.int64)
-    selection(FaT, selt)
     mx = x0
     Sx = S0
     for t in range(H):
@@ -395,23 +388,40 @@ def forward_backward_compiled(
             return NOT_PD
         mx = mpred[t]
         Sx = Spred[t]
-    nptx = n_points(rule, nx)
-    ptx = np.empty((nptx, nx))
-    zt = np.empty((nptx, nzt))
-    mzt = np.empty(nzt)
-    szt = np.empty((nzt, nzt))
-    czt = np.empty((nx, nzt))
-    lowx = work[0, :nx, :nx]
-    if terminal == TERMINAL_TARGET:
-        if not fuse_target(mx, Sx, target_m, target_S, beta, mT, ST):
-            return NOT_PD
-    else:
-        if not fill_points(rule, mx, Sx, prm, ptx, wm, wc, lowx):
-            return NOT_PD
-        models.features(model, p, ptx, zt)
-        moments(rule, mx, Sx, ptx, zt, wm, wc, mzt, szt, czt)
-        if not cost_update(mx, Sx, mzt, szt, czt, zTstar, FaT, selt, mT, ST, work):
-            return NOT_PD
+    return OK
+
+
+@leaf
+def terminal_update(model: int, p: np.ndarray, rule: int, prm: np.ndarray,
+                    mx: np.ndarray, Sx: np.ndarray, FaT: np.ndarray, zTstar: np.ndarray,
+                    mT: np.ndarray, ST: np.ndarray, scr: tuple) -> bool:
+    """Terminal-cost update of the prediction of ``x_H`` (method section 2, step 4)."""
+    work, _, wm, wc, _, _, _, _, _, _, _, _, _, _, ptx, zt, mzt, szt, czt, _, selt = scr
+    nx = mx.shape[0]
+    if not fill_points(rule, mx, Sx, prm, ptx, wm, wc, work[0, :nx, :nx]):
+        return False
+    models.features(model, p, ptx, zt)
+    moments(rule, mx, Sx, ptx, zt, wm, wc, mzt, szt, czt)
+    return cost_update(mx, Sx, mzt, szt, czt, zTstar, FaT, selt, mT, ST, work)
+
+
+@leaf
+def backward_sweep(model: int, p: np.ndarray, rule: int, prm: np.ndarray, zstar: np.ndarray,
+                   zTstar: np.ndarray, W: np.ndarray, Qf: np.ndarray, mf: np.ndarray,
+                   Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray,
+                   ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray,
+                   cost: np.ndarray, scr: tuple) -> None:
+    """RTS smoother from the terminal posterior, fused with the M-step's expected cost.
+
+    ``cost = [running, terminal]`` under the posterior (method section 5), NaN when a
+    posterior covariance is not positive definite; the terminal term only if ``Qf`` is
+    not empty.
+    """
+    (work, pts, wm, wc, Z, _, mz, Sz, Csz, _, _, _, _, cells, ptx, zt, mzt, szt, czt, _,
+     _) = scr
+    H, n = ms.shape
+    nx = mT.shape[0]
+    low = work[0, :n, :n]
     ok = True
     for t in range(H - 1, -1, -1):
         if t == H - 1:
@@ -428,19 +438,75 @@ def forward_backward_compiled(
     running = 0.0
     for t in range(H):
         running += cells[t]
-    terminal_cost = 0.0
+    terminal = 0.0
     if Qf.shape[0] > 0:
-        if fill_points(rule, mT, ST, prm, ptx, wm, wc, lowx):
+        if fill_points(rule, mT, ST, prm, ptx, wm, wc, work[0, :nx, :nx]):
             models.features(model, p, ptx, zt)
             moments(rule, mT, ST, ptx, zt, wm, wc, mzt, szt, czt)
-            terminal_cost = expected_quadratic_of(mzt, szt, Qf, zTstar)
+            terminal = expected_quadratic_of(mzt, szt, Qf, zTstar)
         else:
             ok = False
     cost[0] = running if ok else np.nan
-    cost[1] = terminal_cost if ok else np.nan
+    cost[1] = terminal if ok else np.nan
+
+
+@kernel
+def e_step(model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gate: int,
+           thresh: float, x0: np.ndarray, S0: np.ndarray, prior_m: np.ndarray,
+           prior_S: np.ndarray, Fa: np.ndarray, zstar: np.ndarray, FaT: np.ndarray,
+           zTstar: np.ndarray, Seta: np.ndarray, terminal: int, target_m: np.ndarray,
+           target_S: np.ndarray, beta: float, W: np.ndarray, Qf: np.ndarray,
+           mf: np.ndarray, Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray,
+           gain: np.ndarray, ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray,
+           weight: np.ndarray, cost: np.ndarray, scr: tuple) -> int:
+    """One compiled E-step with the fused expected cost, temporaries from :func:`scratch`.
+
+    The prior may be the posterior buffers themselves (``prior_m is ms``): the forward
+    sweep has read it before the backward sweep overwrites it.
+    """
+    selection(Fa, scr[19])
+    selection(FaT, scr[20])
+    status = forward_sweep(model, p, rule, prm, mode, gate, thresh, x0, S0, prior_m, prior_S,
+                           Fa, zstar, Seta, mf, Sf, mpred, Spred, gain, weight, scr)
+    if status != OK:
+        return status
+    last = prior_m.shape[0] - 1
+    if terminal == TERMINAL_TARGET:
+        if not fuse_target(mpred[last], Spred[last], target_m, target_S, beta, mT, ST):
+            return NOT_PD
+    elif not terminal_update(model, p, rule, prm, mpred[last], Spred[last], FaT, zTstar, mT,
+                             ST, scr):
+        return NOT_PD
+    backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain, ms,
+                   Ss, mT, ST, cost, scr)
     if not (all_finite(ms) and all_finite(Ss) and all_finite(mT) and all_finite(ST)):
         return NOT_FINITE
     return OK
+
+
+@kernel
+def forward_backward_compiled(
+        model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gate: int,
+        thresh: float, x0: np.ndarray, S0: np.ndarray, prior_m: np.ndarray,
+        prior_S: np.ndarray, Fa: np.ndarray, zstar: np.ndarray, FaT: np.ndarray,
+        zTstar: np.ndarray, Seta: np.ndarray, terminal: int, target_m: np.ndarray,
+        target_S: np.ndarray, beta: float, W: np.ndarray, Qf: np.ndarray, mf: np.ndarray,
+        Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray,
+        ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray, weight: np.ndarray,
+        cost: np.ndarray) -> int:
+    """One E-step on a built-in model, fully compiled; returns a status code.
+
+    Fused into the backward sweep: the expected running cost under each cell's
+    posterior with weights ``W`` and, when ``Qf`` is not empty, the expected terminal
+    cost (method section 5), into ``cost = [running, terminal]`` (NaN when a posterior
+    covariance is not positive definite).
+    """
+    H, n = prior_m.shape
+    scr = scratch(rule, H, x0.shape[0], n, Fa.shape[0], FaT.shape[0], Fa.shape[1],
+                  FaT.shape[1])
+    return e_step(model, p, rule, prm, mode, gate, thresh, x0, S0, prior_m, prior_S, Fa,
+                  zstar, FaT, zTstar, Seta, terminal, target_m, target_S, beta, W, Qf, mf, Sf,
+                  mpred, Spred, gain, ms, Ss, mT, ST, weight, cost, scr)
 
 
 @kernel
@@ -464,9 +530,11 @@ def em_compiled(
     iteration.
     """
     iterations = betas.shape[0]
+    H, n = ms.shape
     Fa = np.empty_like(F)
     FaT = np.empty_like(FT)
     cost = np.empty(2)
+    scr = scratch(rule, H, x0.shape[0], n, F.shape[0], FT.shape[0], F.shape[1], FT.shape[1])
     for it in range(iterations):
         r = math.sqrt(alpha)
         for i in range(F.shape[0]):
@@ -475,10 +543,9 @@ def em_compiled(
         for i in range(FT.shape[0]):
             for j in range(FT.shape[1]):
                 FaT[i, j] = r * FT[i, j]
-        status = forward_backward_compiled(
-            model, p, rule, prm, mode, gate, thresh, x0, S0, ms, Ss, Fa, zstar, FaT, zTstar,
-            Seta, terminal, target_m, target_S, betas[it], W, Qf, mf, Sf, mpred, Spred, gain,
-            ms, Ss, mT, ST, weight, cost)
+        status = e_step(model, p, rule, prm, mode, gate, thresh, x0, S0, ms, Ss, Fa, zstar,
+                        FaT, zTstar, Seta, terminal, target_m, target_S, betas[it], W, Qf, mf,
+                        Sf, mpred, Spred, gain, ms, Ss, mT, ST, weight, cost, scr)
         if status != OK:
             return status, it + 1
         alphas[it] = alpha

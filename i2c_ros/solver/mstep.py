@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments, n_points
-from i2c_ros.jit import kernel
+from i2c_ros.jit import kernel, leaf
 from i2c_ros.tasks import compiled as models
 
 
@@ -99,7 +99,7 @@ def expected_cost(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray,
     return float(running), float(terminal)
 
 
-@kernel
+@leaf
 def alpha_update(alpha: float, expected: float, n_obs: int, damping: float) -> float:
     """Damped M-step ``alpha_new = n_obs / expected``, ``1/alpha`` ratio clipped to ``[c, 2-c]``.
 

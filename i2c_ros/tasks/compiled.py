@@ -11,14 +11,14 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import kernel
+from i2c_ros.jit import leaf
 
 PENDULUM = 0
 CARTPOLE = 1
 LINEAR = 2
 
 
-@kernel
+@leaf
 def dynamics(model: int, p: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
     """``out[b] = f(x[b], u[b])`` for model ``model`` with parameters ``p``."""
     if model == PENDULUM:
@@ -62,7 +62,7 @@ def dynamics(model: int, p: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.nd
                 out[b, i] = acc
 
 
-@kernel
+@leaf
 def features(model: int, p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """State features ``phi(x)`` (running and terminal are the same for built-ins)."""
     if model == PENDULUM:
@@ -83,7 +83,7 @@ def features(model: int, p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
                 out[b, i] = x[b, i]
 
 
-@kernel
+@leaf
 def n_features(model: int, p: np.ndarray) -> int:
     """Dimension of ``phi`` for a built-in model."""
     if model == PENDULUM:
