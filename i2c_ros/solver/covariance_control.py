@@ -122,8 +122,8 @@ def terminal_posterior(pred: tuple[np.ndarray, np.ndarray],
 
     ``pred`` is the smoother's own (CE) terminal prediction, ``reference`` the closed-loop
     prediction with the planner's noise, ``target`` ``(mu*, Sigma*)``. With
-    ``reference = pred`` this is :func:`fuse_target`. Raises ``ValueError`` if the
-    result is not positive definite.
+    ``reference = pred`` this is :func:`fuse_target`. Raises
+    :class:`~i2c_ros.solver.i2c.SolverError` if the result is not positive definite.
     """
     hp, Lp = _natural(*pred)
     hr, Lr = _natural(*reference)
@@ -132,7 +132,10 @@ def terminal_posterior(pred: tuple[np.ndarray, np.ndarray],
     h = hp + ht + (beta - 1.0) * hr
     lam = np.linalg.eigvalsh(0.5 * (L + L.T))
     if lam.min() <= 0.0:
-        raise ValueError('covariance-control terminal posterior is not positive definite')
+        from i2c_ros.solver.i2c import SolverError
+
+        raise SolverError('covariance-control terminal posterior is not positive definite '
+                          '(the closed-loop prediction is narrower than the smoother\'s)')
     S = np.linalg.inv(0.5 * (L + L.T))
     S = 0.5 * (S + S.T)
     return S @ h, S
