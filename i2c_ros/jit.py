@@ -1,4 +1,4 @@
-"""Numba set-up for the compiled solver: one decorator and a cache that always works.
+"""Numba set-up for the compiled solver: two decorators and a cache that always works.
 
 Every compiled kernel of the package is decorated with :func:`kernel`
 (``numba.njit(cache=True, nogil=True)``) or, when it allocates nothing, :func:`leaf`
@@ -10,16 +10,21 @@ in ``~/.cache/numba``; when neither is writable (a read-only install run by a us
 without a home directory) it would refuse to import. Importing this module first picks a
 writable directory: an existing ``NUMBA_CACHE_DIR`` is kept; else the in-tree cache when
 the package directory is writable; else ``$XDG_CACHE_HOME/i2c_ros/numba`` (default
-``~/.cache/i2c_ros/numba``); else ``<tmp>/i2c_ros-numba-<uid>``.
+``~/.cache/i2c_ros/numba``); else ``<tmp>/i2c_ros-numba-<uid>``. It also drops cached
+code compiled from older kernel sources (:func:`drop_stale_cache`).
 """
 from __future__ import annotations
 
+import hashlib
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+FINGERPRINT_FILE = 'i2c_ros-kernels.sha256'
+_KERNEL_IMPORT = re.compile(r'^(from i2c_ros\.jit import|from numba import|import numba)', re.M)
 
 
 def _writable(path: Path) -> bool:
@@ -51,9 +56,73 @@ def choose_cache_dir(package_dir: Path = PACKAGE_DIR) -> Path | None:
     return Path(tempfile.gettempdir()) / f'i2c_ros-numba-{uid}'
 
 
+def kernel_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
+    """The package's modules with compiled code (importing numba or this module at the top)."""
+    found = []
+    for path in sorted(package_dir.rglob('*.py')):
+        try:
+            text = path.read_text(encoding='utf-8', errors='replace')
+        except OSError:
+            continue
+        if path.name == 'jit.py' or _KERNEL_IMPORT.search(text):
+            found.append(path)
+    return found
+
+
+def fingerprint(package_dir: Path = PACKAGE_DIR) -> str:
+    """SHA-256 of the kernel sources (their paths in the package and contents)."""
+    digest = hashlib.sha256()
+    for path in kernel_sources(package_dir):
+        digest.update(str(path.relative_to(package_dir)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def drop_stale_cache(package_dir: Path = PACKAGE_DIR, cache_dir: Path | None = None) -> bool:
+    """Delete cached machine code compiled from other kernel sources; True if any went.
+
+    Numba checks only the source file of the function it loads, not those of the
+    kernels compiled into it, so editing ``linalg.py`` alone would leave stale code in the
+    solver's cache. The fingerprint of all kernel sources is kept next to the cache
+    (``__pycache__`` of the package, or ``cache_dir``); when it changes, the cache files
+    (``*.nbi``, ``*.nbc``) go and numba recompiles once.
+    """
+    stamp_dir = package_dir / '__pycache__' if cache_dir is None else cache_dir
+    stamp = stamp_dir / FINGERPRINT_FILE
+    current = fingerprint(package_dir)
+    try:
+        if stamp.read_text(encoding='ascii').strip() == current:
+            return False
+    except OSError:
+        pass
+    removed = False
+    for pattern in ('*.nbi', '*.nbc'):
+        for path in (package_dir if cache_dir is None else cache_dir).rglob(pattern):
+            if cache_dir is None and path.parent.name != '__pycache__':
+                continue
+            try:
+                path.unlink()
+                removed = True
+            except OSError:
+                pass
+    try:
+        stamp_dir.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(current, encoding='ascii')
+    except OSError:
+        pass
+    return removed
+
+
 def configure_cache() -> Path | None:
-    """Set ``NUMBA_CACHE_DIR`` when needed (before any kernel is decorated); returns it."""
+    """Set ``NUMBA_CACHE_DIR`` when needed (before any kernel is decorated); returns it.
+
+    Stale code is dropped (:func:`drop_stale_cache`) from the in-tree cache and from a
+    directory chosen here, not from a ``NUMBA_CACHE_DIR`` given by the user.
+    """
+    given = bool(os.environ.get('NUMBA_CACHE_DIR'))
     chosen = choose_cache_dir()
+    if not given:
+        drop_stale_cache(PACKAGE_DIR, chosen)
     if chosen is not None and os.environ.get('NUMBA_CACHE_DIR') != str(chosen):
         os.environ['NUMBA_CACHE_DIR'] = str(chosen)
         from numba.core import config

@@ -82,3 +82,48 @@ def test_a_fresh_process_on_a_read_only_install_caches_elsewhere(tmp_path):
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(tmp_path / 'xdg' / 'i2c_ros' / 'numba')
+
+
+def _fake_package(root):
+    (root / 'sub' / '__pycache__').mkdir(parents=True)
+    (root / 'kern.py').write_text('from numba import njit\n')
+    (root / 'plain.py').write_text('x = 1\n')
+    (root / 'sub' / 'more.py').write_text('    import numba\n')
+    cached = [root / 'sub' / '__pycache__' / 'kern.f-1.py311.nbi',
+              root / 'sub' / '__pycache__' / 'kern.f-1.py311.1.nbc']
+    for path in cached:
+        path.write_bytes(b'x')
+    return cached
+
+
+def test_kernel_sources_are_the_modules_importing_numba(tmp_path):
+    _fake_package(tmp_path)
+    assert [p.name for p in jit.kernel_sources(tmp_path)] == ['kern.py']
+
+
+def test_stale_in_tree_cache_is_dropped_when_a_kernel_source_changes(tmp_path):
+    cached = _fake_package(tmp_path)
+    keep = tmp_path / 'data.nbi'
+    keep.write_bytes(b'not in a __pycache__')
+    assert jit.drop_stale_cache(tmp_path)
+    assert not any(p.exists() for p in cached) and keep.exists()
+    for path in cached:
+        path.write_bytes(b'x')
+    (tmp_path / 'plain.py').write_text('x = 2\n')
+    assert not jit.drop_stale_cache(tmp_path)
+    assert all(p.exists() for p in cached)
+    (tmp_path / 'kern.py').write_text('from numba import njit\n# edited\n')
+    assert jit.drop_stale_cache(tmp_path)
+    assert not any(p.exists() for p in cached)
+
+
+def test_stale_cache_in_a_chosen_directory_is_dropped(tmp_path):
+    pkg, cache = tmp_path / 'pkg', tmp_path / 'cache'
+    pkg.mkdir()
+    _fake_package(pkg)
+    entry = cache / 'pkg_abc' / 'kern.f-1.py311.nbi'
+    entry.parent.mkdir(parents=True)
+    entry.write_bytes(b'x')
+    assert jit.drop_stale_cache(pkg, cache)
+    assert not entry.exists() and (cache / jit.FINGERPRINT_FILE).is_file()
+    assert not jit.drop_stale_cache(pkg, cache)

@@ -190,6 +190,7 @@ class I2C:
         self._FT = _sqrt_factor(task.Qf)
         nz, nzt = task.nz, task.nzT
         self._n_obs = nz * H + (0 if self.covariance_control else nzt)
+        self._x0_cov = _check_cov('x0_cov', task.x0_cov, task.nx)
         self._zstar = np.ascontiguousarray(task.z_target, dtype=float)
         self._zTstar = np.ascontiguousarray(task.zT_target, dtype=float)
 
@@ -238,7 +239,7 @@ class I2C:
         x0 = np.asarray(task.x0 if x0 is None else x0, dtype=float)
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'x0 must be {nx} finite numbers')
-        S0 = _check_cov('x0_cov', task.x0_cov if x0_cov is None else x0_cov, nx)
+        S0 = self._x0_cov if x0_cov is None else _check_cov('x0_cov', x0_cov, nx)
         if self.covariance_control:
             return cc.solve(self, int(iterations), x0, S0, warm_start, shift)
         if warm_start is None:
