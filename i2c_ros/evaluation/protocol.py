@@ -66,6 +66,9 @@ PAPER: dict[str, dict[str, tuple[float, float]]] = {
 }
 """The paper's Table 1: (10th, 90th) cost percentiles in units of 1e3."""
 
+FLOOR = {'pendulum': 12.59, 'cartpole': 76.08}
+"""Deterministic optimum of ``J`` under the input limits, x1e3 (method page section 9)."""
+
 
 @dataclass(frozen=True)
 class Column:

@@ -168,34 +168,40 @@ def _cell(r: ColumnResult) -> str:
 def check_targets(table: Table) -> list[tuple[str, bool | None, str]]:
     """The issue's targets for i2c (CE, E), each ``(claim, holds, numbers)``.
 
-    ``holds`` is ``None`` when a needed column is missing.
+    Checked for the (CE, E) column as specified (expert execution) and, when present,
+    for the same solution executed with the linear controller (``i2c_CE_E_linear``),
+    always against the nine paper columns.
     """
     out: list[tuple[str, bool | None, str]] = []
     for task in table.tasks:
         res = table.results[task]
-        ce = res.get('i2c_CE_E')
-        if ce is None:
-            continue
         paper_cols = [c for c in COLUMNS if c in res]
-        best = min(paper_cols, key=lambda c: res[c].p90)
-        out.append((f'{task}: i2c (CE, E) has the lowest 90th percentile of the nine',
-                    best == 'i2c_CE_E',
-                    f'CE,E p90 {ce.p90:.2f}; lowest: {best} {res[best].p90:.2f}'))
-        ff = [c for c in OPEN_LOOP if c in res]
-        if ff:
-            best_ff = min(ff, key=lambda c: res[c].p10)
-            ratio = ce.p10 / res[best_ff].p10
-            out.append((f'{task}: its 10th percentile within 5 % of the best open-loop '
-                        'column', ratio <= 1.05,
-                        f'CE,E p10 {ce.p10:.2f} vs {best_ff} {res[best_ff].p10:.2f} '
-                        f'({100 * (ratio - 1):+.1f} %)'))
-        if 'i2c_CE_FF' in res:
-            s_e, s_ff = ce.p90 - ce.p10, res['i2c_CE_FF'].p90 - res['i2c_CE_FF'].p10
-            out.append((f'{task}: its p90-p10 spread below that of (CE, FF)', s_e < s_ff,
-                        f'{s_e:.2f} vs {s_ff:.2f}'))
-        if task in TARGET_P90:
-            out.append((f'{task}: p90 <= {TARGET_P90[task]:.2f}e3 (the paper\'s)',
-                        ce.p90 <= TARGET_P90[task], f'{ce.p90:.2f}'))
+        for name in ('i2c_CE_E', 'i2c_CE_E_linear'):
+            ce = res.get(name)
+            if ce is None:
+                continue
+            who = f'{task}, {name}'
+            others = [c for c in paper_cols if c != 'i2c_CE_E']
+            if others:
+                best = min(others, key=lambda c: res[c].p90)
+                out.append((f'{who}: lowest 90th percentile of the nine columns',
+                            ce.p90 < res[best].p90,
+                            f'{ce.p90:.2f} vs the lowest other, {best} {res[best].p90:.2f}'))
+            ff = [c for c in OPEN_LOOP if c in res]
+            if ff:
+                best_ff = min(ff, key=lambda c: res[c].p10)
+                ratio = ce.p10 / res[best_ff].p10
+                out.append((f'{who}: 10th percentile within 5 % of the best open-loop column',
+                            ratio <= 1.05,
+                            f'{ce.p10:.2f} vs {best_ff} {res[best_ff].p10:.2f} '
+                            f'({100 * (ratio - 1):+.1f} %)'))
+            if 'i2c_CE_FF' in res:
+                s_e, s_ff = ce.p90 - ce.p10, res['i2c_CE_FF'].p90 - res['i2c_CE_FF'].p10
+                out.append((f'{who}: p90-p10 spread below that of (CE, FF)', s_e < s_ff,
+                            f'{s_e:.2f} vs {s_ff:.2f}'))
+            if task in TARGET_P90:
+                out.append((f'{who}: p90 <= {TARGET_P90[task]:.2f}e3 (the paper\'s)',
+                            ce.p90 <= TARGET_P90[task], f'{ce.p90:.2f}'))
     return out
 
 
@@ -223,10 +229,14 @@ def markdown(table: Table) -> str:
             gate = '' if np.isnan(r.gate_inside) else f'{100 * r.gate_inside:.0f} %'
             lines.append(f'| {t} | {c} | {r.p10:.2f} | {r.p50:.2f} | {r.p90:.2f} | '
                          f'{100 * r.success_rate:.0f} % | {r.noiseless_cost / 1e3:.2f} | '
-                         f'{gate} | {r.opt_seconds:.1f} |')
+                         f'{gate} | {r.opt_seconds:.2f} |')
     lines += ['', 'success: `cos(theta_H) > 0.95`; noiseless J: the executed policy without '
               'plant noise; gate inside: share of rollout steps where the expert gate '
-              'applied the feedback law.', '', '## Targets of the issue (i2c CE, E)', '']
+              'applied the feedback law. Deterministic optimum of J under the input limits '
+              '(method page section 9): '
+              + ', '.join(f'{t} {protocol.FLOOR[t]:.2f}' for t in table.tasks
+                          if t in protocol.FLOOR) + '.',
+              '', '## Targets of the issue (i2c CE, E)', '']
     for claim, holds, numbers in check_targets(table):
         mark = 'n/a' if holds is None else ('holds' if holds else '**does not hold**')
         lines.append(f'- {claim}: {mark} ({numbers})')
@@ -286,6 +296,9 @@ def plot(table: Table, path: Path) -> None:
             if paper:
                 ax.plot([i + 0.36] * 2, paper, color='tab:red', marker='_', markersize=14,
                         linewidth=1.5, label='paper p10-p90' if i == 1 else None)
+        if t in protocol.FLOOR:
+            ax.axhline(protocol.FLOOR[t], color='0.4', linestyle=':', linewidth=1,
+                       label='deterministic optimum')
         ax.set_xticks(range(1, len(cols) + 1))
         ax.set_xticklabels([SPECS[c].label.replace(', linear execution', '\nlinear exec.')
                             for c in cols], fontsize=8)
@@ -294,14 +307,14 @@ def plot(table: Table, path: Path) -> None:
                      '(box: quartiles, whiskers: p10-p90)')
         ax.grid(axis='y', alpha=0.3)
         lo = min(min(float(np.percentile(d, 1)) for d in data),
-                 min((PAPER.get(t, {}).get(c, (np.inf,))[0] for c in cols), default=np.inf))
+                 min((PAPER.get(t, {}).get(c, (np.inf,))[0] for c in cols), default=np.inf),
+                 protocol.FLOOR.get(t, np.inf))
         hi = max(max(float(np.percentile(d, 99)) for d in data),
                  max((PAPER.get(t, {}).get(c, (-np.inf, -np.inf))[1] for c in cols),
                      default=-np.inf))
         pad = 0.05 * (hi - lo) if hi > lo else 1.0
         ax.set_ylim(lo - pad, hi + pad)
-        if any(c in PAPER.get(t, {}) for c in cols):
-            ax.legend(loc='upper left', fontsize=8)
+        ax.legend(loc='upper left', fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -81,7 +81,7 @@ def test_files_markdown_csv_png(quick_table):
 def test_target_checks_read_the_numbers(quick_table):
     table, _ = quick_table
     checks = table1.check_targets(table)
-    assert len(checks) == 4 * len(TASKS)
+    assert len(checks) == 2 * 4 * len(TASKS)
     assert all(isinstance(holds, bool) for _, holds, _ in checks)
 
 
