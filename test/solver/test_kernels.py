@@ -179,3 +179,19 @@ def test_linearized_moments_equal_the_explicit_jacobian():
     np.testing.assert_allclose(Csy, S @ J.T, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(Syy, J @ S @ J.T, rtol=1e-12, atol=1e-14)
     np.testing.assert_array_equal(Syy, Syy.T)
+
+
+def test_every_compiled_kernel_releases_the_gil_and_is_cached():
+    from numba.core.registry import CPUDispatcher
+
+    from i2c_ros import linalg
+    from i2c_ros.inference import cubature, linearize, rules, unscented
+    from i2c_ros.solver import mstep
+    from i2c_ros.tasks import compiled
+
+    modules = (linalg, cubature, linearize, rules, unscented, compiled, estep, mstep)
+    found = [v for m in modules for v in vars(m).values() if isinstance(v, CPUDispatcher)]
+    assert estep.em_compiled in found and estep.controller in found and len(found) > 25
+    for dispatcher in found:
+        assert dispatcher.targetoptions['nogil'], dispatcher
+        assert dispatcher._cache.__class__.__name__ == 'FunctionCache', dispatcher
