@@ -118,11 +118,12 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
 
     The plant (the task's dynamics plus the simulator's process noise) runs under the
     current plan for one replan period, then the planner replans from the state it
-    reached, stamped at that time: ``runs`` timed ``replan`` calls. Also the time of
-    ``Plan.act`` on the last plan.
+    reached, stamped at that time: ``runs`` timed warm replans (a failed replan is counted
+    and the cold restart after it is not timed). Also the time of ``Plan.act`` on the
+    last plan.
     """
     from i2c_ros import tasks
-    from i2c_ros.receding_horizon import RecedingHorizon
+    from i2c_ros.receding_horizon import RecedingHorizon, SolverError
 
     params, sim = planner_parameters(task_name)
     task = tasks.make(params['task'])
@@ -137,17 +138,25 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
     x = np.asarray(task.x0, dtype=float)
     stamp = 0
     planner.adopt_origin(stamp)
-    times, shifts, iterations = [], [], 0
-    for _ in range(runs):
+    times, shifts, iterations, failures = [], [], 0, 0
+    while len(times) < runs and failures <= runs:
         for _ in range(steps):
             u = planner.plan.act(x, stamp).u
             x = task.dynamics(x[None], u[None])[0] + scale * rng.standard_normal(task.nx)
             stamp += dt_ns
         start = time.perf_counter()
-        result = planner.replan(x, stamp)
-        times.append(1e3 * (time.perf_counter() - start))
-        shifts.append(result.shift)
-        iterations = result.iterations
+        try:
+            result = planner.replan(x, stamp)
+        except SolverError:
+            failures += 1
+            continue
+        elapsed = 1e3 * (time.perf_counter() - start)
+        if not result.cold:
+            times.append(elapsed)
+            shifts.append(result.shift)
+            iterations = result.iterations
+    if not times:
+        raise SolverError(f'{task_name}: every replan failed')
     plan = planner.plan
     act = []
     for _ in range(act_calls):
@@ -158,7 +167,7 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
             'period_ms': 1e3 * period_s, 'iterations_per_replan': iterations,
             'horizon': planner.task.horizon, 'shift_steps': median(shifts),
             'warmup_ms': warm.solve_ms, 'warmup_iterations': warm.iterations,
-            'act_us': median(act), 'runs': runs}
+            'act_us': median(act), 'runs': len(times), 'failed_replans': failures}
 
 
 def linear_fit(xs: Sequence[float], ys: Sequence[float]) -> dict[str, float]:
@@ -273,6 +282,8 @@ def format_report(r: dict) -> str:
         lines.append(f"{name:10s} {p['horizon']:8d} {p['iterations_per_replan']:6d} "
                      f"{p['shift_steps']:6.0f} {p['replan_ms']:10.2f} {p['replan_ms_max']:8.2f} "
                      f"{p['period_ms']:10.1f} {p['act_us']:8.1f}")
+        if p['failed_replans']:
+            lines.append(f"  ({p['failed_replans']} replans failed and restarted cold)")
     hc = r['horizon_curve']
     lines += ['', f"ms per iteration against the horizon ({hc['task']}, {hc['inference']})",
               f"{'H':>6s} {'ms/iter':>9s} {'us/step':>8s}"]
