@@ -9,8 +9,9 @@ compilation. Numba stores that code next to the sources (``__pycache__``) and ot
 in ``~/.cache/numba``; when neither is writable (a read-only install run by a user
 without a home directory) it would refuse to import. Importing this module first picks a
 writable directory: an existing ``NUMBA_CACHE_DIR`` is kept; else the in-tree cache when
-the package directory is writable; else ``$XDG_CACHE_HOME/i2c_ros/numba`` (default
-``~/.cache/i2c_ros/numba``); else ``<tmp>/i2c_ros-numba-<uid>``. It also drops cached
+the package directory is writable; else ``$XDG_CACHE_HOME/i2c_ros/numba/<key>`` (default
+``~/.cache/i2c_ros/numba/<key>``, ``<key>`` from the package's path); else
+``<tmp>/i2c_ros-numba-<uid>/<key>``. It also drops cached
 code compiled from older kernel sources (:func:`drop_stale_cache`).
 """
 from __future__ import annotations
@@ -44,16 +45,21 @@ def user_cache_dir() -> Path:
 
 
 def choose_cache_dir(package_dir: Path = PACKAGE_DIR) -> Path | None:
-    """The directory for ``NUMBA_CACHE_DIR``, or ``None`` to keep numba's in-tree cache."""
+    """The directory for ``NUMBA_CACHE_DIR``, or ``None`` to keep numba's in-tree cache.
+
+    Fallback directories end in a key of the package's path, so that two installed copies
+    (each with its own fingerprint, :func:`drop_stale_cache`) do not evict each other.
+    """
     if os.environ.get('NUMBA_CACHE_DIR'):
         return Path(os.environ['NUMBA_CACHE_DIR'])
     if _writable(package_dir / '__pycache__'):
         return None
-    user = user_cache_dir()
+    key = hashlib.sha256(str(package_dir).encode()).hexdigest()[:12]
+    user = user_cache_dir() / key
     if _writable(user):
         return user
     uid = os.getuid() if hasattr(os, 'getuid') else 0
-    return Path(tempfile.gettempdir()) / f'i2c_ros-numba-{uid}'
+    return Path(tempfile.gettempdir()) / f'i2c_ros-numba-{uid}' / key
 
 
 def kernel_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:

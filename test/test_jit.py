@@ -39,14 +39,16 @@ def _unwritable(monkeypatch, tmp_path, writable):
 def test_a_read_only_package_caches_in_the_user_cache_dir(monkeypatch, tmp_path):
     pkg = tmp_path / 'pkg'
     _unwritable(monkeypatch, tmp_path, lambda p: pkg not in p.parents)
-    assert jit.choose_cache_dir(pkg) == tmp_path / 'xdg' / 'i2c_ros' / 'numba'
+    chosen = jit.choose_cache_dir(pkg)
+    assert chosen.parent == tmp_path / 'xdg' / 'i2c_ros' / 'numba'
+    assert jit.choose_cache_dir(tmp_path / 'other') != chosen
 
 
 def test_without_any_writable_home_the_cache_goes_to_tmp(monkeypatch, tmp_path):
     pkg = tmp_path / 'pkg'
     _unwritable(monkeypatch, tmp_path, lambda p: False)
     chosen = jit.choose_cache_dir(pkg)
-    assert chosen.name.startswith('i2c_ros-numba-')
+    assert chosen.parent.name.startswith('i2c_ros-numba-')
 
 
 @needs_permissions
@@ -81,7 +83,7 @@ def test_a_fresh_process_on_a_read_only_install_caches_elsewhere(tmp_path):
     out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == str(tmp_path / 'xdg' / 'i2c_ros' / 'numba')
+    assert out.stdout.strip().startswith(str(tmp_path / 'xdg' / 'i2c_ros' / 'numba') + '/')
 
 
 def _fake_package(root):
