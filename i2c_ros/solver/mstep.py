@@ -6,6 +6,10 @@ posterior joint (and of ``phi_T`` under the terminal posterior)::
     alpha_new = (nz H + nzT) / (sum_t tr(W E_t) + tr(Qf E_H))
 
 damped by clipping the ratio of ``1/alpha`` to ``[c, 2 - c]`` (``c = 1`` freezes alpha).
+
+:func:`expected_cost` is the reference computation, used by the plain path; the compiled
+path computes the same sums inside its backward sweep
+(:func:`i2c_ros.solver.estep.backward_sweep`, tested against this one).
 """
 from __future__ import annotations
 
