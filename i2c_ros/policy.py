@@ -14,14 +14,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2
 
 
 def chi2_threshold(p: float, nx: int) -> float:
     """``chi2_{nx}^{-1}(p)``: the squared Mahalanobis radius of the ``p`` region."""
     if not 0.0 < p < 1.0:
         raise ValueError(f'gate probability p must be in (0, 1), got {p}')
-    return float(chi2.ppf(p, nx))
+    from scipy.special import gammaincinv
+
+    return float(2.0 * gammaincinv(0.5 * nx, p))
 
 
 @dataclass(frozen=True)

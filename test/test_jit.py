@@ -1,22 +1,10 @@
 """The numba cache directory: in-tree when writable, else a user or temporary directory."""
 import os
-import stat
+import pathlib
 import subprocess
 import sys
 
-import pytest
-
 from i2c_ros import jit
-
-
-def _read_only(path):
-    path.mkdir(parents=True, exist_ok=True)
-    path.chmod(stat.S_IRUSR | stat.S_IXUSR)
-
-
-needs_permissions = pytest.mark.skipif(
-    hasattr(os, 'geteuid') and os.geteuid() == 0,
-    reason='root writes to read-only directories')
 
 
 def test_an_explicit_numba_cache_dir_is_kept(monkeypatch, tmp_path):
@@ -51,15 +39,10 @@ def test_without_any_writable_home_the_cache_goes_to_tmp(monkeypatch, tmp_path):
     assert chosen.parent.name.startswith('i2c_ros-numba-')
 
 
-@needs_permissions
 def test_read_only_directories_are_detected(tmp_path):
-    ro = tmp_path / 'ro'
-    _read_only(ro)
-    try:
-        assert not jit._writable(ro / '__pycache__')
-        assert jit._writable(tmp_path / 'rw')
-    finally:
-        ro.chmod(stat.S_IRWXU)
+    # /proc is read-only even for root, unlike a chmod-ed directory
+    assert not jit._writable(pathlib.Path('/proc/i2c_ros_pkg/__pycache__'))
+    assert jit._writable(tmp_path / 'rw')
 
 
 def test_configure_cache_reaches_numba_already_imported(monkeypatch, tmp_path):
