@@ -9,6 +9,7 @@ warning and a counter; no non-finite command is ever published.
 """
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
@@ -20,7 +21,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -46,7 +47,14 @@ STATE_POLLS = 4
 
 
 class PlannerNode(Node):
-    """The i2c planner: commands on the state callback, replans on a timer."""
+    """The i2c planner: commands on the state callback, replans on a timer.
+
+    The state-to-command path lives on a second node, ``<name>_control``, spun by its own
+    single-threaded executor in its own thread: its wait set holds one subscription, so a
+    state is not held up behind the planning side's timers, services and replans (the
+    compiled E-step releases the GIL). Parameters, ``plan`` and ``/diagnostics`` stay on
+    ``planner_node``.
+    """
 
     def __init__(self) -> None:
         super().__init__('planner_node')
@@ -61,6 +69,7 @@ class PlannerNode(Node):
                          'overruns': 0, 'solver_failures': 0, 'timeouts': 0,
                          'non_finite_commands': 0}
         self._latency_ms: deque[float] = deque(maxlen=2000)
+        self._callback_ms: deque[float] = deque(maxlen=2000)
         self._last_stamp = -1
         self._last_state_time = time.monotonic()
         self._newest: tuple[np.ndarray, int] | None = None
@@ -77,19 +86,23 @@ class PlannerNode(Node):
             f'(task {self.task.name}, horizon {self.planner.task.horizon})')
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._control = MutuallyExclusiveCallbackGroup()
         self._planning = MutuallyExclusiveCallbackGroup()
-        self.pub_command = self.create_publisher(JointState, 'command', reliable)
-        self.pub_cov = self.create_publisher(Float64MultiArray, 'command_covariance', reliable)
+        self.control = Node(f'{self.get_name()}_control', namespace=self.get_namespace(),
+                            start_parameter_services=False, enable_rosout=False)
+        self.pub_command = self.control.create_publisher(JointState, 'command', reliable)
+        self.pub_cov = self.control.create_publisher(Float64MultiArray, 'command_covariance',
+                                                     reliable)
+        self.control.create_subscription(JointState, 'state', self._on_state, reliable,
+                                         callback_group=MutuallyExclusiveCallbackGroup())
         self.pub_plan = self.create_publisher(JointTrajectory, 'plan', reliable)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
-        self.create_subscription(JointState, 'state', self._on_state, reliable,
-                                 callback_group=self._control)
         self._watchdog = self.create_timer(0.05, self._check_timeout,
-                                           callback_group=self._control)
+                                           callback_group=self._planning)
         self._timer = None
         self._last_replan_start = 0.0
         self._make_timer()
+        gc.collect()
+        gc.freeze()
         self.get_logger().info('ready')
 
     def _make_timer(self) -> None:
@@ -128,8 +141,9 @@ class PlannerNode(Node):
             self._pending.update({k: v for k, v in changes.items() if k in parameters.BY_NAME})
         return SetParametersResult(successful=True, reason='applies at the next replan')
 
-    def _on_state(self, msg: JointState, info: dict | None = None) -> None:
-        received_ns = int(info['received_timestamp']) if info else time.time_ns()
+    def _on_state(self, msg: JointState, info: dict) -> None:
+        started_ns = time.time_ns()
+        received_ns = int(info['received_timestamp'])
         try:
             x = state_from_msg(self.task, msg)
         except MessageError as err:
@@ -154,7 +168,9 @@ class PlannerNode(Node):
             u, cov = np.zeros(self.task.nu), np.zeros((self.task.nu, self.task.nu))
         self.pub_command.publish(command_to_msg(self.task, u, stamp))
         self.pub_cov.publish(covariance_to_msg(cov))
-        self._latency_ms.append((time.time_ns() - received_ns) * 1e-6)
+        done_ns = time.time_ns()
+        self._latency_ms.append((done_ns - received_ns) * 1e-6)
+        self._callback_ms.append((done_ns - started_ns) * 1e-6)
         self.counters['commands'] += 1
         self._last_inside = action.inside
         self._newest = (x, stamp)
@@ -237,6 +253,8 @@ class PlannerNode(Node):
             'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
             'command_latency_ms_p50': float(np.percentile(lat, 50)),
             'command_latency_ms_p99': float(np.percentile(lat, 99)),
+            'command_callback_ms_p99': float(np.percentile(
+                np.array(self._callback_ms) if self._callback_ms else np.array([np.nan]), 99)),
             **self.counters,
         }
         level, message = self._status
@@ -251,21 +269,41 @@ def main(args: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    executor = MultiThreadedExecutor(num_threads=3)
+    planning = MultiThreadedExecutor(num_threads=2)
+    control = SingleThreadedExecutor()
     node = None
+    control_thread = None
     try:
         node = PlannerNode()
-        executor.add_node(node)
+        planning.add_node(node)
+        control.add_node(node.control)
+        control_thread = threading.Thread(target=_spin, args=(control, stop), daemon=True,
+                                          name='control')
+        control_thread.start()
+        while not stop.is_set() and rclpy.ok():
+            planning.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        stop.set()
+        if control_thread is not None:
+            control_thread.join(timeout=5.0)
+        control.shutdown(timeout_sec=None)
+        planning.shutdown(timeout_sec=None)
+        if node is not None:
+            node.control.destroy_node()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _spin(executor: SingleThreadedExecutor, stop: threading.Event) -> None:
+    """Spin the control executor until ``stop`` is set."""
+    try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
-    finally:
-        executor.shutdown(timeout_sec=None)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
 
 
 if __name__ == '__main__':
