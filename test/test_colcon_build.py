@@ -6,13 +6,11 @@ when installed, else the workspace's only package is selected by ``--base-paths`
 """
 from __future__ import annotations
 
-import fcntl
 import os
 import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -24,20 +22,6 @@ REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 PACKAGE_PARTS = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'i2c_ros', 'config',
                  'launch')
-LOCK_DIR = Path(tempfile.gettempdir()) / 'i2c_ros-ros-domains'
-
-
-def _lock_domain() -> tuple[int, object]:
-    """A ROS domain id in 100-230 under an exclusive lock (same scheme as test/ros)."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    for domain in range(230, 99, -1):
-        handle = open(LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain, handle
-        except BlockingIOError:
-            handle.close()
-    pytest.fail('no free ROS domain id')
 
 
 def _colcon_env(tmp: Path) -> dict[str, str]:
@@ -48,7 +32,7 @@ def _colcon_env(tmp: Path) -> dict[str, str]:
     return env
 
 
-def test_colcon_build_and_run(tmp_path: Path) -> None:
+def test_colcon_build_and_run(tmp_path: Path, lock_domain) -> None:
     colcon = VENV_BIN / 'colcon'
     if not colcon.exists():
         pytest.fail(f'{colcon} missing: install requirements/test.txt (scripts/setup-venv.sh '
@@ -96,28 +80,24 @@ def test_colcon_build_and_run(tmp_path: Path) -> None:
                                  capture_output=True, text=True, env=run_env, cwd=tmp_path)
         assert planner.returncode == 0, planner.stderr[-3000:]
 
-    domain, lock = _lock_domain()
+    domain = lock_domain()
     bag = tmp_path / 'installed.mcap'
     log = tmp_path / 'simulator.log'
+    with open(log, 'wb') as out:
+        proc = subprocess.Popen(
+            [sys.executable, str(scripts / 'simulator_node'), '--ros-args',
+             '-p', 'task:=pendulum', '-p', f'bag_path:={bag}'],
+            env={**run_env, 'ROS_DOMAIN_ID': str(domain)}, cwd=tmp_path, stdout=out,
+            stderr=subprocess.STDOUT)
     try:
-        with open(log, 'wb') as out:
-            proc = subprocess.Popen(
-                [sys.executable, str(scripts / 'simulator_node'), '--ros-args',
-                 '-p', 'task:=pendulum', '-p', f'bag_path:={bag}'],
-                env={**run_env, 'ROS_DOMAIN_ID': str(domain)}, cwd=tmp_path, stdout=out,
-                stderr=subprocess.STDOUT)
-        try:
-            time.sleep(2.0)
-            assert proc.poll() is None, log.read_text()
-            proc.send_signal(signal.SIGINT)
-            assert proc.wait(timeout=15) == 0, log.read_text()
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+        time.sleep(2.0)
+        assert proc.poll() is None, log.read_text()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) == 0, log.read_text()
     finally:
-        fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     text = log.read_text()
     assert 'simulating pendulum' in text and str(site) in _module_path(run_env, tmp_path)
     from mcap.reader import make_reader

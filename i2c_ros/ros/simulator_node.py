@@ -147,6 +147,7 @@ class SimulatorNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._first_tick_ns: int | None = None
+        self._states_published = 0
         self._catch_up_steps = 0
         self._step_timer = self.create_timer(self._period, self._step, clock=steady)
         self._diag_timer = self.create_timer(self._diagnostics_period,
@@ -416,12 +417,13 @@ class SimulatorNode(Node):
                                         throttle_duration_sec=1.0)
                 x = self._x
             self._x = x
-            step = self._steps
+            self._states_published += 1
+            sequence = self._states_published
         msg = state_to_msg(self._task, x, now_ns)
         self._state_pub.publish(msg)
         if self._recorder is not None and not self._recorder.closed:
             self._recorder.write(self._state_topic, serialize(msg), now_ns, now_ns,
-                                 sequence=step)
+                                 sequence=sequence)
 
     def counters(self) -> dict[str, Any]:
         """Return the simulator's counters and current input and state."""
@@ -433,7 +435,7 @@ class SimulatorNode(Node):
                 'task': self._task.name,
                 'steps': self._steps,
                 'sim_time': self._steps * self._task.dt,
-                'state_published': self._steps,
+                'state_published': self._states_published,
                 'accepted_commands': self._accepted,
                 'rejected_commands': self._rejected,
                 'saturated_commands': self._saturated,

@@ -1,18 +1,17 @@
 """Fixtures for tests that run real ROS 2 nodes over DDS.
 
-Every test gets its own ROS domain id from 100-230, held with an exclusive file lock so
-that concurrent pytest runs on the machine never share a domain, and discovery limited to
-localhost. Nodes under test run as subprocesses that are killed at teardown.
+Every test gets its own ROS domain id (the ``ros_domain_id`` fixture of ``test/conftest.py``:
+100-230, held with an exclusive file lock so that concurrent pytest runs never share a
+domain) and discovery limited to localhost. Nodes under test run as subprocesses that are
+killed at teardown.
 """
 from __future__ import annotations
 
-import fcntl
 import os
 import signal
 import struct
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -20,37 +19,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-DOMAIN_IDS = range(100, 231)
-LOCK_DIR = Path(tempfile.gettempdir()) / 'i2c_ros-ros-domains'
-
-
-@pytest.fixture
-def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
-    """A ROS domain id locked for this test; sets ROS_DOMAIN_ID and localhost discovery."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    start = (os.getpid() * 7 + time.monotonic_ns() // 1000) % len(DOMAIN_IDS)
-    handle = None
-    domain = -1
-    for i in range(len(DOMAIN_IDS)):
-        domain = DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]
-        handle = open(LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            break
-        except BlockingIOError:
-            handle.close()
-            handle = None
-    if handle is None:
-        pytest.fail('no free ROS domain id in 100-230')
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.delenv('ROS_STATIC_PEERS', raising=False)
-    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
-    try:
-        yield domain
-    finally:
-        fcntl.flock(handle, fcntl.LOCK_UN)
-        handle.close()
 
 
 class RosHarness:

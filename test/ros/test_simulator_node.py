@@ -190,7 +190,7 @@ def test_pendulum_holds_times_out_saturates_and_rejects(ros, processes, tmp_path
     counters = _summary(metadata)
     states = by_topic['/state']
     assert [s[2] for s in states] == list(range(1, len(states) + 1))
-    assert len(states) == counters['steps'] == counters['state_published']
+    assert len(states) == counters['state_published'] <= counters['steps']
     assert summary.statistics.channel_message_counts
     assert len(by_topic['/command']) == peer.sent['/command'] == 11
     assert len(by_topic['/command_covariance']) == peer.sent['/command_covariance']
@@ -257,8 +257,8 @@ def test_cartpole_bag_after_sigterm(ros, processes, tmp_path: Path) -> None:
     counters = _summary(metadata)
     assert {t: len(v) for t, v in by_topic.items() if t != '/diagnostics' and t != '/state'} \
         == {t: n for t, n in peer.sent.items() if t != '/diagnostics'}
-    assert len(by_topic['/state']) == counters['steps'] > 0
-    assert len(peer.states) <= counters['steps']
+    assert len(by_topic['/state']) == counters['state_published'] > 0
+    assert len(peer.states) <= counters['state_published']
     assert len(by_topic['/diagnostics']) == counters['diagnostics_published'] + \
         peer.sent['/diagnostics']
     assert counters['recorded'] == {t: len(v) for t, v in by_topic.items()}
