@@ -58,7 +58,7 @@ def ros_domain_id(lock_domain, monkeypatch):
 
 
 def riccati_gains(A, B, Q, R, Qf, H):
-    """Finite-horizon LQR gains ``u = -K_t x`` by the backward Riccati recursion."""
+    """Finite-horizon LQR ``u = -K_t x`` by the backward Riccati recursion: ``(K, P_0)``."""
     P = Qf
     gains = []
     for _ in range(H):
@@ -66,7 +66,7 @@ def riccati_gains(A, B, Q, R, Qf, H):
         P = Q + A.T @ P @ (A - B @ K)
         P = 0.5 * (P + P.T)
         gains.append(K)
-    return np.array(gains[::-1])
+    return np.array(gains[::-1]), P
 
 
 @pytest.fixture

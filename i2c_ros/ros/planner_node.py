@@ -23,7 +23,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -41,6 +40,7 @@ from i2c_ros.ros.conversions import (
     stamp_to_ns,
     state_from_msg,
 )
+from i2c_ros.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, PLAN_QOS, STATE_QOS
 
 THROTTLE_S = 2.0
 STATE_POLLS = 4
@@ -85,17 +85,16 @@ class PlannerNode(Node):
             f'warm-up: {warm.iterations} iterations in {warm.solve_ms:.0f} ms '
             f'(task {self.task.name}, horizon {self.planner.task.horizon})')
 
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._planning = MutuallyExclusiveCallbackGroup()
         self.control = Node(f'{self.get_name()}_control', namespace=self.get_namespace(),
                             start_parameter_services=False, enable_rosout=False)
-        self.pub_command = self.control.create_publisher(JointState, 'command', reliable)
+        self.pub_command = self.control.create_publisher(JointState, 'command', COMMAND_QOS)
         self.pub_cov = self.control.create_publisher(Float64MultiArray, 'command_covariance',
-                                                     reliable)
-        self.control.create_subscription(JointState, 'state', self._on_state, reliable,
+                                                     COMMAND_QOS)
+        self.control.create_subscription(JointState, 'state', self._on_state, STATE_QOS,
                                          callback_group=MutuallyExclusiveCallbackGroup())
-        self.pub_plan = self.create_publisher(JointTrajectory, 'plan', reliable)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
+        self.pub_plan = self.create_publisher(JointTrajectory, 'plan', PLAN_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
         self._watchdog = self.create_timer(0.05, self._check_timeout,
                                            callback_group=self._planning)
         self._timer = None

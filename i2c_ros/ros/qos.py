@@ -9,29 +9,28 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-"""``state`` (``sensor_msgs/JointState``), published by the simulator every step."""
 
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-"""``command`` (``JointState`` effort) and ``command_covariance`` from the planner."""
-
-PLAN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+def reliable(depth: int) -> QoSProfile:
+    """A reliable, volatile, keep-last profile of ``depth`` messages."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+STATE_QOS = reliable(10)
+"""``state`` (``sensor_msgs/JointState``), published by the simulator every step."""
+
+COMMAND_QOS = reliable(10)
+"""``command`` (``JointState`` effort) and ``command_covariance`` from the planner."""
+
+PLAN_QOS = reliable(5)
 """``plan`` (``trajectory_msgs/JointTrajectory``): large, published once per re-plan."""
 
-DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_QOS = reliable(10)
 """``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``), as ``diagnostic_updater`` uses."""
 
-RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
+RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 
-__all__ = ['COMMAND_QOS', 'DIAGNOSTICS_QOS', 'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS']
+__all__ = ['COMMAND_QOS', 'DIAGNOSTICS_QOS', 'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS',
+           'reliable']

@@ -17,23 +17,12 @@ X0 = np.array([1.0, -0.5, 2.0])
 H = 25
 
 
-def riccati(A, B, Q, R, Qf, H):
-    """Textbook finite-horizon LQR for cost sum x'Qx + u'Ru + x_H'Qf x_H, u = -L x."""
-    P = Qf
-    gains = []
-    for _ in range(H):
-        L = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-        P = Q + A.T @ P @ (A - B @ L)
-        gains.append(L)
-    return np.array(gains[::-1]), P
-
-
 @pytest.fixture(scope='module')
 def lq_task():
     return tasks.linear_quadratic(A, B, Q, R, QF, H, X0)
 
 
-def test_ilqr_equals_riccati_on_linear_quadratic(lq_task):
+def test_ilqr_equals_riccati_on_linear_quadratic(lq_task, riccati):
     L, P0 = riccati(A, B, Q, R, QF, H)
     res = ilqr(lq_task, mu_init=0.0)
     assert res.converged and res.iterations <= 2
@@ -47,7 +36,7 @@ def test_ilqr_equals_riccati_on_linear_quadratic(lq_task):
     np.testing.assert_allclose(res.us, np.array(u), atol=1e-7)
 
 
-def test_tvlqr_on_exact_hessians_equals_riccati():
+def test_tvlqr_on_exact_hessians_equals_riccati(riccati):
     L, _ = riccati(A, B, Q, R, QF, H)
     K, P = tvlqr(np.repeat(A[None], H, 0), np.repeat(B[None], H, 0),
                  np.repeat(2 * Q[None], H, 0), np.repeat(2 * R[None], H, 0),

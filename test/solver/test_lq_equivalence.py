@@ -17,7 +17,7 @@ def test_one_estep_is_lqr(lq_system, riccati, inference, tolerance, alpha, compi
     sol = I2C(task, inference=inference, mode='feedback', certainty_equivalent=True,
               alpha=alpha, alpha_adaptive=False, input_prior_mean=0.0,
               input_prior_cov=1e8, compiled=compiled).solve(iterations=1)
-    K_lqr = riccati(A, B, Q, R, Qf, H)
+    K_lqr, _ = riccati(A, B, Q, R, Qf, H)
     rel = np.abs(sol.policy.K + K_lqr).max() / np.abs(K_lqr).max()
     assert rel < tolerance
     assert sol.policy.K.shape == (H, 2, 3)

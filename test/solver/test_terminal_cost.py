@@ -9,7 +9,7 @@ def _gains(lq, riccati, Qf, H=8):
     task = tasks.linear_quadratic(A, B, Q, R, Qf, horizon=H, x0=[1.0, 1.0, 1.0])
     sol = I2C(task, inference='cubature', mode='feedback', alpha=1.0, alpha_adaptive=False,
               input_prior_cov=1e8).solve(iterations=1)
-    return sol, riccati(A, B, Q, R, Qf, H)
+    return sol, riccati(A, B, Q, R, Qf, H)[0]
 
 
 def test_terminal_cost_changes_the_gains(lq_system, riccati):
