@@ -124,17 +124,6 @@ def spd_inverse(a: np.ndarray, out: np.ndarray) -> bool:
     return spd_solve(a, np.eye(a.shape[0]), out)
 
 
-@leaf
-def quad_form(d: np.ndarray, a_inv: np.ndarray) -> float:
-    """``d' A^-1 d`` given ``A^-1``."""
-    n = d.shape[0]
-    s = 0.0
-    for i in range(n):
-        for j in range(n):
-            s += d[i] * a_inv[i, j] * d[j]
-    return s
-
-
 @kernel
 def all_finite(a: np.ndarray) -> bool:
     """Whether every entry of ``a`` is finite."""

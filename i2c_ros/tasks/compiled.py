@@ -97,13 +97,3 @@ def features(model: int, p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
         for b in range(x.shape[0]):
             for i in range(x.shape[1]):
                 out[b, i] = x[b, i]
-
-
-@leaf
-def n_features(model: int, p: np.ndarray) -> int:
-    """Dimension of ``phi`` for a built-in model."""
-    if model == PENDULUM:
-        return 3
-    if model == CARTPOLE:
-        return 5
-    return int(p[0]) if p[2] > 0.5 else 0
