@@ -110,6 +110,13 @@ def test_parameters_valid_invalid_and_read_only(ros, processes):
     assert client.get('mode') == 'expert'
     assert client.get('iterations_per_replan') == 3
 
+    assert client.set('replan_trigger', 'timer').successful
+    assert client.set('replan_rate', 10.0).successful
+    replans = int(client.last_values()['replans'])
+    client.drive(1.0)
+    assert 5 <= int(client.last_values()['replans']) - replans <= 14
+    assert proc.poll() is None
+
     read_only = client.set('task', 'cartpole')
     assert not read_only.successful and read_only.reason
     assert client.get('task') == 'pendulum'
