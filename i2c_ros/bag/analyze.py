@@ -49,7 +49,8 @@ Planner diagnostics
     The ``DiagnosticStatus`` named ``i2c_planner`` (or ending in ``i2c_planner``) with
     keys ``solve_ms``, ``iterations``, ``alpha``, ``expected_cost``, ``gate_inside``,
     ``replans``, ``overruns``, ``rejected_states``, ``state_age_ms``, ``task``; missing or
-    malformed keys are skipped. The last status named ``simulator`` is kept as it is.
+    malformed keys are skipped. The last statuses named ``simulator`` and ``i2c_planner`` are
+    kept as they are (``simulator_status``, ``planner_status``).
 """
 from __future__ import annotations
 
@@ -416,6 +417,7 @@ class Analyzer:
         self._levels: dict[str, int] = {}
         self._planner_task: str | None = None
         self._simulator: dict[str, str] | None = None
+        self._planner: dict[str, str] | None = None
         self._diag = Decimator(max_points)
         self.metadata: dict[str, dict[str, str]] = {}
 
@@ -631,6 +633,7 @@ class Analyzer:
                 self._simulator = values
             if not (name == PLANNER_STATUS or name.endswith(PLANNER_STATUS)):
                 continue
+            self._planner = values
             self.diag_count += 1
             level = status.level
             level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
@@ -752,6 +755,7 @@ class Analyzer:
             'diagnostics_levels': dict(sorted(self._levels.items())),
             'planner_task': self._planner_task,
             'simulator_status': self._simulator,
+            'planner_status': self._planner,
             'planner_parameters': params or None,
             'simulator_parameters': simulator_parameters(self.metadata) or None,
             'warnings': [*reader_warnings, *self.warnings],

@@ -124,20 +124,6 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
     return codes
 
 
-def last_planner_status(bag: Path) -> dict[str, str]:
-    """The key-values of the last ``i2c_planner`` status recorded in ``bag``."""
-    from i2c_ros.bag.reader import open_bag
-
-    last: dict[str, str] = {}
-    for m in open_bag(bag).messages():
-        if m.topic.lstrip('/') != 'diagnostics':
-            continue
-        for status in m.message.status:
-            if status.name.endswith('i2c_planner'):
-                last = {kv.key: kv.value for kv in status.values}
-    return last
-
-
 def _number(text: str | None) -> float | None:
     try:
         value = float(text)
@@ -163,7 +149,7 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
     if diag_t.size > 2 and s.get('replans'):
         replan_hz = float((diag_t.size - 1) / (diag_t[-1] - diag_t[0]))
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
-    planner = last_planner_status(bag)
+    planner = s.get('planner_status') or {}
     return {
         'task': task, 'duration_s': duration, 'upright': upright,
         'time_to_upright_s': s.get('time_to_upright_s'), 'cost': s.get('cost'),
