@@ -25,8 +25,21 @@ def test_solve_json_has_the_contract_keys():
     assert result['rollout_cost_p10'] <= result['rollout_cost_p90']
 
 
+def test_prior_seeds_report_one_result_per_draw_and_their_spread():
+    out = _cli('solve', '--task', 'pendulum', '--iterations', '10', '--rollouts', '5',
+               '--prior-seed', '1', '--prior-seeds', '2', '--unsmoothed-terminal', '--json')
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result['prior_seed'] == 1 and result['smooth_terminal'] is False
+    assert [d['prior_seed'] for d in result['prior_draws']] == [0, 1]
+    assert result['prior_draws'][1]['rollout_cost_p10_p50_p90'][0] == pytest.approx(
+        result['rollout_cost_p10'])
+    assert set(result['prior_spread']) == {'median', 'min', 'max'}
+
+
 @pytest.mark.parametrize('args', [('solve', '--task', 'acrobot'),
                                   ('solve', '--iterations', '0'),
+                                  ('solve', '--prior-seeds', '0'),
                                   ('solve', '--inference', 'magic')])
 def test_bad_arguments_fail_without_traceback(args):
     out = _cli(*args)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 
+from i2c_ros.evaluation import prior_draws
 from i2c_ros.evaluation.rollouts import rollout
 from i2c_ros.inference.rules import RULES
 from i2c_ros.solver.estep import GATES, MODES
@@ -33,6 +34,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'or the expert controller')
     parser.add_argument('--rollouts', type=int, default=100)
     parser.add_argument('--seed', type=int, default=0, help='rollout noise seed')
+    parser.add_argument('--prior-seed', type=int, default=0,
+                        help='draw of the random initial input prior mean (method section 7)')
+    parser.add_argument('--prior-seeds', type=int, default=1, metavar='N',
+                        help='also solve the prior draws 0..N-1 and report the spread of the '
+                        'percentiles over them (same rollouts)')
+    parser.add_argument('--unsmoothed-terminal', action='store_true',
+                        help='ablation: the research code\'s smoother, which never sees the '
+                        'terminal cost (method section 2, step 4)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -45,9 +54,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError('--iterations must be >= 1')
     if args.rollouts < 1:
         raise ValueError('--rollouts must be >= 1')
-    task = tasks.make(args.task)
-    solver = I2C(task, inference=args.inference, mode=args.mode, gate=args.gate,
-                 certainty_equivalent=args.ce)
+    if args.prior_seeds < 1:
+        raise ValueError('--prior-seeds must be >= 1')
+    task = tasks.make(args.task, seed=args.prior_seed)
+    options = dict(inference=args.inference, mode=args.mode, gate=args.gate,
+                   certainty_equivalent=args.ce, smooth_terminal=not args.unsmoothed_terminal)
+    solver = I2C(task, **options)
     solver.solve(iterations=1)
     sol = solver.solve(iterations=iterations)
     policy = sol.policy.gated(args.execute == 'expert')
@@ -63,11 +75,20 @@ def run(args: argparse.Namespace) -> int:
         'noiseless_rollout_cos_theta': float(np.cos(noiseless.states[0, -1, k])),
         'expected_cost': sol.expected_cost, 'alpha': sol.alpha,
         'ms_per_iteration': sol.ms_per_iteration,
-        'rollouts': args.rollouts, 'seed': args.seed,
+        'rollouts': args.rollouts, 'seed': args.seed, 'prior_seed': args.prior_seed,
+        'smooth_terminal': not args.unsmoothed_terminal,
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
         'noiseless_rollout_cost': float(noiseless.costs[0]),
         'success_rate': float(np.mean(np.cos(rolls.states[:, -1, k]) > 0.95)),
     }
+    draws = []
+    if args.prior_seeds > 1:
+        draws = prior_draws.solve_draws(args.task, range(args.prior_seeds), iterations, options,
+                                        args.rollouts, args.seed, args.execute == 'expert')
+        result['prior_draws'] = [{'prior_seed': d.prior_seed, 'rollout_cost_p10_p50_p90':
+                                  list(d.percentiles), 'final_cos_theta': d.final_cos_theta}
+                                 for d in draws]
+        result['prior_spread'] = prior_draws.spread(draws)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -79,4 +100,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"  {args.rollouts} rollouts ({args.execute} policy, seed {args.seed}): cost "
           f"p10/p50/p90 = {p10 / 1e3:.2f} / {p50 / 1e3:.2f} / {p90 / 1e3:.2f} x1e3, "
           f"success {100 * result['success_rate']:.0f} %")
+    if draws:
+        print(f'  over the input-prior draws 0..{len(draws) - 1} (same rollouts), x1e3:')
+        for d in draws:
+            print(f'    prior seed {d.prior_seed}: p10/p50/p90 = '
+                  + ' / '.join(f'{v / 1e3:.2f}' for v in d.percentiles))
+        for key, values in result['prior_spread'].items():
+            print(f'    {key:>6}: ' + ' / '.join(f'{v / 1e3:.2f}' for v in values))
     return 0

@@ -5,7 +5,9 @@ Forward filter, for ``t = 0..H-1`` with incoming state message ``N(m_x, S_x)``:
 2. cost update, a Kalman measurement update with ``z*`` (:func:`cost_update`);
 3. dynamics prediction and smoother gain ``J = C_sx S_+^-1`` (:func:`predict`).
 Terminal: the prediction of ``x_H`` is kept apart from its posterior (terminal-cost update
-or covariance-control fusion). Backward: Rauch-Tung-Striebel (:func:`rts_step`).
+or covariance-control fusion). Backward: Rauch-Tung-Striebel (:func:`rts_step`) from the
+terminal posterior; ``TERMINAL_COST_UNSMOOTHED`` starts it from the prediction instead, as
+the research code's quadrature path does (method section 2, step 4), for ablations only.
 
 The state of a solve lives in arrays over the horizon. The per-step arithmetic is in
 small numba kernels that write into the caller's buffers and take their temporaries from
@@ -49,6 +51,7 @@ GATE_SOFT = 1
 GATES = {'chi2': GATE_CHI2, 'soft': GATE_SOFT}
 TERMINAL_COST = 0
 TERMINAL_TARGET = 1
+TERMINAL_COST_UNSMOOTHED = 2
 
 OK = 0
 NOT_PD = 1
@@ -410,12 +413,13 @@ def backward_sweep(model: int, p: np.ndarray, rule: int, prm: np.ndarray, zstar:
                    zTstar: np.ndarray, W: np.ndarray, Qf: np.ndarray, mf: np.ndarray,
                    Sf: np.ndarray, mpred: np.ndarray, Spred: np.ndarray, gain: np.ndarray,
                    ms: np.ndarray, Ss: np.ndarray, mT: np.ndarray, ST: np.ndarray,
-                   cost: np.ndarray, scr: tuple) -> None:
-    """RTS smoother from the terminal posterior, fused with the M-step's expected cost.
+                   m0: np.ndarray, S0: np.ndarray, cost: np.ndarray, scr: tuple) -> None:
+    """RTS smoother from ``N(m0, S0)``, fused with the M-step's expected cost.
 
-    ``cost = [running, terminal]`` under the posterior (method section 5), NaN when a
-    posterior covariance is not positive definite; the terminal term only if ``Qf`` is
-    not empty.
+    ``N(m0, S0)`` is the terminal posterior ``N(mT, ST)`` (or, for the unsmoothed
+    ablation, the prediction). ``cost = [running, terminal]`` under the posterior
+    (method section 5, the terminal term under ``N(mT, ST)``), NaN when a posterior
+    covariance is not positive definite; the terminal term only if ``Qf`` is not empty.
     """
     (work, pts, wm, wc, Z, _, mz, Sz, Csz, _, _, _, _, cells, ptx, zt, mzt, szt, czt, _,
      _) = scr
@@ -425,7 +429,7 @@ def backward_sweep(model: int, p: np.ndarray, rule: int, prm: np.ndarray, zstar:
     ok = True
     for t in range(H - 1, -1, -1):
         if t == H - 1:
-            rts_step(mf[t], Sf[t], gain[t], mpred[t], Spred[t], mT, ST, ms[t], Ss[t], work)
+            rts_step(mf[t], Sf[t], gain[t], mpred[t], Spred[t], m0, S0, ms[t], Ss[t], work)
         else:
             rts_step(mf[t], Sf[t], gain[t], mpred[t], Spred[t], ms[t + 1, :nx],
                      Ss[t + 1, :nx, :nx], ms[t], Ss[t], work)
@@ -477,8 +481,12 @@ def e_step(model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gat
     elif not terminal_update(model, p, rule, prm, mpred[last], Spred[last], FaT, zTstar, mT,
                              ST, scr):
         return NOT_PD
-    backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain, ms,
-                   Ss, mT, ST, cost, scr)
+    if terminal == TERMINAL_COST_UNSMOOTHED:
+        backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain,
+                       ms, Ss, mT, ST, mpred[last], Spred[last], cost, scr)
+    else:
+        backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain,
+                       ms, Ss, mT, ST, mT, ST, cost, scr)
     if not (all_finite(ms) and all_finite(Ss) and all_finite(mT) and all_finite(ST)):
         return NOT_FINITE
     return OK
@@ -654,6 +662,8 @@ def forward_backward_plain(
                            work):
             return NOT_PD
     mnext, Snext = out.mT, out.ST
+    if terminal == TERMINAL_COST_UNSMOOTHED:
+        mnext, Snext = out.mpred[H - 1], out.Spred[H - 1]
     for t in range(H - 1, -1, -1):
         rts_step(out.mf[t], out.Sf[t], out.gain[t], out.mpred[t], out.Spred[t], mnext,
                  Snext, out.ms[t], out.Ss[t], work)

@@ -129,6 +129,9 @@ class I2C:
     ``covariance_control`` uses the task's target terminal distribution (section 6):
     ``True``/``'anneal'`` with ``beta = 1 / iteration``, ``'exact'`` with ``beta = 0``
     (:mod:`~i2c_ros.solver.covariance_control` has the iteration and its derivation).
+    ``smooth_terminal=False`` is an ablation: the smoother starts from the prediction of
+    ``x_H``, so the terminal cost never reaches it, as in the research code's quadrature
+    path (method section 2, step 4); the M-step still counts the terminal cost.
     """
 
     def __init__(self, task: Task, inference: str = 'cubature', mode: str = 'expert',
@@ -138,7 +141,7 @@ class I2C:
                  input_prior_mean: object = None, input_prior_cov: object = None,
                  gate: str = 'soft', p: float = 0.95, unscented: tuple = (1.0, 2.0, 1.0),
                  linearize_eps: float = 1e-6, covariance_control: bool | str = False,
-                 compiled: bool | None = None) -> None:
+                 smooth_terminal: bool = True, compiled: bool | None = None) -> None:
         validate_task(task)
         self.task = task
         self.rule = rule_id(inference)
@@ -182,6 +185,10 @@ class I2C:
         self.covariance_schedule = covariance_control if isinstance(covariance_control, str) \
             else 'anneal'
         self.covariance_control = bool(covariance_control)
+        self.smooth_terminal = bool(smooth_terminal)
+        if self.covariance_control and not self.smooth_terminal:
+            raise ValueError('smooth_terminal=False applies to the terminal cost, '
+                             'not to covariance control')
         use_compiled = task.compiled is not None if compiled is None else bool(compiled)
         if use_compiled and task.compiled is None:
             raise ValueError(f'task {task.name!r} has no compiled model')
@@ -263,7 +270,12 @@ class I2C:
     def _terminal_args(self) -> tuple[int, np.ndarray, np.ndarray]:
         task = self.task
         target = task.covariance_target
-        terminal = estep.TERMINAL_TARGET if self.covariance_control else estep.TERMINAL_COST
+        if self.covariance_control:
+            terminal = estep.TERMINAL_TARGET
+        elif self.smooth_terminal:
+            terminal = estep.TERMINAL_COST
+        else:
+            terminal = estep.TERMINAL_COST_UNSMOOTHED
         tm = target.mean if target is not None else np.zeros(task.nx)
         tS = target.cov if target is not None else np.eye(task.nx)
         return terminal, np.ascontiguousarray(tm, float), np.ascontiguousarray(tS, float)

@@ -1,14 +1,15 @@
 """The terminal cost reaches the smoother (method section 2, step 4)."""
 import numpy as np
+import pytest
 
 from i2c_ros import I2C, tasks
 
 
-def _gains(lq, riccati, Qf, H=8):
+def _gains(lq, riccati, Qf, H=8, **options):
     A, B, Q, R, _ = lq
     task = tasks.linear_quadratic(A, B, Q, R, Qf, horizon=H, x0=[1.0, 1.0, 1.0])
     sol = I2C(task, inference='cubature', mode='feedback', alpha=1.0, alpha_adaptive=False,
-              input_prior_cov=1e8).solve(iterations=1)
+              input_prior_cov=1e8, **options).solve(iterations=1)
     return sol, riccati(A, B, Q, R, Qf, H)[0]
 
 
@@ -25,3 +26,20 @@ def test_terminal_posterior_differs_from_prediction(short_pendulum):
     pred_mean, pred_cov = sol.terminal_prediction
     assert np.linalg.norm(pred_cov - sol.state_cov[-1]) > 0.0
     assert np.trace(sol.state_cov[-1]) < np.trace(pred_cov)
+
+
+def test_unsmoothed_ablation_drops_the_terminal_cost_from_the_gains(lq_system, riccati):
+    """``smooth_terminal=False`` (the research code's smoother) gives the LQR gains of
+    ``Qf = 0`` whatever ``Qf`` is, on both paths; the terminal posterior is still updated."""
+    Qf = 1e3 * np.eye(3)
+    _, K_none = _gains(lq_system, riccati, np.zeros((3, 3)))
+    for compiled in (True, False):
+        sol, _ = _gains(lq_system, riccati, Qf, smooth_terminal=False, compiled=compiled)
+        np.testing.assert_allclose(sol.policy.K, -K_none, rtol=1e-6, atol=1e-10)
+        assert np.trace(sol.state_cov[-1]) < np.trace(sol.terminal_prediction[1])
+
+
+def test_unsmoothed_ablation_is_refused_with_covariance_control():
+    with pytest.raises(ValueError, match='smooth_terminal'):
+        I2C(tasks.linear_covariance(), covariance_control=True, alpha_adaptive=False,
+            smooth_terminal=False)
