@@ -37,7 +37,17 @@ def test_prior_seeds_report_one_result_per_draw_and_their_spread():
     assert set(result['prior_spread']) == {'median', 'min', 'max'}
 
 
+def test_alpha_options_reach_the_solver():
+    frozen = json.loads(_cli('solve', '--iterations', '5', '--rollouts', '2', '--alpha', '0.07',
+                             '--freeze-alpha', '--json').stdout)
+    assert frozen['alpha'] == pytest.approx(0.07)
+    free = json.loads(_cli('solve', '--iterations', '5', '--rollouts', '2', '--alpha', '0.07',
+                           '--alpha-damping', '0', '--json').stdout)
+    assert free['alpha'] != pytest.approx(0.07)
+
+
 @pytest.mark.parametrize('args', [('solve', '--task', 'acrobot'),
+                                  ('solve', '--alpha-damping', '2'),
                                   ('solve', '--iterations', '0'),
                                   ('solve', '--prior-seeds', '0'),
                                   ('solve', '--inference', 'magic')])

@@ -29,6 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     help='certainty equivalent: plan without process noise (default)')
     ce.add_argument('--stochastic', dest='ce', action='store_false',
                     help='S setting: plan with the plant process noise')
+    parser.add_argument('--alpha', type=float, default=None,
+                        help="initial alpha (default: the task's, method section 7)")
+    parser.add_argument('--alpha-damping', type=float, default=0.95, metavar='C',
+                        help='M-step damping c in [0, 1] (method section 5; default 0.95)')
+    parser.add_argument('--freeze-alpha', action='store_true', help='keep alpha fixed')
     parser.add_argument('--execute', choices=('linear', 'expert'), default='linear',
                         help='rollout policy: time-varying linear (the reference protocol) '
                         'or the expert controller')
@@ -58,7 +63,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError('--prior-seeds must be >= 1')
     task = tasks.make(args.task, seed=args.prior_seed)
     options = dict(inference=args.inference, mode=args.mode, gate=args.gate,
-                   certainty_equivalent=args.ce, smooth_terminal=not args.unsmoothed_terminal)
+                   certainty_equivalent=args.ce, smooth_terminal=not args.unsmoothed_terminal,
+                   alpha=args.alpha, alpha_damping=args.alpha_damping,
+                   alpha_adaptive=not args.freeze_alpha)
     solver = I2C(task, **options)
     solver.solve(iterations=1)
     sol = solver.solve(iterations=iterations)
