@@ -122,14 +122,17 @@ def covariance_from_msg(msg: Float64MultiArray) -> np.ndarray:
 
 
 def plan_to_msg(task: Task, states: np.ndarray, inputs: np.ndarray, stamp_ns: int,
-                frame_id: str = '', max_points: int = 0) -> JointTrajectory:
+                frame_id: str = '', max_points: int = 0,
+                reuse: dict[int, JointTrajectoryPoint] | None = None) -> JointTrajectory:
     """The planned posterior means as a ``JointTrajectory``.
 
     Point ``t`` holds state ``t`` (positions, velocities) and, for ``t < H``, the input
     ``t`` as ``effort`` on the actuated joints' entries (others zero);
     ``time_from_start = t * dt``. With ``max_points > 0`` only every ``k``-th step is sent,
     ``k = ceil((H + 1) / max_points)`` (the last state always). Arrays go in as
-    ``array('d')``, the messages' fast path.
+    ``array('d')``, the messages' fast path. With ``reuse`` the point of step ``t`` is
+    ``reuse[t]`` (made on first use), refilled in place: building the points is most of
+    the cost, and the planner publishes (which copies) before it builds the next plan.
     """
     n = _joint_count(task)
     msg = JointTrajectory()
@@ -145,14 +148,16 @@ def plan_to_msg(task: Task, states: np.ndarray, inputs: np.ndarray, stamp_ns: in
     steps = states.shape[0]
     stride = -(-steps // max_points) if max_points > 0 else 1
     points = []
+    pool = {} if reuse is None else reuse
     for t in sorted({*range(0, steps, stride), steps - 1}):
-        p = JointTrajectoryPoint()
+        p = pool.get(t)
+        if p is None:
+            p = pool[t] = JointTrajectoryPoint()
+            ns = t * dt_ns
+            p.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         p.positions = array('d', states[t, :n].tobytes())
         p.velocities = array('d', states[t, n:].tobytes())
-        if t < len(effort):
-            p.effort = array('d', effort[t].tobytes())
-        ns = t * dt_ns
-        p.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        p.effort = array('d', effort[t].tobytes() if t < len(effort) else b'')
         points.append(p)
     msg.points = points
     return msg

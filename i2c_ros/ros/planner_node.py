@@ -79,6 +79,7 @@ class PlannerNode(Node):
         self._last_warn: dict[str, float] = {}
         self._last_result = None
         self._status = ('OK', 'warming up')
+        self._plan_points: dict = {}
 
         warm = self.planner.warm_up()
         self.get_logger().info(
@@ -231,13 +232,15 @@ class PlannerNode(Node):
         self._status = ('OK', 'cold start' if result.cold else 'replanned')
         sol = result.plan.solution
         self.pub_plan.publish(plan_to_msg(self.planner.task, sol.state_mean, sol.input_mean,
-                                          stamp, max_points=int(self._values['plan_points'])))
+                                          stamp, max_points=int(self._values['plan_points']),
+                                          reuse=self._plan_points))
         self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
         """One ``DiagnosticStatus`` named ``i2c_planner`` with the planner's figures."""
         r = self._last_result
-        lat = np.array(self._latency_ms) if self._latency_ms else np.array([np.nan])
+        lat50, lat99 = _percentiles(self._latency_ms, (50, 99))
+        (callback99,) = _percentiles(self._callback_ms, (99,))
         newest = self._newest
         now = self.get_clock().now().nanoseconds
         values = {
@@ -250,15 +253,25 @@ class PlannerNode(Node):
             'cold_start': bool(r.cold) if r else True,
             'shift': r.shift if r else 0,
             'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
-            'command_latency_ms_p50': float(np.percentile(lat, 50)),
-            'command_latency_ms_p99': float(np.percentile(lat, 99)),
-            'command_callback_ms_p99': float(np.percentile(
-                np.array(self._callback_ms) if self._callback_ms else np.array([np.nan]), 99)),
+            'command_latency_ms_p50': lat50,
+            'command_latency_ms_p99': lat99,
+            'command_callback_ms_p99': callback99,
             **self.counters,
         }
         level, message = self._status
         self.pub_diag.publish(diagnostics_to_msg('i2c_planner', self.get_name(), level,
                                                  message, values, now))
+
+
+def _percentiles(samples: deque, q: tuple[float, ...]) -> list[float]:
+    """Percentiles ``q`` of ``samples`` in one pass (NaN when there are none).
+
+    ``list`` copies the deque in one step under the GIL, while the control thread appends.
+    """
+    values = list(samples)
+    if not values:
+        return [float('nan')] * len(q)
+    return [float(v) for v in np.percentile(values, q)]
 
 
 def main(args: list[str] | None = None) -> int:

@@ -55,6 +55,17 @@ def test_plan_is_decimated_with_correct_times():
     assert len(c.plan_to_msg(CARTPOLE, states, inputs, 0).points) == 501
 
 
+def test_reused_plan_points_carry_the_new_plan():
+    states = np.arange(501 * 4, dtype=float).reshape(501, 4)
+    inputs = np.ones((500, 1))
+    pool = {}
+    first = c.plan_to_msg(CARTPOLE, states, inputs, 0, max_points=101, reuse=pool)
+    fresh = c.plan_to_msg(CARTPOLE, -states, 2 * inputs, 0, max_points=101)
+    second = c.plan_to_msg(CARTPOLE, -states, 2 * inputs, 0, max_points=101, reuse=pool)
+    assert second.points[3] is first.points[3] and len(pool) == 101
+    assert second == fresh
+
+
 def test_diagnostics_values_are_strings():
     msg = c.diagnostics_to_msg('i2c_planner', 'hw', 'WARN', 'late', {'a': True, 'b': 1.5}, 0)
     status = msg.status[0]
