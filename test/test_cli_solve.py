@@ -37,13 +37,26 @@ def test_prior_seeds_report_one_result_per_draw_and_their_spread():
     assert set(result['prior_spread']) == {'median', 'min', 'max'}
 
 
+def _json(*args):
+    out = _cli('solve', '--iterations', '5', '--rollouts', '2', *args, '--json')
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
 def test_alpha_options_reach_the_solver():
-    frozen = json.loads(_cli('solve', '--iterations', '5', '--rollouts', '2', '--alpha', '0.07',
-                             '--freeze-alpha', '--json').stdout)
-    assert frozen['alpha'] == pytest.approx(0.07)
-    free = json.loads(_cli('solve', '--iterations', '5', '--rollouts', '2', '--alpha', '0.07',
-                           '--alpha-damping', '0', '--json').stdout)
-    assert free['alpha'] != pytest.approx(0.07)
+    frozen = _json('--alpha', '0.07', '--freeze-alpha')
+    assert frozen['alpha'] == pytest.approx(0.07) and frozen['alpha_adaptive'] is False
+    damped = _json('--alpha', '0.07')
+    free = _json('--alpha', '0.07', '--alpha-damping', '0')
+    assert free['alpha_damping'] == 0.0 and damped['alpha_damping'] == 0.95
+    assert free['alpha'] != pytest.approx(damped['alpha'], rel=1e-6)
+
+
+def test_unsmoothed_terminal_reaches_the_solver():
+    smoothed = _json('--rollouts', '5')
+    unsmoothed = _json('--rollouts', '5', '--unsmoothed-terminal')
+    assert unsmoothed['smooth_terminal'] is False and smoothed['smooth_terminal'] is True
+    assert unsmoothed['expected_cost'] != pytest.approx(smoothed['expected_cost'], rel=1e-9)
 
 
 @pytest.mark.parametrize('args', [('solve', '--task', 'acrobot'),

@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     solver = I2C(task, **options)
     solver.solve(iterations=1)
     sol = solver.solve(iterations=iterations)
-    policy = sol.policy.gated(args.execute == 'expert')
+    policy = sol.policy.gated(args.execute == 'expert', solver.p)
     rolls = rollout(task, policy, n=args.rollouts, seed=args.seed)
     noiseless = rollout(task, policy, n=1, process_noise=np.zeros((task.nx, task.nx)))
     p10, p50, p90 = rolls.percentiles(10, 50, 90)
@@ -83,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
         'expected_cost': sol.expected_cost, 'alpha': sol.alpha,
         'ms_per_iteration': sol.ms_per_iteration,
         'rollouts': args.rollouts, 'seed': args.seed, 'prior_seed': args.prior_seed,
-        'smooth_terminal': not args.unsmoothed_terminal,
+        'smooth_terminal': solver.smooth_terminal, 'alpha0': solver.alpha0,
+        'alpha_adaptive': solver.alpha_adaptive, 'alpha_damping': solver.alpha_damping,
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
         'noiseless_rollout_cost': float(noiseless.costs[0]),
         'success_rate': float(np.mean(np.cos(rolls.states[:, -1, k]) > 0.95)),

@@ -131,8 +131,10 @@ def plan_to_msg(task: Task, states: np.ndarray, inputs: np.ndarray, stamp_ns: in
     ``time_from_start = t * dt``. With ``max_points > 0`` only every ``k``-th step is sent,
     ``k = ceil((H + 1) / max_points)`` (the last state always). Arrays go in as
     ``array('d')``, the messages' fast path. With ``reuse`` the point of step ``t`` is
-    ``reuse[t]`` (made on first use), refilled in place: building the points is most of
-    the cost, and the planner publishes (which copies) before it builds the next plan.
+    ``reuse[t]``, made on first use with its ``time_from_start`` and afterwards only
+    given new arrays: building the points is most of the cost. A pool belongs to one
+    task (one ``dt``), and each call overwrites the points of the messages it returned
+    before; the planner publishes (which copies) each plan before it builds the next.
     """
     n = _joint_count(task)
     msg = JointTrajectory()

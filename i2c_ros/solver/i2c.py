@@ -131,7 +131,9 @@ class I2C:
     (:mod:`~i2c_ros.solver.covariance_control` has the iteration and its derivation).
     ``smooth_terminal=False`` is an ablation: the smoother starts from the prediction of
     ``x_H``, so the terminal cost never reaches it, as in the research code's quadrature
-    path (method section 2, step 4); the M-step still counts the terminal cost.
+    path (method section 2, step 4); the M-step still counts the terminal cost. The cells'
+    posteriors are then not conditioned on it, while ``state_mean[-1]`` is still the
+    terminal posterior.
     """
 
     def __init__(self, task: Task, inference: str = 'cubature', mode: str = 'expert',

@@ -25,7 +25,7 @@ def cubature(h, m, S):
 
 
 def reference_em(task, mode: str, iterations: int, damping: float, alpha: float):
-    """Dense EM of method sections 2 and 5 (CE setting); returns ``(K, k, ms, alphas)``."""
+    """Dense EM of method sections 2 and 5 (CE setting): ``(K, k, ms, alphas, costs)``."""
     nx, nu, H = task.nx, task.nu, task.horizon
     n = nx + nu
     W, Qf = task.W, task.Qf
@@ -39,6 +39,7 @@ def reference_em(task, mode: str, iterations: int, damping: float, alpha: float)
         return task.dynamics(S[:, :nx], S[:, nx:])
 
     alphas = [alpha]
+    costs = []
     pm = np.zeros((H, n))
     pm[:, nx:] = task.input_prior_mean
     pS = np.zeros((H, n, n))
@@ -85,27 +86,35 @@ def reference_em(task, mode: str, iterations: int, damping: float, alpha: float)
             expected += (mz - zs) @ W @ (mz - zs) + np.trace(W @ Szz)
         mz, Szz, _ = cubature(task.phi_T, mT, ST)
         expected += (mz - zT) @ Qf @ (mz - zT) + np.trace(Qf @ Szz)
+        costs.append(expected)
         ratio = min(max(expected / n_obs * alpha, damping), 2.0 - damping)
         alpha = alpha / ratio
         alphas.append(alpha)
         pm, pS = ms, Ss
     K = np.array([np.linalg.solve(Ss[t, :nx, :nx], Ss[t, nx:, :nx].T).T for t in range(H)])
     k = ms[:, nx:] - np.einsum('tij,tj->ti', K, ms[:, :nx])
-    return K, k, ms, np.array(alphas)
+    return K, k, ms, np.array(alphas), np.array(costs)
 
 
 @pytest.mark.parametrize('name,horizon', [('pendulum', 30), ('cartpole', 40)])
 @pytest.mark.parametrize('mode', ['open_loop', 'feedback', 'expert'])
-@pytest.mark.parametrize('damping', [0.0, 0.95])
-def test_solver_matches_the_independent_reference(name, horizon, mode, damping):
-    """alpha0 = 1 is far above the M-step's value, so the damping and (on the pendulum)
-    the expert weight change the result: a mix-up of either would fail here."""
+@pytest.mark.parametrize('damping,alpha0', [(0.0, 1.0), (0.95, 1.0), (0.0, None)])
+def test_solver_matches_the_independent_reference(name, horizon, mode, damping, alpha0):
+    """alpha0 = 1 is far above the M-step's value: every step is clipped, so the damping
+    and (on the pendulum) the expert weight decide the result. From the task's alpha0 with
+    c = 0 nothing is clipped, so the alpha path is the M-step's own (expected cost, n_obs).
+    """
     task = tasks.make(name, horizon=horizon)
-    iterations, alpha0 = 6, 1.0
-    K, k, ms, alphas = reference_em(task, mode, iterations, damping, alpha0)
-    sol = I2C(task, inference='cubature', mode=mode, gate='soft', alpha=alpha0,
+    iterations = 6
+    alpha = task.alpha0 if alpha0 is None else alpha0
+    K, k, ms, alphas, costs = reference_em(task, mode, iterations, damping, alpha)
+    if alpha0 is None:
+        ratios = alphas[1:] / alphas[:-1]
+        assert np.all(ratios > 0.5 + 1e-6)
+    sol = I2C(task, inference='cubature', mode=mode, gate='soft', alpha=alpha,
               alpha_damping=damping, compiled=True).solve(iterations=iterations)
     np.testing.assert_allclose(sol.alpha_history, alphas, rtol=1e-9)
+    np.testing.assert_allclose(sol.expected_cost_history, costs, rtol=1e-9)
     assert alphas[-1] != alphas[0]
     for ours, ref in [(sol.policy.K, K), (sol.policy.k, k), (sol.joint_mean, ms)]:
         assert np.abs(ours - ref).max() <= 1e-7 * max(1.0, np.abs(ref).max())
