@@ -481,12 +481,11 @@ def e_step(model: int, p: np.ndarray, rule: int, prm: np.ndarray, mode: int, gat
     elif not terminal_update(model, p, rule, prm, mpred[last], Spred[last], FaT, zTstar, mT,
                              ST, scr):
         return NOT_PD
+    m_start, S_start = mT, ST
     if terminal == TERMINAL_COST_UNSMOOTHED:
-        backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain,
-                       ms, Ss, mT, ST, mpred[last], Spred[last], cost, scr)
-    else:
-        backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain,
-                       ms, Ss, mT, ST, mT, ST, cost, scr)
+        m_start, S_start = mpred[last], Spred[last]
+    backward_sweep(model, p, rule, prm, zstar, zTstar, W, Qf, mf, Sf, mpred, Spred, gain, ms,
+                   Ss, mT, ST, m_start, S_start, cost, scr)
     if not (all_finite(ms) and all_finite(Ss) and all_finite(mT) and all_finite(ST)):
         return NOT_FINITE
     return OK
