@@ -34,6 +34,8 @@ def test_prior_seeds_report_one_result_per_draw_and_their_spread():
     assert [d['prior_seed'] for d in result['prior_draws']] == [0, 1]
     assert result['prior_draws'][1]['rollout_cost_p10_p50_p90'][0] == pytest.approx(
         result['rollout_cost_p10'])
+    assert result['prior_draws'][0]['rollout_cost_p10_p50_p90'][0] != pytest.approx(
+        result['rollout_cost_p10'])
     assert set(result['prior_spread']) == {'median', 'min', 'max'}
 
 

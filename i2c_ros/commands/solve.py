@@ -91,8 +91,13 @@ def run(args: argparse.Namespace) -> int:
     }
     draws = []
     if args.prior_seeds > 1:
-        draws = prior_draws.solve_draws(args.task, range(args.prior_seeds), iterations, options,
-                                        args.rollouts, args.seed, args.execute == 'expert')
+        others = [k for k in range(args.prior_seeds) if k != args.prior_seed]
+        solved = {d.prior_seed: d for d in prior_draws.solve_draws(
+            args.task, others, iterations, options, args.rollouts, args.seed,
+            args.execute == 'expert')}
+        solved[args.prior_seed] = prior_draws.Draw(args.prior_seed, (p10, p50, p90),
+                                                   result['final_cos_theta'])
+        draws = [solved[k] for k in range(args.prior_seeds)]
         result['prior_draws'] = [{'prior_seed': d.prior_seed, 'rollout_cost_p10_p50_p90':
                                   list(d.percentiles), 'final_cos_theta': d.final_cos_theta}
                                  for d in draws]
