@@ -1,0 +1,41 @@
+"""Names and codes shared by the solver's modules, and its error type (a leaf module).
+
+Controller modes and expert gates of the joint prior (method page sections 2 and 4),
+the terminal treatments of the E-step (section 2, step 4; section 6), the covariance-control
+schedules (section 6) and the status codes that compiled kernels return. Importing this
+module imports nothing of the solver, so the E-step, covariance control, the EM loop and
+the front ends (ROS parameters, CLI) can all depend on it without a circle.
+"""
+from __future__ import annotations
+
+FF = 0
+FB = 1
+EXPERT = 2
+MODES = {'open_loop': FF, 'feedback': FB, 'expert': EXPERT}
+
+GATE_CHI2 = 0
+GATE_SOFT = 1
+GATES = {'chi2': GATE_CHI2, 'soft': GATE_SOFT}
+
+TERMINAL_COST = 0
+TERMINAL_TARGET = 1
+TERMINAL_COST_UNSMOOTHED = 2
+
+SCHEDULES = ('anneal', 'exact')
+
+OK = 0
+NOT_PD = 1
+NOT_FINITE = 2
+
+
+class SolverError(RuntimeError):
+    """The E-step met a non-positive-definite covariance or a non-finite value."""
+
+
+def status_message(status: int) -> str:
+    """What a non-OK status code of a compiled pass means, for :class:`SolverError`."""
+    if status == NOT_PD:
+        return 'a covariance lost positive definiteness'
+    if status == NOT_FINITE:
+        return 'the posterior became non-finite'
+    return f'unknown status {status}'
