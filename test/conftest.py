@@ -1,59 +1,45 @@
-"""Shared fixtures: small, fast tasks and private ROS domains."""
-import fcntl
-import os
-import tempfile
-import time
-from pathlib import Path
+"""Shared fixtures: small, fast tasks and private ROS domains.
+
+Domain ids come from :class:`i2c_ros.processes.DomainLock` (100-230, one exclusive
+``flock`` per id), the same locks the demo and the replay take, so concurrent test runs,
+demos and replays never share a domain.
+"""
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
 
 from i2c_ros import tasks
-
-DOMAIN_IDS = range(100, 231)
-LOCK_DIR = Path(tempfile.gettempdir()) / 'i2c_ros-ros-domains'
-
-
-def _lock_domain():
-    """A ROS domain id from 100-230 held by an exclusive ``flock`` (concurrent runs differ)."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    start = (os.getpid() * 7 + time.monotonic_ns() // 1000) % len(DOMAIN_IDS)
-    for i in range(len(DOMAIN_IDS)):
-        domain = DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]
-        handle = open(LOCK_DIR / f'{domain}.lock', 'w')  # noqa: SIM115
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain, handle
-        except BlockingIOError:
-            handle.close()
-    pytest.fail('no free ROS domain id in 100-230')
+from i2c_ros.processes import CLEARED_VARIABLES, DomainError, DomainLock, private_ros_env
 
 
 @pytest.fixture
-def lock_domain():
+def lock_domain() -> Iterator[Callable[[], int]]:
     """A function that locks one more domain id; every lock is released at teardown."""
-    held = []
+    held: list[DomainLock] = []
 
-    def lock():
-        held.append(_lock_domain())
-        return held[-1][0]
+    def lock() -> int:
+        try:
+            held.append(DomainLock())
+        except DomainError as err:
+            pytest.fail(str(err))
+        return held[-1].domain_id
 
     try:
         yield lock
     finally:
-        for _, handle in held:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
+        for domain in held:
+            domain.release()
 
 
 @pytest.fixture
-def ros_domain_id(lock_domain, monkeypatch):
+def ros_domain_id(lock_domain: Callable[[], int], monkeypatch: pytest.MonkeyPatch) -> int:
     """A locked ROS domain id set as ROS_DOMAIN_ID, with localhost-only discovery."""
     domain = lock_domain()
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.delenv('ROS_STATIC_PEERS', raising=False)
-    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
+    for name, value in private_ros_env(domain, base={}).items():
+        monkeypatch.setenv(name, value)
+    for name in CLEARED_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
     return domain
 
 

@@ -50,219 +50,48 @@ Planner diagnostics
     keys ``solve_ms``, ``iterations``, ``alpha``, ``expected_cost``, ``gate_inside``,
     ``replans``, ``overruns``, ``rejected_states``, ``state_age_ms``, ``task``; missing or
     malformed keys are skipped. The last statuses named ``simulator`` and ``i2c_planner`` are
-    kept as they are (``simulator_status``, ``planner_status``).
+    kept as they are (``simulator_status``, ``planner_status``). See
+    :mod:`i2c_ros.bag.diagnostics`; the names are those of :mod:`i2c_ros.names`.
+
+Modules: :mod:`~i2c_ros.bag.stats` (bounded-memory statistics),
+:mod:`~i2c_ros.bag.recorded` (recorded parameters and the task),
+:mod:`~i2c_ros.bag.diagnostics` (the statuses), :mod:`~i2c_ros.bag.analysis` (the result
+types). Messages are read with :mod:`i2c_ros.layout` from the reader's ``mcap_ros2``
+decoding, so no ROS package is needed.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
-import random
 from collections import OrderedDict
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from i2c_ros import tasks
-from i2c_ros.bag.reader import (
-    PLANNER_PARAMETERS,
-    SIMULATOR_PARAMETERS,
-    BagError,
-    BagMessage,
-    open_bag,
+from i2c_ros import names, tasks
+from i2c_ros.bag.analysis import Analysis, Series
+from i2c_ros.bag.diagnostics import DiagnosticsTrack
+from i2c_ros.bag.reader import BagError, BagMessage, Warn, open_bag
+from i2c_ros.bag.recorded import (
+    TaskFinder,
+    parse_positive,
+    planner_parameters,
+    simulator_parameters,
+)
+from i2c_ros.bag.stats import Decimator, Reservoir, RunningStats, TopicStats
+from i2c_ros.layout import (
+    command_from_msg,
+    covariance_from_msg,
+    plan_states_from_msg,
+    stamp_to_ns,
+    state_from_msg,
 )
 from i2c_ros.tasks import Task
 
 UPRIGHT_THRESHOLD = 0.2
 UPRIGHT_HOLD_S = 1.0
 SATURATION_TOL = 1e-9
-PLANNER_STATUS = 'i2c_planner'
-SIMULATOR_STATUS = 'simulator'
-KNOWN_TOPICS = ('state', 'command', 'command_covariance', 'plan', 'diagnostics')
-LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
-
-Warn = Callable[[str], None]
-
-
-class RunningStats:
-    """Count, mean, standard deviation, minimum and maximum of a vector stream (Welford)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.mean: np.ndarray | None = None
-        self._m2: np.ndarray | None = None
-        self.min: np.ndarray | None = None
-        self.max: np.ndarray | None = None
-
-    def add(self, value: np.ndarray | float) -> None:
-        """Add one sample (a scalar or a vector of fixed size)."""
-        v = np.atleast_1d(np.asarray(value, dtype=float))
-        if self.mean is not None and self.mean.shape != v.shape:
-            raise ValueError(f'sample of shape {v.shape} in a stream of shape {self.mean.shape}')
-        if self.mean is None:
-            self.mean, self._m2 = np.zeros_like(v), np.zeros_like(v)
-            self.min, self.max = v.copy(), v.copy()
-        self.n += 1
-        delta = v - self.mean
-        self.mean = self.mean + delta / self.n
-        self._m2 = self._m2 + delta * (v - self.mean)
-        self.min = np.minimum(self.min, v)
-        self.max = np.maximum(self.max, v)
-
-    @property
-    def std(self) -> np.ndarray | None:
-        """Return the population standard deviation (``None`` before the first sample)."""
-        if self._m2 is None or self.n == 0:
-            return None
-        return np.sqrt(self._m2 / self.n)
-
-    def summary(self) -> dict[str, Any]:
-        """Return ``{count, mean, std, min, max}`` as lists (``None`` when empty)."""
-        def out(a: np.ndarray | None) -> list[float] | None:
-            return None if a is None else [float(x) for x in a]
-
-        return {'count': self.n, 'mean': out(self.mean), 'std': out(self.std),
-                'min': out(self.min), 'max': out(self.max)}
-
-    def scalar(self, what: str) -> float | None:
-        """Return one statistic of a scalar stream (``mean``, ``std``, ``min``, ``max``)."""
-        a = self.std if what == 'std' else getattr(self, what)
-        return None if a is None else float(a[0])
-
-
-class Reservoir:
-    """A uniform random sample of fixed size of a scalar stream (exact while it fits)."""
-
-    def __init__(self, size: int = 100_000, seed: int = 0) -> None:
-        self.size = size
-        self.seen = 0
-        self._items: list[float] = []
-        self._rng = random.Random(seed)
-
-    def add(self, value: float) -> None:
-        """Offer one value (Algorithm R)."""
-        self.seen += 1
-        if len(self._items) < self.size:
-            self._items.append(value)
-        else:
-            j = self._rng.randrange(self.seen)
-            if j < self.size:
-                self._items[j] = value
-
-    def values(self) -> np.ndarray:
-        """Return the kept values."""
-        return np.asarray(self._items, dtype=float)
-
-    def percentile(self, q: float) -> float | None:
-        """Return the ``q``-th percentile (numpy's linear rule) or ``None`` when empty."""
-        if not self._items:
-            return None
-        return float(np.percentile(self.values(), q))
-
-
-class Decimator:
-    """Keep at most ``max_points`` evenly spaced samples of a stream of unknown length.
-
-    Call :meth:`offer` once per sample; keep the sample (with :meth:`keep`) only when it
-    returns ``True``. When full, every other kept sample is dropped and the stride doubles.
-    """
-
-    def __init__(self, max_points: int) -> None:
-        self.max_points = max(2, int(max_points))
-        self.stride = 1
-        self.seen = 0
-        self.items: list[Any] = []
-
-    def offer(self) -> bool:
-        """Count one sample; tell whether it should be kept."""
-        keep = self.seen % self.stride == 0
-        self.seen += 1
-        return keep
-
-    def keep(self, item: Any) -> None:
-        """Store a sample that :meth:`offer` accepted."""
-        self.items.append(item)
-        if len(self.items) > self.max_points:
-            self.items = self.items[::2]
-            self.stride *= 2
-
-
-@dataclass
-class TopicStats:
-    """Count and log-time span of one topic."""
-
-    name: str
-    schema_name: str
-    count: int = 0
-    first_ns: int | None = None
-    last_ns: int | None = None
-
-    def add(self, log_time: int) -> None:
-        """Count one message."""
-        self.count += 1
-        if self.first_ns is None or log_time < self.first_ns:
-            self.first_ns = log_time
-        if self.last_ns is None or log_time > self.last_ns:
-            self.last_ns = log_time
-
-    @property
-    def rate_hz(self) -> float | None:
-        """Return the mean rate ``(count - 1) / span`` (``None`` for fewer than 2 messages)."""
-        if self.count < 2 or self.first_ns is None or self.last_ns is None:
-            return None
-        span = (self.last_ns - self.first_ns) / 1e9
-        return (self.count - 1) / span if span > 0 else None
-
-
-@dataclass
-class Series:
-    """Decimated series for plotting (times in log seconds since the bag's first message)."""
-
-    nx: int = 0
-    nu: int = 0
-    state_names: tuple[str, ...] = ()
-    input_names: tuple[str, ...] = ()
-    angle_index: int | None = None
-    u_min: np.ndarray | None = None
-    u_max: np.ndarray | None = None
-    state_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    command_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    sigma_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    sigmas: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    plans: list[tuple[float, np.ndarray]] = field(default_factory=list)
-    diag_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    solve_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    alpha: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    gate_inside: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    solve_ms_sample: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    cost_per_second: list[tuple[int, float]] = field(default_factory=list)
-
-
-@dataclass
-class Analysis:
-    """The result: a JSON-ready :attr:`summary` and the :attr:`series` for the plots."""
-
-    summary: dict[str, Any]
-    series: Series
-
-    def to_json(self, indent: int | None = None) -> str:
-        """Return the summary as one JSON object (non-finite numbers become ``null``)."""
-        return json.dumps(_finite(self.summary), indent=indent, default=str)
-
-
-def _finite(value: Any) -> Any:
-    """Replace NaN and infinities by ``None`` recursively (JSON has no such numbers)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
 
 
 def wrap_angle(theta: float) -> float:
@@ -271,80 +100,6 @@ def wrap_angle(theta: float) -> float:
     if w <= 0.0:
         w += 2.0 * math.pi
     return w - math.pi
-
-
-def _stamp_ns(msg: Any) -> int:
-    stamp = msg.header.stamp
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _parse_value(text: str) -> Any:
-    """Parse a recorded parameter value (YAML or JSON text); keep the text if it fails."""
-    try:
-        import yaml
-
-        return yaml.safe_load(text)
-    except Exception:  # noqa: BLE001 - not YAML: the text itself is the value
-        return text
-
-
-def planner_parameters(metadata: dict[str, dict[str, str]]) -> dict[str, Any]:
-    """Return the recorded planner parameters (name -> parsed value) of a bag's metadata."""
-    return {k: _parse_value(v) for k, v in metadata.get(PLANNER_PARAMETERS, {}).items()}
-
-
-def simulator_parameters(metadata: dict[str, dict[str, str]]) -> dict[str, Any]:
-    """Return the recorded simulator parameters (name -> parsed value) of a bag's metadata."""
-    return {k: _parse_value(v) for k, v in metadata.get(SIMULATOR_PARAMETERS, {}).items()}
-
-
-def _positive(value: Any) -> float | None:
-    v = _float(value)
-    return v if v is not None and v > 0 else None
-
-
-def _float(text: Any) -> float | None:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
-
-
-def _int(text: Any) -> int | None:
-    v = _float(text)
-    return None if v is None else int(v)
-
-
-class _TaskFinder:
-    """Find a built-in task by state joint names or command joint names."""
-
-    def __init__(self) -> None:
-        self._cache: dict[str, Task] = {}
-
-    def get(self, name: str) -> Task:
-        if name not in self._cache:
-            self._cache[name] = tasks.make(name)
-        return self._cache[name]
-
-    def by_joints(self, names: Iterable[str], actuated: bool) -> Task | None:
-        wanted = set(names)
-        if not wanted:
-            return None
-        for name in ('pendulum', 'cartpole', *tasks.BUILTIN):
-            task = self.get(name)
-            joints = task.actuated_joints if actuated else task.joint_names
-            if set(joints) == wanted:
-                return task
-        return None
-
-
-_FINDER = _TaskFinder()
-
-
-def task_for_joints(names: Iterable[str], actuated: bool) -> Task | None:
-    """Return the built-in task whose (actuated) joints are exactly ``names``, else ``None``."""
-    return _FINDER.by_joints(names, actuated)
 
 
 class Analyzer:
@@ -358,7 +113,7 @@ class Analyzer:
     def __init__(self, task_name: str | None = None, dt: float | None = None,
                  max_points: int = 4000, max_plans: int = 6, reservoir_size: int = 100_000,
                  warn: Warn | None = None) -> None:
-        self._finder = _TaskFinder()
+        self._finder = TaskFinder()
         self.task: Task | None = self._finder.get(task_name) if task_name else None
         self.forced_task = task_name is not None
         self.dt_override = dt
@@ -403,22 +158,7 @@ class Analyzer:
         self.plan_count = 0
         self._plan_points = RunningStats()
         self._plans = Decimator(max_plans)
-        # diagnostics
-        self.diag_count = 0
-        self._solve = Reservoir(reservoir_size)
-        self._solve_stats = RunningStats()
-        self._iterations = RunningStats()
-        self._state_age = Reservoir(reservoir_size)
-        self._alpha = RunningStats()
-        self._alpha_last: float | None = None
-        self._expected_cost_last: float | None = None
-        self._gate = [0, 0]
-        self._counters: dict[str, int] = {}
-        self._levels: dict[str, int] = {}
-        self._planner_task: str | None = None
-        self._simulator: dict[str, str] | None = None
-        self._planner: dict[str, str] | None = None
-        self._diag = Decimator(max_points)
+        self.diagnostics = DiagnosticsTrack(max_points, reservoir_size)
         self.metadata: dict[str, dict[str, str]] = {}
 
     # -- plumbing --------------------------------------------------------------------
@@ -453,9 +193,9 @@ class Analyzer:
         if self.first_ns is None:
             self.first_ns = m.log_time
         self.last_ns = m.log_time if self.last_ns is None else max(self.last_ns, m.log_time)
-        handler = {'state': self._on_state, 'command': self._on_command,
-                   'command_covariance': self._on_covariance, 'plan': self._on_plan,
-                   'diagnostics': self._on_diagnostics}.get(key)
+        handler = {names.STATE_TOPIC: self._on_state, names.COMMAND_TOPIC: self._on_command,
+                   names.COVARIANCE_TOPIC: self._on_covariance, names.PLAN_TOPIC: self._on_plan,
+                   names.DIAGNOSTICS_TOPIC.lstrip('/'): self._on_diagnostics}.get(key)
         if handler is None:
             return
         try:
@@ -491,8 +231,8 @@ class Analyzer:
         if self.task is None:
             return None
         sim = simulator_parameters(self.metadata)
-        dt = self.dt_override or _positive(sim.get('task_dt')) or self.task.dt
-        period = _positive(sim.get('step_period')) or dt
+        dt = self.dt_override or parse_positive(sim.get(names.TASK_DT)) or self.task.dt
+        period = parse_positive(sim.get(names.STEP_PERIOD)) or dt
         self._timebase_cache = (dt, period)
         return self._timebase_cache
 
@@ -524,14 +264,12 @@ class Analyzer:
         self._bins[b] = self._bins.get(b, 0.0) + c * weight
 
     def _on_state(self, m: BagMessage) -> None:
-        from i2c_ros.ros.conversions import state_from_msg
-
         msg = m.message
         task = self._ensure_task(msg.name, actuated=False)
         if task is None:
             return
         x = state_from_msg(task, msg)
-        stamp = _stamp_ns(msg)
+        stamp = stamp_to_ns(msg.header.stamp)
         if self._first_stamp is None:
             self._first_stamp = stamp
         dt, self._step_period = self.timebase() or (task.dt, task.dt)
@@ -558,8 +296,6 @@ class Analyzer:
 
     # -- commands --------------------------------------------------------------------
     def _on_command(self, m: BagMessage) -> None:
-        from i2c_ros.ros.conversions import command_from_msg
-
         msg = m.message
         task = self._ensure_task(msg.name, actuated=True)
         if task is None:
@@ -573,7 +309,7 @@ class Analyzer:
             if (math.isfinite(hi) and v >= hi - SATURATION_TOL) or (
                     math.isfinite(lo) and v <= lo + SATURATION_TOL):
                 self._sat += 1
-        stamp = _stamp_ns(msg)
+        stamp = stamp_to_ns(msg.header.stamp)
         if stamp > 0:
             lat = (m.log_time - stamp) / 1e6
             self._latency.add(lat)
@@ -587,8 +323,6 @@ class Analyzer:
             self._commands.keep((self._t(m.log_time), u))
 
     def _on_covariance(self, m: BagMessage) -> None:
-        from i2c_ros.ros.conversions import covariance_from_msg
-
         msg = m.message
         if len(msg.layout.dim) >= 2:
             cov = covariance_from_msg(msg)
@@ -607,72 +341,19 @@ class Analyzer:
         self.plan_count += 1
         if not self._plans.offer():
             return
-        msg = m.message
         task = self.task
         if task is None:
             return
-        names = list(msg.joint_names)
-        index = [names.index(j) for j in task.joint_names]
-        rows = []
-        for p in msg.points:
-            pos, vel = list(p.positions), list(p.velocities)
-            if len(pos) != len(names) or len(vel) != len(names):
-                raise ValueError('plan point without a position and velocity per joint')
-            rows.append([pos[i] for i in index] + [vel[i] for i in index])
-        states = np.asarray(rows, dtype=float).reshape(-1, task.nx)
-        self._plan_points.add(float(len(rows)))
+        states = plan_states_from_msg(task, m.message)
+        self._plan_points.add(float(len(states)))
         self._plans.keep((self._t(m.log_time), states))
 
     # -- diagnostics -----------------------------------------------------------------
     def _on_diagnostics(self, m: BagMessage) -> None:
-        msg = m.message
-        for status in msg.status:
-            name = str(status.name)
-            values = {str(kv.key): str(kv.value) for kv in status.values}
-            if name == SIMULATOR_STATUS or name.endswith(': ' + SIMULATOR_STATUS):
-                self._simulator = values
-            if not (name == PLANNER_STATUS or name.endswith(PLANNER_STATUS)):
-                continue
-            self._planner = values
-            self.diag_count += 1
-            level = status.level
-            level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
-            label = LEVEL_NAMES.get(level, str(level))
-            self._levels[label] = self._levels.get(label, 0) + 1
-            solve = _float(values.get('solve_ms'))
-            if solve is not None:
-                self._solve.add(solve)
-                self._solve_stats.add(solve)
-            iterations = _float(values.get('iterations'))
-            if iterations is not None:
-                self._iterations.add(iterations)
-            alpha = _float(values.get('alpha'))
-            if alpha is not None:
-                self._alpha.add(alpha)
-                self._alpha_last = alpha
-            expected = _float(values.get('expected_cost'))
-            if expected is not None:
-                self._expected_cost_last = expected
-            gate_text = values.get('gate_inside', '').strip().lower()
-            gate = {'true': 1.0, 'false': 0.0}.get(gate_text, math.nan)
-            if not math.isnan(gate):
-                self._gate[0] += int(gate)
-                self._gate[1] += 1
-            for key in ('replans', 'overruns', 'rejected_states'):
-                v = _int(values.get(key))
-                if v is not None:
-                    self._counters[key] = v
-            age = _float(values.get('state_age_ms'))
-            if age is not None:
-                self._state_age.add(age)
-            task_name = values.get('task')
-            if task_name:
-                self._planner_task = task_name
-                if self.task is None and task_name in tasks.BUILTIN:
-                    self.task = self._finder.get(task_name)
-            if self._diag.offer():
-                self._diag.keep((self._t(m.log_time), math.nan if solve is None else solve,
-                                 math.nan if alpha is None else alpha, gate))
+        self.diagnostics.add(self._t(m.log_time), m.message)
+        task_name = self.diagnostics.planner_task
+        if self.task is None and task_name in tasks.BUILTIN:
+            self.task = self._finder.get(task_name)
 
     # -- result ----------------------------------------------------------------------
     def finish(self, bag: str = '', truncated: bool = False,
@@ -698,7 +379,6 @@ class Analyzer:
             duration = (self.last_ns - self.first_ns) / 1e9
         cmd = self.command_stats.summary()
         sat = self._sat / self._sat_total if self._sat_total else None
-        gate_fraction = self._gate[0] / self._gate[1] if self._gate[1] else None
         params = planner_parameters(self.metadata)
         summary: dict[str, Any] = {
             'bag': bag,
@@ -736,26 +416,7 @@ class Analyzer:
             'command_sigma_mean': self.sigma_stats.summary()['mean'],
             'plan_count': self.plan_count,
             'plan_points_mean': self._plan_points.scalar('mean'),
-            'diagnostics_count': self.diag_count,
-            'solve_ms_p50': self._solve.percentile(50),
-            'solve_ms_p99': self._solve.percentile(99),
-            'solve_ms_mean': self._solve_stats.scalar('mean'),
-            'solve_ms_max': self._solve_stats.scalar('max'),
-            'iterations_mean': self._iterations.scalar('mean'),
-            'alpha_last': self._alpha_last,
-            'alpha_min': self._alpha.scalar('min'),
-            'alpha_max': self._alpha.scalar('max'),
-            'expected_cost_last': self._expected_cost_last,
-            'gate_inside_fraction': gate_fraction,
-            'replans': self._counters.get('replans'),
-            'overruns': self._counters.get('overruns'),
-            'rejected_states': self._counters.get('rejected_states'),
-            'state_age_ms_p50': self._state_age.percentile(50),
-            'state_age_ms_p99': self._state_age.percentile(99),
-            'diagnostics_levels': dict(sorted(self._levels.items())),
-            'planner_task': self._planner_task,
-            'simulator_status': self._simulator,
-            'planner_status': self._planner,
+            **self.diagnostics.summary(),
             'planner_parameters': params or None,
             'simulator_parameters': simulator_parameters(self.metadata) or None,
             'warnings': [*reader_warnings, *self.warnings],
@@ -782,10 +443,7 @@ class Analyzer:
             s.sigma_t = np.array([t for t, _ in self._sigmas.items])
             s.sigmas = np.stack([v for _, v in self._sigmas.items])
         s.plans = list(self._plans.items)
-        if self._diag.items:
-            d = np.array(self._diag.items, dtype=float)
-            s.diag_t, s.solve_ms, s.alpha, s.gate_inside = d[:, 0], d[:, 1], d[:, 2], d[:, 3]
-        s.solve_ms_sample = self._solve.values()
+        self.diagnostics.fill(s)
         return s
 
 
@@ -809,8 +467,5 @@ def analyze_bag(path: str | os.PathLike[str], task_name: str | None = None,
                            reader_warnings=reader.warnings)
 
 
-__all__ = ['KNOWN_TOPICS', 'PLANNER_STATUS', 'SATURATION_TOL', 'UPRIGHT_HOLD_S',
-           'UPRIGHT_THRESHOLD', 'Analysis', 'Analyzer', 'Decimator', 'Reservoir',
-           'RunningStats', 'Series', 'analyze_bag', 'planner_parameters', 'simulator_parameters',
-           'task_for_joints',
+__all__ = ['SATURATION_TOL', 'UPRIGHT_HOLD_S', 'UPRIGHT_THRESHOLD', 'Analyzer', 'analyze_bag',
            'wrap_angle']

@@ -1,4 +1,4 @@
-"""Figures of an :class:`~i2c_ros.bag.analyze.Analysis` as PNG bytes (matplotlib, Agg).
+"""Figures of an :class:`~i2c_ros.bag.analysis.Analysis` as PNG bytes (matplotlib, Agg).
 
 Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas directly (no
 ``pyplot``, no global state, safe without a display). A figure whose data is absent says
@@ -15,7 +15,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from i2c_ros.bag.analyze import Analysis, Series
+from i2c_ros.bag.analysis import Analysis, Series
+from i2c_ros.names import PLANNER_STATUS
 
 FIGURES = ('states_commands', 'phase_portrait', 'solve_time_hist', 'diagnostics',
            'cost_per_second')
@@ -133,7 +134,7 @@ def diagnostics(s: Series) -> Figure:
     """Plot solve time, alpha and the expert gate against time."""
     fig = _figure(10.0, 6.5)
     if not s.diag_t.size:
-        return _no_data(fig, 'no i2c_planner diagnostics')
+        return _no_data(fig, f'no {PLANNER_STATUS} diagnostics')
     axes = fig.subplots(3, 1, sharex=True)
     axes[0].plot(s.diag_t, s.solve_ms, '.', ms=3, color='tab:purple')
     axes[0].set_ylabel('solve [ms]')

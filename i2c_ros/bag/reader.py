@@ -31,8 +31,6 @@ from mcap.stream_reader import MAGIC_SIZE, StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
-PLANNER_PARAMETERS = 'i2c_ros.planner_parameters'
-SIMULATOR_PARAMETERS = 'i2c_ros.simulator_parameters'
 
 Progress = Callable[[int, int], None]
 Warn = Callable[[str], None]
@@ -382,5 +380,5 @@ def is_mcap_bytes(data: bytes) -> bool:
     return data[:MAGIC_SIZE] == MCAP_MAGIC
 
 
-__all__ = ['PLANNER_PARAMETERS', 'SIMULATOR_PARAMETERS', 'BagError', 'BagMessage', 'BagReader',
-           'TopicInfo', 'bag_files', 'is_mcap_bytes', 'normalize_topic', 'open_bag']
+__all__ = ['BagError', 'BagMessage', 'BagReader', 'TopicInfo', 'bag_files', 'is_mcap_bytes',
+           'normalize_topic', 'open_bag']

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from i2c_ros.bag.analyze import Analysis
+from i2c_ros.bag.analysis import Analysis
 
 TITLES = {
     'states_commands': 'States and commands (band: command +-2 sigma)',

@@ -1,8 +1,9 @@
 """``i2c-ros demo``: the closed loop, simulator and planner as two processes over DDS.
 
 Starts ``planner_node`` (waits until it has warmed up) and ``simulator_node`` with the
-shipped config on a private ``ROS_DOMAIN_ID`` with localhost-only discovery, runs for the
-duration, stops both with SIGINT, reads the recorded MCAP bag and prints a summary.
+shipped config on a private ``ROS_DOMAIN_ID`` with localhost-only discovery (a locked id,
+:mod:`i2c_ros.processes`), runs for the duration, stops both with SIGINT, reads the
+recorded MCAP bag and prints a summary.
 
 Latencies: ``command_latency_ms_*`` is the planner's own measure, state received (the DDS
 receive timestamp) to command published, over its last 2000 commands (issue definition);
@@ -13,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -21,14 +21,19 @@ import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from i2c_ros import names
 from i2c_ros.commands import CommandError
+from i2c_ros.processes import ChildProcesses, DomainLock, private_ros_env
 from i2c_ros.resources import config_path
 
 HELP = 'run the closed-loop demo (planner + stochastic simulator over DDS) and summarise it'
 READY_TIMEOUT_S = 300.0
+STOP_SEQUENCE = ((signal.SIGINT, 15.0), (signal.SIGKILL, 5.0))
+"""How the nodes are stopped: SIGINT (they finalise the bag), SIGKILL after 15 s."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,17 +42,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--duration', type=float, default=10.0, help='seconds of closed loop')
     parser.add_argument('--bag', default=None, help='MCAP path (default bags/<task>-<UTC>.mcap)')
     parser.add_argument('--domain-id', type=int, default=None,
-                        help='ROS_DOMAIN_ID (default: a free-looking one from the pid)')
+                        help='ROS_DOMAIN_ID (default: a free one from 100-230, locked while '
+                             'the demo runs)')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='extra parameter, e.g. planner_node:iterations_per_replan:=5')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
 def ros_env(domain_id: int) -> dict[str, str]:
-    """The environment of a private, localhost-only ROS 2 graph."""
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    """The environment of the nodes: the private graph ``domain_id``, Fast DDS by default."""
+    env = private_ros_env(domain_id)
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env['PYTHONUNBUFFERED'] = '1'
     return env
@@ -62,7 +66,7 @@ def node_command(module: str, params_file: Path, extra: list[str]) -> list[str]:
     return cmd
 
 
-def _wait_for(proc: subprocess.Popen, log: Path, text: str, timeout: float) -> None:
+def _wait_for(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float) -> None:
     """Wait until ``text`` appears in a node's log (it exits or times out: CommandError)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -74,57 +78,41 @@ def _wait_for(proc: subprocess.Popen, log: Path, text: str, timeout: float) -> N
     raise CommandError(f'{log.stem}: no {text!r} after {timeout:.0f} s; see {log}')
 
 
-def _stop(proc: subprocess.Popen, timeout: float = 15.0) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.returncode
-
-
 def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
-                    params: list[str], log_dir: Path) -> dict[str, int]:
+                    params: list[str], log_dir: Path) -> dict[str, int | None]:
     """Run both nodes; returns their exit codes. The bag is finalised on return."""
     cfg = config_path(task)
-    env = ros_env(domain_id)
-    by_node: dict[str, list[str]] = {'planner_node': [], 'simulator_node': []}
+    by_node: dict[str, list[str]] = {names.PLANNER_NODE: [], names.SIMULATOR_NODE: []}
     for p in params:
         node, _, rest = p.partition(':')
         if node not in by_node or ':=' not in rest:
             raise CommandError(f'bad --param {p!r}; use NODE:NAME:=VALUE')
         by_node[node].append(rest)
-    planner_log = log_dir / 'planner_node.log'
-    sim_log = log_dir / 'simulator_node.log'
-    procs: dict[str, subprocess.Popen] = {}
+    children = ChildProcesses(log_dir, env=ros_env(domain_id))
     try:
-        with planner_log.open('w') as out:
-            procs['planner_node'] = subprocess.Popen(
-                node_command('planner_node', cfg, by_node['planner_node']), env=env,
-                stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        _wait_for(procs['planner_node'], planner_log, 'ready', READY_TIMEOUT_S)
-        with sim_log.open('w') as out:
-            procs['simulator_node'] = subprocess.Popen(
-                node_command('simulator_node', cfg,
-                             [f'bag_path:={bag}', 'wait_for_planner:=true',
-                              *by_node['simulator_node']]),
-                env=env, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        _wait_for(procs['simulator_node'], sim_log, 'planner matched', READY_TIMEOUT_S)
+        planner = children.start(
+            node_command(names.PLANNER_NODE, cfg, by_node[names.PLANNER_NODE]),
+            names.PLANNER_NODE)
+        _wait_for(planner, children.log_path(planner), 'ready', READY_TIMEOUT_S)
+        simulator = children.start(
+            node_command(names.SIMULATOR_NODE, cfg,
+                         [f'bag_path:={bag}', 'wait_for_planner:=true',
+                          *by_node[names.SIMULATOR_NODE]]),
+            names.SIMULATOR_NODE)
+        _wait_for(simulator, children.log_path(simulator), 'planner matched', READY_TIMEOUT_S)
         end = time.monotonic() + duration
         while time.monotonic() < end:
-            for name, proc in procs.items():
+            for name, proc in ((names.PLANNER_NODE, planner), (names.SIMULATOR_NODE, simulator)):
                 if proc.poll() is not None:
                     raise CommandError(f'{name} exited early ({proc.returncode}); see '
-                                       f'{log_dir / (name + ".log")}')
+                                       f'{children.log_path(proc)}')
             time.sleep(0.05)
     finally:
-        codes = {name: _stop(p) for name, p in reversed(list(procs.items()))}
+        codes = children.stop_all(STOP_SEQUENCE)
     return codes
 
 
-def _number(text: str | None) -> float | None:
+def _number(text: Any) -> float | None:
     try:
         value = float(text)
     except (TypeError, ValueError):
@@ -150,19 +138,20 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
         replan_hz = float((diag_t.size - 1) / (diag_t[-1] - diag_t[0]))
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     planner = s.get('planner_status') or {}
+    simulator = s.get('simulator_status') or {}
     return {
         'task': task, 'duration_s': duration, 'upright': upright,
         'time_to_upright_s': s.get('time_to_upright_s'), 'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
-        'command_latency_ms_p50': _number(planner.get('command_latency_ms_p50')),
-        'command_latency_ms_p99': _number(planner.get('command_latency_ms_p99')),
+        'command_latency_ms_p50': _number(planner.get(names.COMMAND_LATENCY_MS_P50)),
+        'command_latency_ms_p99': _number(planner.get(names.COMMAND_LATENCY_MS_P99)),
         'round_trip_ms_p50': s.get('command_latency_ms_p50'),
         'round_trip_ms_p99': s.get('command_latency_ms_p99'),
-        'states': topics.get('state', {}).get('count', 0),
-        'commands': topics.get('command', {}).get('count', 0),
+        'states': topics.get(names.STATE_TOPIC, {}).get('count', 0),
+        'commands': topics.get(names.COMMAND_TOPIC, {}).get('count', 0),
         'rejected_messages': int(s.get('rejected_states') or 0)
-        + int((s.get('simulator_status') or {}).get('rejected_commands', 0) or 0),
+        + int(simulator.get(names.REJECTED_COMMANDS, 0) or 0),
         'overruns': s.get('overruns'), 'bag': str(bag),
     }
 
@@ -176,12 +165,13 @@ def run(args: argparse.Namespace) -> int:
     bag.parent.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         raise CommandError(f'{bag} exists; choose another --bag')
-    domain = args.domain_id if args.domain_id is not None else 100 + os.getpid() % 100
     log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
-    if not args.json:
-        print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID {domain} '
-              f'(logs in {log_dir})', file=sys.stderr)
-    codes = run_closed_loop(args.task, args.duration, bag, domain, args.param, log_dir)
+    with DomainLock(args.domain_id) as domain:
+        if not args.json:
+            print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID '
+                  f'{domain.domain_id} (logs in {log_dir})', file=sys.stderr)
+        codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
+                                log_dir)
     result = summarise(args.task, args.duration, bag)
     result['exit_codes'] = codes
     if args.json:

@@ -1,7 +1,9 @@
 """``i2c-ros replay BAG``: republish a recorded run, or replay its states into a fresh planner.
 
-See :mod:`i2c_ros.bag.replay` for how messages are published and how ``--planner`` starts
-and compares the planner.
+See :mod:`i2c_ros.bag.replay` for how messages are published and
+:mod:`i2c_ros.bag.planner_replay` for how ``--planner`` starts and compares the planner.
+Both need ROS 2 (rclpy and the message packages); without them the command fails with one
+line (exit code 2).
 """
 from __future__ import annotations
 
@@ -34,8 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='with --planner: run CMD (a shell-quoted command line) '
                              'instead of the i2c_ros planner node')
     parser.add_argument('--domain-id', type=int, metavar='ID',
-                        help='with --planner: the private ROS domain id (default: picked '
-                             'from 101..200)')
+                        help='with --planner: the private ROS domain id (default: a free '
+                             'one from 100-230, locked while the replay runs)')
     parser.add_argument('--task', metavar='NAME', choices=sorted(tasks.BUILTIN),
                         help='with --planner: the task (default: recorded parameter or '
                              'joint names)')
@@ -51,8 +53,14 @@ def _warn(text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Replay the bag as asked and print what was done."""
     from i2c_ros.bag.reader import BagError
-    from i2c_ros.bag.replay import replay_bag, replay_planner
 
+    try:
+        from i2c_ros.bag.planner_replay import replay_planner
+        from i2c_ros.bag.replay import replay_bag
+    except ModuleNotFoundError as err:
+        if (err.name or '').startswith('i2c_ros'):
+            raise
+        raise CommandError(f'replay needs ROS 2 (rclpy and the message packages): {err}') from None
     if args.planner:
         if args.loop or args.topics:
             raise CommandError('--planner replays the state topic once; drop --loop/--topics')
@@ -60,12 +68,12 @@ def run(args: argparse.Namespace) -> int:
         if args.domain_id is not None and not 0 <= args.domain_id <= 232:
             raise CommandError(f'--domain-id must be in 0..232, got {args.domain_id}')
         try:
-            result = replay_planner(args.bag, rate=args.rate, task_name=args.task,
+            comparison = replay_planner(args.bag, rate=args.rate, task_name=args.task,
                                     domain_id=args.domain_id, planner_command=command,
                                     startup_timeout_s=args.startup_timeout, warn=_warn)
         except BagError as err:
             raise CommandError(str(err)) from None
-        out = result.to_dict()
+        out = comparison.to_dict()
         if args.json:
             print(json.dumps(out, default=str))
         else:

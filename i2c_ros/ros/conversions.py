@@ -1,10 +1,11 @@
-"""Messages to arrays and back: the only place that knows the wire layout.
+"""Arrays to ROS messages, in the wire layout that :mod:`i2c_ros.layout` reads back.
 
-State (``sensor_msgs/JointState``): the pendulum's joint ``pendulum`` carries
-``[theta, theta_dot]`` as position and velocity; the cartpole's joints ``cart`` and
-``pole`` carry ``[x, theta, x_dot, theta_dot]``. Commands are ``JointState`` with
-``effort`` on the task's actuated joints; command covariance is a row-major
-``std_msgs/Float64MultiArray`` with labelled dimensions.
+State (``sensor_msgs/JointState``): positions then velocities of the task's joints.
+Commands are ``JointState`` with ``effort`` on the task's actuated joints; command
+covariance is a row-major ``std_msgs/Float64MultiArray`` with labelled dimensions; a plan
+is a ``trajectory_msgs/JointTrajectory``; a status is a ``diagnostic_msgs/DiagnosticArray``.
+The layout itself is described in :mod:`i2c_ros.layout`; this module needs the ROS message
+packages.
 """
 from __future__ import annotations
 
@@ -21,56 +22,14 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from i2c_ros.tasks import Task
 
 
-class MessageError(ValueError):
-    """A message that cannot be turned into a valid array (the reason is the text)."""
-
-
-def stamp_to_ns(stamp: Time) -> int:
-    """A ``builtin_interfaces/Time`` in integer nanoseconds."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
 def ns_to_stamp(ns: int) -> Time:
     """Integer nanoseconds as ``builtin_interfaces/Time``."""
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
-def _joint_count(task: Task) -> int:
-    return len(task.joint_names)
-
-
-def state_from_msg(task: Task, msg: JointState) -> np.ndarray:
-    """The state vector of ``task`` from a ``JointState``; raises :class:`MessageError`.
-
-    Joints may come in any order and with extra joints absent; every task joint must have
-    a position and a velocity, and every value must be finite.
-    """
-    names = list(msg.name)
-    n = _joint_count(task)
-    if len(msg.position) != len(names) or len(msg.velocity) != len(names):
-        raise MessageError(
-            f'state has {len(names)} names, {len(msg.position)} positions and '
-            f'{len(msg.velocity)} velocities; they must match')
-    unknown = [j for j in names if j not in task.joint_names]
-    if unknown:
-        raise MessageError(f'unknown joint names {unknown}; expected {list(task.joint_names)}')
-    missing = [j for j in task.joint_names if j not in names]
-    if missing:
-        raise MessageError(f'state lacks joints {missing}')
-    index = [names.index(j) for j in task.joint_names]
-    pos = np.array([msg.position[i] for i in index], dtype=float)
-    vel = np.array([msg.velocity[i] for i in index], dtype=float)
-    x = np.concatenate([pos, vel])
-    if x.shape != (task.nx,) or n * 2 != task.nx:
-        raise MessageError(f'state has {x.size} values, the task needs {task.nx}')
-    if not np.all(np.isfinite(x)):
-        raise MessageError('state holds non-finite values')
-    return x
-
-
 def state_to_msg(task: Task, x: np.ndarray, stamp_ns: int) -> JointState:
     """A ``JointState`` for state ``x`` (positions then velocities of the task's joints)."""
-    n = _joint_count(task)
+    n = len(task.joint_names)
     msg = JointState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.name = list(task.joint_names)
@@ -88,20 +47,6 @@ def command_to_msg(task: Task, u: np.ndarray, stamp_ns: int) -> JointState:
     return msg
 
 
-def command_from_msg(task: Task, msg: JointState) -> np.ndarray:
-    """The input vector from a command ``JointState``; raises :class:`MessageError`."""
-    names = list(msg.name)
-    if len(msg.effort) != task.nu:
-        raise MessageError(f'command has {len(msg.effort)} efforts, the task needs {task.nu}')
-    if names and sorted(names) != sorted(task.actuated_joints):
-        raise MessageError(f'command joints {names}; expected {list(task.actuated_joints)}')
-    order = [names.index(j) for j in task.actuated_joints] if names else range(task.nu)
-    u = np.array([msg.effort[i] for i in order], dtype=float)
-    if not np.all(np.isfinite(u)):
-        raise MessageError('command holds non-finite values')
-    return u
-
-
 def covariance_to_msg(cov: np.ndarray) -> Float64MultiArray:
     """A square matrix as a row-major ``Float64MultiArray`` with ``rows``/``cols`` labels."""
     cov = np.asarray(cov, dtype=float)
@@ -113,12 +58,6 @@ def covariance_to_msg(cov: np.ndarray) -> Float64MultiArray:
     ]
     msg.data = [float(v) for v in cov.ravel()]
     return msg
-
-
-def covariance_from_msg(msg: Float64MultiArray) -> np.ndarray:
-    """The matrix of a message made by :func:`covariance_to_msg`."""
-    rows, cols = (int(d.size) for d in msg.layout.dim[:2])
-    return np.asarray(msg.data, dtype=float).reshape(rows, cols)
 
 
 def plan_to_msg(task: Task, states: np.ndarray, inputs: np.ndarray, stamp_ns: int,
@@ -136,7 +75,7 @@ def plan_to_msg(task: Task, states: np.ndarray, inputs: np.ndarray, stamp_ns: in
     task (one ``dt``), and each call overwrites the points of the messages it returned
     before; the planner publishes (which copies) each plan before it builds the next.
     """
-    n = _joint_count(task)
+    n = len(task.joint_names)
     msg = JointTrajectory()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.header.frame_id = frame_id

@@ -29,16 +29,14 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import tasks
+from i2c_ros.layout import MessageError, stamp_to_ns, state_from_msg
 from i2c_ros.receding_horizon import RecedingHorizon, SolverError
 from i2c_ros.ros import parameters
 from i2c_ros.ros.conversions import (
-    MessageError,
     command_to_msg,
     covariance_to_msg,
     diagnostics_to_msg,
     plan_to_msg,
-    stamp_to_ns,
-    state_from_msg,
 )
 from i2c_ros.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, PLAN_QOS, STATE_QOS
 

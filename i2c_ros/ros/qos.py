@@ -1,4 +1,4 @@
-"""QoS profiles of the i2c_ros topics, shared by the simulator, the planner and the recorder.
+"""QoS profiles of the i2c_ros topics, shared by the simulator, the planner, recording and replay.
 
 All topics are reliable and volatile, so that every publisher is compatible with every
 subscriber (a best-effort subscriber also matches a reliable publisher; the reverse does
@@ -14,6 +14,13 @@ def reliable(depth: int) -> QoSProfile:
     """A reliable, volatile, keep-last profile of ``depth`` messages."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def best_effort(depth: int) -> QoSProfile:
+    """A best-effort, volatile, keep-last profile (matches every publisher; for listeners)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 
 
@@ -33,4 +40,4 @@ RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 
 __all__ = ['COMMAND_QOS', 'DIAGNOSTICS_QOS', 'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS',
-           'reliable']
+           'best_effort', 'reliable']

@@ -8,7 +8,7 @@ Each step, on a steady wall timer of period ``dt`` (the task's; ``dt / time_scal
 
 (``f`` clips ``u`` to the limits, method section 7) and publishes ``state``
 (``sensor_msgs/JointState`` stamped with the node clock, layout of
-:mod:`i2c_ros.ros.conversions`). Plant time follows the wall clock: a late timer tick makes
+:mod:`i2c_ros.layout`). Plant time follows the wall clock: a late timer tick makes
 up the steps it missed (at most ``MAX_CATCH_UP``, with the held input, counted in
 ``catch_up_steps``) and publishes the state reached, so that a loaded machine slows the
 state rate, not the plant.
@@ -19,12 +19,14 @@ are saturated to the input limits; bad ones (undecodable, wrong size, unknown jo
 non-finite) are counted in ``rejected_commands``, logged with a throttled warning and
 otherwise ignored: they neither replace the held input nor renew the timeout.
 
-Recording (``bag_path``, ``''`` disables it): the MCAP bag of :mod:`i2c_ros.ros.recorder`
-holds ``state`` as published, and ``command``, ``command_covariance``, ``plan`` and
-``/diagnostics`` as received (raw subscriptions: the bytes are written without being
-decoded, except ``command``, which the node also decodes to use it). Metadata records:
-``i2c_ros.simulator_parameters`` (every parameter as JSON, at start and after each change)
-and ``i2c_ros.simulator_summary`` (counters, at close). The node's own status goes to
+Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
+through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
+``command_covariance``, ``plan`` and ``/diagnostics`` as received (raw subscriptions: the
+bytes are written without being decoded, except ``command``, which the node also decodes
+to use it). Metadata records (names in :mod:`i2c_ros.names`):
+``i2c_ros.simulator_parameters`` (every parameter as JSON, at start and after each change),
+``i2c_ros.planner_parameters`` (the planner's, once it is matched) and
+``i2c_ros.simulator_summary`` (counters, at close). The node's own status goes to
 ``/diagnostics`` as the status ``simulator`` every ``diagnostics_period`` seconds, and so
 into the bag.
 
@@ -33,7 +35,6 @@ cleanly (bag finalised, exit code 0).
 """
 from __future__ import annotations
 
-import array
 import json
 import math
 import signal
@@ -41,8 +42,6 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from functools import partial
-from pathlib import Path
 from types import FrameType
 from typing import Any
 
@@ -55,43 +54,34 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
-from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from i2c_ros import tasks
-from i2c_ros.ros.conversions import (
-    MessageError,
-    command_from_msg,
-    diagnostics_to_msg,
-    state_to_msg,
-)
+from i2c_ros import names, tasks
+from i2c_ros.layout import MessageError, command_from_msg
+from i2c_ros.ros.conversions import diagnostics_to_msg, state_to_msg
+from i2c_ros.ros.node_recorder import NodeRecorder, json_value
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, RECORDER_QOS, STATE_QOS
-from i2c_ros.ros.recorder import McapRecorder, serialize
+from i2c_ros.ros.serialization import serialize
 
-NODE_NAME = 'simulator_node'
+NODE_NAME = names.SIMULATOR_NODE
 TASKS = ('pendulum', 'cartpole')
-PARAMETERS_RECORD = 'i2c_ros.simulator_parameters'
-SUMMARY_RECORD = 'i2c_ros.simulator_summary'
-PLANNER_PARAMETERS_RECORD = 'i2c_ros.planner_parameters'
-PLANNER_NODE = 'planner_node'
-STATUS_NAME = 'simulator'
 DRAIN_SECONDS = 0.25
 MAX_CATCH_UP = 5
 """Plant steps one late timer tick may make up (zero-order hold on the held input)."""
 RECORDED_TOPICS: dict[str, type] = {
-    'command_covariance': Float64MultiArray,
-    'plan': JointTrajectory,
-    '/diagnostics': DiagnosticArray,
+    names.COVARIANCE_TOPIC: Float64MultiArray,
+    names.PLAN_TOPIC: JointTrajectory,
+    names.DIAGNOSTICS_TOPIC: DiagnosticArray,
 }
 """Topics recorded as received, besides ``state`` (as published) and ``command``."""
 
@@ -106,14 +96,6 @@ def _float_range(low: float, high: float) -> list[FloatingPointRange]:
     return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
 
 
-def _json_value(value: Any) -> Any:
-    if isinstance(value, (array.array, tuple, list, np.ndarray)):
-        return [_json_value(v) for v in value]
-    if isinstance(value, bytes):
-        return list(value)
-    return value
-
-
 class SimulatorNode(Node):
     """Simulate a task's plant, hold commands, publish ``state`` and record the bag.
 
@@ -121,29 +103,35 @@ class SimulatorNode(Node):
     ``parameter_overrides``). Raises ``ValueError`` for invalid parameters.
     """
 
+    _bag_path: str
+    """The file being recorded to (the parameter, numbered if it existed), ``''``: none."""
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__(NODE_NAME, **node_options)
         self._closed = False
         self._lock = threading.Lock()
         self._declare_parameters()
 
-        self._state_pub = self.create_publisher(JointState, 'state', STATE_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self._state_pub = self.create_publisher(JointState, names.STATE_TOPIC, STATE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS_TOPIC,
+                                               DIAGNOSTICS_QOS)
         self._state_topic = self._state_pub.topic_name
 
-        self._recorder: McapRecorder | None = None
+        self._recorder: NodeRecorder | None = None
         if self._bag_path:
-            self._recorder = self._open_bag(self._bag_path)
+            self._recorder = NodeRecorder(self, self._bag_path)
+            self._bag_path = str(self._recorder.path)
+            self._recorder.add_topic(self._state_topic, JointState, [STATE_QOS])
+            self._record_parameters()
 
-        self._command_topic = self.resolve_topic_name('command')
-        self.create_subscription(JointState, 'command', self._on_command, RECORDER_QOS,
+        self._command_topic = self.resolve_topic_name(names.COMMAND_TOPIC)
+        # rclpy calls a two-argument callback with (message, info); its annotation names
+        # only the one-argument form.
+        on_command: Any = self._on_command
+        self.create_subscription(JointState, names.COMMAND_TOPIC, on_command, RECORDER_QOS,
                                  raw=True)
         if self._recorder is not None:
-            for topic, msg_type in RECORDED_TOPICS.items():
-                resolved = self.resolve_topic_name(topic)
-                self.create_subscription(msg_type, topic,
-                                         partial(self._on_recorded, resolved, msg_type),
-                                         RECORDER_QOS, raw=True)
+            self._recorder.subscribe(RECORDED_TOPICS, RECORDER_QOS)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._first_tick_ns: int | None = None
@@ -161,59 +149,63 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ parameters
 
+    def _parameter(self, name: str, default: Any, descriptor: ParameterDescriptor) -> Any:
+        """Declare one parameter and return its value (from overrides or the default)."""
+        return self.declare_parameter(name, default, descriptor).value
+
     def _declare_parameters(self) -> None:
-        name = self.declare_parameter('task', 'pendulum', ParameterDescriptor(
+        name = self._parameter('task', 'pendulum', ParameterDescriptor(
             description='Task whose plant is simulated (method page section 7).',
             additional_constraints="one of 'pendulum', 'cartpole'",
-            read_only=True)).value
+            read_only=True))
         if name not in TASKS:
             raise ValueError(f"parameter task must be one of {', '.join(TASKS)}, not {name!r}")
         protocol = tasks.make(name)
-        noise = self.declare_parameter(
+        noise = self._parameter(
             'process_noise', float(protocol.process_noise[0, 0]), ParameterDescriptor(
                 description='Variance scale of the plant noise eta ~ N(0, process_noise I); '
                             'default the evaluation protocol (method section 8).',
-                floating_point_range=_float_range(0.0, 1.0))).value
-        self._seed = self.declare_parameter('seed', 0, ParameterDescriptor(
+                floating_point_range=_float_range(0.0, 1.0)))
+        self._seed: int = self._parameter('seed', 0, ParameterDescriptor(
             description='Seed of the plant noise generator.',
             integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)],
-            read_only=True)).value
-        real_time = self.declare_parameter('real_time', True, ParameterDescriptor(
+            read_only=True))
+        real_time = self._parameter('real_time', True, ParameterDescriptor(
             description='Step every dt of wall time; false: every dt / time_scale.',
-            read_only=True)).value
-        time_scale = self.declare_parameter('time_scale', 1.0, ParameterDescriptor(
+            read_only=True))
+        time_scale = self._parameter('time_scale', 1.0, ParameterDescriptor(
             description='Rate multiplier used when real_time is false.',
-            floating_point_range=_float_range(0.01, 100.0), read_only=True)).value
-        self._command_timeout = self.declare_parameter('command_timeout', 0.5,
+            floating_point_range=_float_range(0.01, 100.0), read_only=True))
+        self._command_timeout: float = self._parameter('command_timeout', 0.5,
                                                        ParameterDescriptor(
             description='Seconds after the last valid command at which the input drops to '
                         'zero; 0 holds the last command forever.',
-            floating_point_range=_float_range(0.0, 3600.0))).value
-        self._bag_path = self.declare_parameter('bag_path', default_bag_path(name),
+            floating_point_range=_float_range(0.0, 3600.0)))
+        self._bag_path = self._parameter('bag_path', default_bag_path(name),
                                                 ParameterDescriptor(
             description="MCAP file to record to; '' disables recording.",
-            read_only=True)).value
-        initial = self.declare_parameter('initial_state', [float(v) for v in protocol.x0],
+            read_only=True))
+        initial = self._parameter('initial_state', [float(v) for v in protocol.x0],
                                          ParameterDescriptor(
             description='Initial plant state (task state order); default the task x0.',
-            read_only=True)).value
-        self._wait_for_planner = self.declare_parameter('wait_for_planner', False,
+            read_only=True))
+        self._wait_for_planner: bool = self._parameter('wait_for_planner', False,
                                                         ParameterDescriptor(
             description='Hold the plant at its initial state until a planner is matched '
             '(a subscriber on state and a publisher on command), so that DDS discovery '
-            'does not eat the start of a run.', read_only=True)).value
-        self._diagnostics_period = self.declare_parameter('diagnostics_period', 1.0,
+            'does not eat the start of a run.', read_only=True))
+        self._diagnostics_period: float = self._parameter('diagnostics_period', 1.0,
                                                           ParameterDescriptor(
             description='Seconds between simulator statuses on /diagnostics.',
-            floating_point_range=_float_range(0.05, 60.0), read_only=True)).value
+            floating_point_range=_float_range(0.05, 60.0), read_only=True))
 
         x0 = np.asarray(list(initial), dtype=float)
         if x0.shape != (protocol.nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'parameter initial_state must hold {protocol.nx} finite values '
                              f'for {name}, not {list(initial)}')
-        self._task = protocol
+        self._task: tasks.Task = protocol
         self._set_process_noise(float(noise))
-        self._period = protocol.dt if real_time else protocol.dt / time_scale
+        self._period: float = protocol.dt if real_time else protocol.dt / time_scale
         if real_time and time_scale != 1.0:
             self.get_logger().warning('time_scale is used only with real_time:=false')
         self._rng = np.random.default_rng(self._seed)
@@ -259,12 +251,12 @@ class SimulatorNode(Node):
 
     def parameter_record(self) -> dict[str, str]:
         """Return every parameter (JSON-encoded values) and the run's constants, for replay."""
-        record = {name: json.dumps(_json_value(p.value))
-                  for name, p in sorted(self.get_parameters_by_prefix('').items())}
+        declared: dict[str, Any] = self.get_parameters_by_prefix('')  # Parameter objects
+        record = {name: json.dumps(json_value(p.value)) for name, p in sorted(declared.items())}
         record.update({
             'node': json.dumps(self.get_fully_qualified_name()),
-            'task_dt': json.dumps(self._task.dt),
-            'step_period': json.dumps(self._period),
+            names.TASK_DT: json.dumps(self._task.dt),
+            names.STEP_PERIOD: json.dumps(self._period),
             'joint_names': json.dumps(list(self._task.joint_names)),
             'actuated_joints': json.dumps(list(self._task.actuated_joints)),
             'u_min': json.dumps(self._task.u_min.tolist()),
@@ -274,48 +266,14 @@ class SimulatorNode(Node):
         return record
 
     def _record_parameters(self) -> None:
-        if self._recorder is not None and not self._recorder.closed:
-            self._recorder.add_metadata(PARAMETERS_RECORD, self.parameter_record())
-
-    # ------------------------------------------------------------------ recording
-
-    def _open_bag(self, path_text: str) -> McapRecorder:
-        path = Path(path_text)
-        if path.suffix != '.mcap':
-            path = path.with_name(path.name + '.mcap')
-        stem, n = path.with_suffix(''), 1
-        while path.exists():
-            path = stem.with_name(f'{stem.name}-{n}').with_suffix('.mcap')
-            n += 1
-        recorder = McapRecorder(path)
-        self._bag_path = str(path)
-        offered = [i.qos_profile for i in self.get_publishers_info_by_topic(self._state_topic)]
-        recorder.add_topic(self._state_topic, JointState, offered or [STATE_QOS])
-        self._recorder = recorder
-        self._record_parameters()
-        return recorder
-
-    def _ensure_channel(self, topic: str, msg_type: type) -> None:
-        assert self._recorder is not None
-        if not self._recorder.has_topic(topic):
-            offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
-            self._recorder.add_topic(topic, msg_type, offered)
-
-    def _record(self, topic: str, msg_type: type, data: bytes, info: dict[str, Any]) -> None:
-        if self._recorder is None or self._recorder.closed:
-            return
-        self._ensure_channel(topic, msg_type)
-        self._recorder.write(topic, data, self.get_clock().now().nanoseconds,
-                             info.get('source_timestamp') or None,
-                             info.get('publication_sequence_number') or 0)
-
-    def _on_recorded(self, topic: str, msg_type: type, data: bytes, info: dict[str, Any]) -> None:
-        self._record(topic, msg_type, data, info)
+        if self._recorder is not None:
+            self._recorder.add_metadata(names.SIMULATOR_PARAMETERS, self.parameter_record())
 
     # ------------------------------------------------------------------ commands
 
     def _on_command(self, data: bytes, info: dict[str, Any]) -> None:
-        self._record(self._command_topic, JointState, data, info)
+        if self._recorder is not None:
+            self._recorder.record(self._command_topic, JointState, data, info)
         now_ns = self.get_clock().now().nanoseconds
         try:
             u = command_from_msg(self._task, deserialize_message(data, JointState))
@@ -360,28 +318,9 @@ class SimulatorNode(Node):
 
         Asks ``/planner_node`` through its parameter services, without blocking the step.
         """
-        if self._recorder is None:
-            return
-        lister = self.create_client(ListParameters, f'/{PLANNER_NODE}/list_parameters')
-        getter = self.create_client(GetParameters, f'/{PLANNER_NODE}/get_parameters')
-        if not (lister.service_is_ready() and getter.service_is_ready()):
+        if self._recorder is not None and not self._recorder.fetch_parameters(
+                names.PLANNER_NODE, names.PLANNER_PARAMETERS):
             self.get_logger().info('planner parameter services not found; not recorded')
-            return
-
-        def got(future, names: list[str]) -> None:
-            values = future.result().values if future.result() else []
-            record = {n: json.dumps(_json_value(parameter_value_to_python(v)))
-                      for n, v in zip(names, values, strict=False)}
-            if record and self._recorder is not None and not self._recorder.closed:
-                self._recorder.add_metadata(PLANNER_PARAMETERS_RECORD, record)
-
-        def listed(future) -> None:
-            names = list(future.result().result.names) if future.result() else []
-            if names:
-                pending = getter.call_async(GetParameters.Request(names=names))
-                pending.add_done_callback(lambda f: got(f, names))
-
-        lister.call_async(ListParameters.Request()).add_done_callback(listed)
 
     def _planner_matched(self) -> bool:
         return (self._state_pub.get_subscription_count() > 0
@@ -421,7 +360,7 @@ class SimulatorNode(Node):
             sequence = self._states_published
         msg = state_to_msg(self._task, x, now_ns)
         self._state_pub.publish(msg)
-        if self._recorder is not None and not self._recorder.closed:
+        if self._recorder is not None:
             self._recorder.write(self._state_topic, serialize(msg), now_ns, now_ns,
                                  sequence=sequence)
 
@@ -437,7 +376,7 @@ class SimulatorNode(Node):
                 'sim_time': self._steps * self._task.dt,
                 'state_published': self._states_published,
                 'accepted_commands': self._accepted,
-                'rejected_commands': self._rejected,
+                names.REJECTED_COMMANDS: self._rejected,
                 'saturated_commands': self._saturated,
                 'command_timeouts': self._timeouts,
                 'command_age': -1.0 if age is None else age,
@@ -468,13 +407,13 @@ class SimulatorNode(Node):
             level, text = 'WARN', f'command timed out after {self._command_timeout:g} s: zero input'
         else:
             level, text = 'OK', 'holding command'
-        if values['rejected_commands']:
-            text += f"; {values['rejected_commands']} commands rejected"
+        if values[names.REJECTED_COMMANDS]:
+            text += f"; {values[names.REJECTED_COMMANDS]} commands rejected"
         with self._lock:
             self._diagnostics_sent += 1
         values['diagnostics_published'] = self._diagnostics_sent
         self._diag_pub.publish(diagnostics_to_msg(
-            STATUS_NAME, f'i2c_ros/{self._task.name}', level, text, values,
+            names.SIMULATOR_STATUS, f'i2c_ros/{self._task.name}', level, text, values,
             self.get_clock().now().nanoseconds))
         if self._recorder is not None:
             self._recorder.flush_if_due()
@@ -500,11 +439,10 @@ class SimulatorNode(Node):
         recorder, summary = self._recorder, self.counters()
         if recorder is not None and not recorder.closed:
             summary['recorded'] = recorder.message_counts()
-            recorder.add_metadata(SUMMARY_RECORD, {k: json.dumps(v) for k, v in summary.items()})
-            recorder.close()
+            recorder.close(names.SIMULATOR_SUMMARY, summary)
             self.get_logger().info(f'bag {recorder.path} closed: {summary["recorded"]}')
         self.get_logger().info(f"stopped after {summary['steps']} steps, "
-                               f"{summary['rejected_commands']} rejected commands")
+                               f"{summary[names.REJECTED_COMMANDS]} rejected commands")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -2,8 +2,8 @@
 
 Every test gets its own ROS domain id (the ``ros_domain_id`` fixture of ``test/conftest.py``:
 100-230, held with an exclusive file lock so that concurrent pytest runs never share a
-domain) and discovery limited to localhost. Nodes under test run as subprocesses that are
-killed at teardown.
+domain) and discovery limited to localhost. Nodes under test run as subprocesses
+(:class:`i2c_ros.processes.ChildProcesses`) that are killed at teardown.
 """
 from __future__ import annotations
 
@@ -17,6 +17,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+
+from i2c_ros.processes import ChildProcesses
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -72,19 +74,13 @@ class Processes:
 
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir
-        self.started: list[tuple[subprocess.Popen[bytes], Path]] = []
+        self.children = ChildProcesses(log_dir, env={**os.environ, 'PYTHONUNBUFFERED': '1',
+                                                     'RCUTILS_COLORIZED_OUTPUT': '0'})
 
     def start(self, args: list[str], name: str, cwd: Path | None = None,
               env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
         """Start ``args`` with the test environment, its output in ``<log_dir>/<name>.log``."""
-        log = self.log_dir / f'{name}.log'
-        full_env = {**os.environ, 'PYTHONUNBUFFERED': '1', 'RCUTILS_COLORIZED_OUTPUT': '0'}
-        full_env.update(env or {})
-        with open(log, 'wb') as out:
-            proc = subprocess.Popen(args, cwd=cwd or self.log_dir, env=full_env, stdout=out,
-                                    stderr=subprocess.STDOUT)
-        self.started.append((proc, log))
-        return proc
+        return self.children.start(args, name, env=env, cwd=cwd or self.log_dir)
 
     def simulator(self, *params: str, name: str = 'simulator', cwd: Path | None = None,
                   env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
@@ -96,29 +92,22 @@ class Processes:
 
     def log(self, proc: subprocess.Popen[bytes]) -> str:
         """Return the output so far of ``proc``."""
-        for p, log in self.started:
-            if p is proc:
-                return log.read_text(errors='replace')
-        return ''
+        return self.children.log(proc)
 
     def stop(self, proc: subprocess.Popen[bytes], sig: int = signal.SIGINT,
              timeout: float = 10.0) -> int:
         """Send ``sig`` and return the exit code (kill and fail if it does not exit)."""
-        proc.send_signal(sig)
-        try:
-            return proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
+        code = self.children.stop(proc, ((sig, timeout),))
+        if code is None:
             proc.kill()
             proc.wait()
             pytest.fail(f'process did not exit {timeout} s after signal {sig}:\n'
                         + self.log(proc)[-3000:])
+        return code
 
     def kill_all(self) -> None:
         """SIGKILL every process still running."""
-        for proc, _ in self.started:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+        self.children.kill_all()
 
 
 @pytest.fixture

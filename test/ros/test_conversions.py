@@ -1,8 +1,8 @@
-"""Messages to arrays and back (i2c_ros.ros.conversions)."""
+"""Arrays to messages (i2c_ros.ros.conversions) and back (i2c_ros.layout)."""
 import numpy as np
 import pytest
 
-from i2c_ros import tasks
+from i2c_ros import layout, tasks
 from i2c_ros.ros import conversions as c
 
 CARTPOLE = tasks.cartpole()
@@ -11,10 +11,10 @@ CARTPOLE = tasks.cartpole()
 def test_state_round_trip_in_any_joint_order():
     x = np.array([0.1, 3.0, -0.2, 0.5])
     msg = c.state_to_msg(CARTPOLE, x, 1_500_000_000)
-    assert c.stamp_to_ns(msg.header.stamp) == 1_500_000_000
+    assert layout.stamp_to_ns(msg.header.stamp) == 1_500_000_000
     msg.name, msg.position, msg.velocity = (['pole', 'cart'], msg.position[::-1],
                                             msg.velocity[::-1])
-    np.testing.assert_array_equal(c.state_from_msg(CARTPOLE, msg), x)
+    np.testing.assert_array_equal(layout.state_from_msg(CARTPOLE, msg), x)
 
 
 @pytest.mark.parametrize(('edit', 'reason'), [
@@ -27,20 +27,20 @@ def test_state_round_trip_in_any_joint_order():
 def test_bad_states_raise_a_readable_error(edit, reason):
     msg = c.state_to_msg(CARTPOLE, np.zeros(4), 0)
     edit(msg)
-    with pytest.raises(c.MessageError, match=reason):
-        c.state_from_msg(CARTPOLE, msg)
+    with pytest.raises(layout.MessageError, match=reason):
+        layout.state_from_msg(CARTPOLE, msg)
 
 
 def test_command_and_covariance_round_trip():
     u = np.array([1.25])
-    assert c.command_from_msg(CARTPOLE, c.command_to_msg(CARTPOLE, u, 7))[0] == 1.25
+    assert layout.command_from_msg(CARTPOLE, c.command_to_msg(CARTPOLE, u, 7))[0] == 1.25
     bad = c.command_to_msg(CARTPOLE, np.array([np.inf]), 7)
-    with pytest.raises(c.MessageError):
-        c.command_from_msg(CARTPOLE, bad)
+    with pytest.raises(layout.MessageError):
+        layout.command_from_msg(CARTPOLE, bad)
     cov = np.array([[2.0, 0.5], [0.5, 1.0]])
     msg = c.covariance_to_msg(cov)
     assert [d.label for d in msg.layout.dim] == ['rows', 'cols']
-    np.testing.assert_array_equal(c.covariance_from_msg(msg), cov)
+    np.testing.assert_array_equal(layout.covariance_from_msg(msg), cov)
 
 
 def test_plan_is_decimated_with_correct_times():

@@ -1,4 +1,6 @@
-"""The MCAP recorder: round trip through the mcap library and rosbags, crash safety, threads."""
+"""The MCAP bag writer: round trip through the mcap library and rosbags, crash safety, threads.
+
+Messages are serialised with :func:`i2c_ros.ros.serialization.serialize` (rclpy)."""
 from __future__ import annotations
 
 import json
@@ -19,7 +21,8 @@ from ruamel.yaml import YAML
 from sensor_msgs.msg import JointState
 
 from i2c_ros import tasks
-from i2c_ros.ros import recorder as rec
+from i2c_ros.bag import rosbag2, schemas
+from i2c_ros.bag.writer import McapRecorder
 from i2c_ros.ros.conversions import (
     command_to_msg,
     covariance_to_msg,
@@ -27,7 +30,7 @@ from i2c_ros.ros.conversions import (
     plan_to_msg,
     state_to_msg,
 )
-from i2c_ros.ros.recorder import McapRecorder, serialize
+from i2c_ros.ros.serialization import serialize
 
 T0 = 1_700_000_000_000_000_000
 TOPICS = {
@@ -174,7 +177,7 @@ def test_round_trip_mcap_and_rosbags(tmp_path: Path) -> None:
 
 
 def test_schema_text_has_rosbag2_layout() -> None:
-    text = rec.message_definition('diagnostic_msgs/msg/DiagnosticArray')
+    text = schemas.message_definition('diagnostic_msgs/msg/DiagnosticArray')
     sep = '\n' + '=' * 80 + '\n'
     parts = text.split(sep)
     names = [p.split('\n', 1)[0] for p in parts[1:]]
@@ -185,9 +188,9 @@ def test_schema_text_has_rosbag2_layout() -> None:
     # Same hash as the Jazzy type store computes from its own definitions.
     store = get_typestore(Stores.ROS2_JAZZY)
     for name in TOPICS.values():
-        assert rec.type_hash(name) == store.hash_rihs01(name)
-    with pytest.raises(rec.DefinitionNotFoundError):
-        rec.message_definition('std_msgs/msg/NoSuchType')
+        assert schemas.type_hash(name) == store.hash_rihs01(name)
+    with pytest.raises(schemas.DefinitionNotFoundError):
+        schemas.message_definition('std_msgs/msg/NoSuchType')
 
 
 def test_serialize_is_exact_cdr() -> None:
@@ -263,9 +266,9 @@ def test_concurrent_writers(tmp_path: Path) -> None:
 
 
 def test_yaml_and_names() -> None:
-    assert rec.ros_type_name(JointState) == 'sensor_msgs/msg/JointState'
-    assert rec.ros_type_name(JointState()) == 'sensor_msgs/msg/JointState'
-    dumped = rec.yaml_dump({'a': [], 'b': {'c': [1, {'d': 'x y'}]}, 'e': None, 'f': 'true'})
+    assert schemas.ros_type_name(JointState) == 'sensor_msgs/msg/JointState'
+    assert schemas.ros_type_name(JointState()) == 'sensor_msgs/msg/JointState'
+    dumped = rosbag2.yaml_dump({'a': [], 'b': {'c': [1, {'d': 'x y'}]}, 'e': None, 'f': 'true'})
     assert YAML(typ='safe').load(dumped) == {'a': [], 'b': {'c': [1, {'d': 'x y'}]},
                                               'e': None, 'f': 'true'}
     with pytest.raises(ValueError):

@@ -1,0 +1,65 @@
+"""The result of a bag analysis: the JSON-ready summary and the decimated series for plots.
+
+Built by :class:`i2c_ros.bag.analyze.Analyzer`, drawn by :mod:`i2c_ros.bag.plots` and
+:mod:`i2c_ros.bag.report`; the meaning of every number is in :mod:`i2c_ros.bag.analyze`.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Series:
+    """Decimated series for plotting (times in log seconds since the bag's first message)."""
+
+    nx: int = 0
+    nu: int = 0
+    state_names: tuple[str, ...] = ()
+    input_names: tuple[str, ...] = ()
+    angle_index: int | None = None
+    u_min: np.ndarray | None = None
+    u_max: np.ndarray | None = None
+    state_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    command_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    sigma_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sigmas: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    plans: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    diag_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    solve_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gate_inside: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    solve_ms_sample: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cost_per_second: list[tuple[int, float]] = field(default_factory=list)
+
+
+@dataclass
+class Analysis:
+    """The result: a JSON-ready :attr:`summary` and the :attr:`series` for the plots."""
+
+    summary: dict[str, Any]
+    series: Series
+
+    def to_json(self, indent: int | None = None) -> str:
+        """Return the summary as one JSON object (non-finite numbers become ``null``)."""
+        return json.dumps(_finite(self.summary), indent=indent, default=str)
+
+
+def _finite(value: Any) -> Any:
+    """Replace NaN and infinities by ``None`` recursively (JSON has no such numbers)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+__all__ = ['Analysis', 'Series']

@@ -1,0 +1,95 @@
+"""The names the nodes and the bag tools share: topics, metadata records, statuses and keys.
+
+The planner and the simulator write these names (topics, ``/diagnostics`` statuses, MCAP
+metadata records); the bag writer, reader, analysis, plots and replay read them back. A
+name that both sides rely on is spelled here once. No ROS imports.
+"""
+from __future__ import annotations
+
+# ---------------------------------------------------------------------------- nodes
+
+PLANNER_NODE = 'planner_node'
+"""The planner node's name (its parameter services are ``/planner_node/...``)."""
+
+SIMULATOR_NODE = 'simulator_node'
+"""The simulator node's name."""
+
+# ---------------------------------------------------------------------------- topics
+
+STATE_TOPIC = 'state'
+"""``sensor_msgs/JointState`` from the simulator, every plant step."""
+
+COMMAND_TOPIC = 'command'
+"""``sensor_msgs/JointState`` effort from the planner, stamped with the state it answers."""
+
+COVARIANCE_TOPIC = 'command_covariance'
+"""``std_msgs/Float64MultiArray``: the planner's command covariance, row major."""
+
+PLAN_TOPIC = 'plan'
+"""``trajectory_msgs/JointTrajectory``: the planned posterior means, once per replan."""
+
+DIAGNOSTICS_TOPIC = '/diagnostics'
+"""``diagnostic_msgs/DiagnosticArray`` of both nodes (absolute, as ``diagnostic_updater``)."""
+
+ANALYSED_TOPICS = (STATE_TOPIC, COMMAND_TOPIC, COVARIANCE_TOPIC, PLAN_TOPIC,
+                   DIAGNOSTICS_TOPIC.lstrip('/'))
+"""The topics the bag analysis reads, without leading slashes."""
+
+# ---------------------------------------------------------------------------- metadata records
+
+PLANNER_PARAMETERS = 'i2c_ros.planner_parameters'
+"""MCAP metadata record: the planner's parameters (name -> JSON text), for replay."""
+
+SIMULATOR_PARAMETERS = 'i2c_ros.simulator_parameters'
+"""MCAP metadata record: the simulator's parameters and run constants (JSON texts)."""
+
+SIMULATOR_SUMMARY = 'i2c_ros.simulator_summary'
+"""MCAP metadata record: the simulator's counters at close (JSON texts)."""
+
+TASK_DT = 'task_dt'
+"""Key of :data:`SIMULATOR_PARAMETERS`: the task's step ``dt`` in seconds."""
+
+STEP_PERIOD = 'step_period'
+"""Key of :data:`SIMULATOR_PARAMETERS`: wall seconds between two simulator steps."""
+
+TASK = 'task'
+"""Key of both parameter records and of the planner status: the task's name."""
+
+# ---------------------------------------------------------------------------- statuses
+
+PLANNER_STATUS = 'i2c_planner'
+"""``DiagnosticStatus.name`` of the planner (a status whose name ends in it counts)."""
+
+SIMULATOR_STATUS = 'simulator'
+"""``DiagnosticStatus.name`` of the simulator (or ending in ``': simulator'``)."""
+
+# Keys of the planner status (``DiagnosticStatus.values``, all strings).
+SOLVE_MS = 'solve_ms'
+ITERATIONS = 'iterations'
+ALPHA = 'alpha'
+EXPECTED_COST = 'expected_cost'
+GATE_INSIDE = 'gate_inside'
+REPLANS = 'replans'
+OVERRUNS = 'overruns'
+REJECTED_STATES = 'rejected_states'
+STATE_AGE_MS = 'state_age_ms'
+COMMAND_LATENCY_MS_P50 = 'command_latency_ms_p50'
+COMMAND_LATENCY_MS_P99 = 'command_latency_ms_p99'
+
+PLANNER_COUNTERS = (REPLANS, OVERRUNS, REJECTED_STATES)
+"""Planner status keys that hold running counts (the last value is the total)."""
+
+PLANNER_KEYS = (TASK, SOLVE_MS, ITERATIONS, ALPHA, EXPECTED_COST, GATE_INSIDE, *PLANNER_COUNTERS,
+                STATE_AGE_MS, COMMAND_LATENCY_MS_P50, COMMAND_LATENCY_MS_P99)
+"""Every planner status key the bag tools and the demo read."""
+
+# Keys of the simulator status.
+REJECTED_COMMANDS = 'rejected_commands'
+
+__all__ = ['ALPHA', 'ANALYSED_TOPICS', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
+           'COMMAND_TOPIC', 'COVARIANCE_TOPIC', 'DIAGNOSTICS_TOPIC', 'EXPECTED_COST',
+           'GATE_INSIDE', 'ITERATIONS', 'OVERRUNS', 'PLANNER_COUNTERS', 'PLANNER_KEYS',
+           'PLANNER_NODE', 'PLANNER_PARAMETERS', 'PLANNER_STATUS', 'PLAN_TOPIC',
+           'REJECTED_COMMANDS', 'REJECTED_STATES', 'REPLANS', 'SIMULATOR_NODE',
+           'SIMULATOR_PARAMETERS', 'SIMULATOR_STATUS', 'SIMULATOR_SUMMARY', 'SOLVE_MS',
+           'STATE_AGE_MS', 'STATE_TOPIC', 'STEP_PERIOD', 'TASK', 'TASK_DT']
