@@ -142,12 +142,15 @@ class ChildProcesses:
     """Child processes with their output in ``<log_dir>/<name>.log``, all stopped on exit.
 
     ``env`` is the environment of every child (default ``os.environ``; see
-    :func:`private_ros_env`); :meth:`start` may add to it.
+    :func:`private_ros_env`); :meth:`start` may add to it. ``stop_sequence`` is how
+    :meth:`stop` and :meth:`stop_all` stop a child unless told otherwise.
     """
 
-    def __init__(self, log_dir: Path, env: Mapping[str, str] | None = None) -> None:
+    def __init__(self, log_dir: Path, env: Mapping[str, str] | None = None,
+                 stop_sequence: Sequence[tuple[int, float]] = STOP_SEQUENCE) -> None:
         self.log_dir = Path(log_dir)
         self.env = dict(os.environ if env is None else env)
+        self.stop_sequence = tuple(stop_sequence)
         self.started: list[tuple[str, subprocess.Popen[bytes], Path]] = []
 
     def start(self, args: Sequence[str], name: str, *, env: Mapping[str, str] | None = None,
@@ -182,15 +185,15 @@ class ChildProcesses:
         """Return the last lines of the output of ``proc`` (see :func:`tail`)."""
         return tail(self.log_path(proc), lines)
 
-    @staticmethod
-    def stop(proc: subprocess.Popen[bytes],
-             sequence: Sequence[tuple[int, float]] = STOP_SEQUENCE) -> int | None:
+    def stop(self, proc: subprocess.Popen[bytes],
+             sequence: Sequence[tuple[int, float]] | None = None) -> int | None:
         """Send each signal of ``sequence`` until ``proc`` exits; return its exit code.
 
-        Each signal is followed by a wait of its number of seconds; returns ``None`` if the
-        child still runs after the whole sequence.
+        Each signal is followed by a wait of its number of seconds (default
+        :attr:`stop_sequence`); returns ``None`` if the child still runs after the whole
+        sequence.
         """
-        for sig, wait in sequence:
+        for sig, wait in self.stop_sequence if sequence is None else sequence:
             if proc.poll() is not None:
                 break
             try:
@@ -203,7 +206,7 @@ class ChildProcesses:
                 continue
         return proc.poll()
 
-    def stop_all(self, sequence: Sequence[tuple[int, float]] = STOP_SEQUENCE
+    def stop_all(self, sequence: Sequence[tuple[int, float]] | None = None
                  ) -> dict[str, int | None]:
         """Stop every child, the last started first; return the exit codes by name."""
         return {name: self.stop(proc, sequence) for name, proc, _ in reversed(self.started)}

@@ -88,7 +88,7 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         if node not in by_node or ':=' not in rest:
             raise CommandError(f'bad --param {p!r}; use NODE:NAME:=VALUE')
         by_node[node].append(rest)
-    children = ChildProcesses(log_dir, env=ros_env(domain_id))
+    children = ChildProcesses(log_dir, env=ros_env(domain_id), stop_sequence=STOP_SEQUENCE)
     try:
         planner = children.start(
             node_command(names.PLANNER_NODE, cfg, by_node[names.PLANNER_NODE]),
@@ -108,7 +108,7 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                                        f'{children.log_path(proc)}')
             time.sleep(0.05)
     finally:
-        codes = children.stop_all(STOP_SEQUENCE)
+        codes = children.stop_all()
     return codes
 
 
