@@ -1,7 +1,6 @@
 """``i2c-ros replay``: republishing over DDS on a private domain, and the planner replay."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import signal
 import subprocess
@@ -9,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from bagdata import PARAMETERS, Run, make_run, write_mcap
 
@@ -138,8 +138,14 @@ def test_planner_replay_with_a_stand_in_planner(tmp_path: Path,
 @pytest.mark.ros
 def test_planner_replay_with_the_planner_node(tmp_path: Path,
                                               ros_domain_ids: list[int]) -> None:
-    if importlib.util.find_spec('i2c_ros.ros.planner_node') is None:
-        pytest.skip('i2c_ros.ros.planner_node is not there yet')
+    """The real planner, fed the recorded states, answers like the recording's controller.
+
+    The recorded commands are a saturated swing-up (+2 while the pendulum swings one way,
+    -2 after the turn); the planner's answers to the same states agree on all but about
+    one. A planner that answered zero would differ by the RMS of the recorded commands
+    (2.0), one that pushed the other way by about 4, one stuck at either limit by more than
+    2.6, one that read the state in the wrong order or sign by as much.
+    """
     run = make_run(n=40, plan_every=10)
     params = {'task': '"pendulum"', 'warmup_iterations': '30', 'iterations_per_replan': '3'}
     bag = write_mcap(run, tmp_path / 'short.mcap', parameters=params)
@@ -150,8 +156,13 @@ def test_planner_replay_with_the_planner_node(tmp_path: Path,
     result = json.loads(out)
     assert result['task'] == 'pendulum' and result['states_sent'] == run.n
     assert result['parameters']['warmup_iterations'] == 30
-    assert result['matched'] >= 0.8 * run.n
-    assert 0.0 <= result['rms_all'] <= 4.0 and result['max_abs'] <= 4.0 + 1e-9
+    assert result['recorded_commands'] == run.n
+    assert run.n >= result['matched'] >= 0.8 * run.n
+    zero_planner_rms = float(np.sqrt(np.mean(run.us ** 2)))
+    assert zero_planner_rms == pytest.approx(2.0)
+    assert len(result['rms']) == 1 and result['rms'][0] == pytest.approx(result['rms_all'])
+    assert result['rms_all'] < 0.6 * zero_planner_rms, result
+    assert result['fresh_solve_ms_p50'] is not None and result['fresh_solve_ms_p50'] > 0
     assert result['planner_exit_code'] == 0
 
 
