@@ -70,12 +70,18 @@ def ros(ros_domain_id: int) -> Iterator[RosHarness]:
 
 
 class Processes:
-    """Start node subprocesses (output to log files) and kill them all at teardown."""
+    """Start node subprocesses (output to log files) and kill them all at teardown.
+
+    The children import ``i2c_ros`` from this checkout (first on ``PYTHONPATH``), not from
+    wherever the interpreter has it installed.
+    """
 
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir
-        self.children = ChildProcesses(log_dir, env={**os.environ, 'PYTHONUNBUFFERED': '1',
-                                                     'RCUTILS_COLORIZED_OUTPUT': '0'})
+        path = os.pathsep.join(p for p in (str(REPO), os.environ.get('PYTHONPATH')) if p)
+        self.children = ChildProcesses(log_dir, env={
+            **os.environ, 'PYTHONPATH': path, 'PYTHONUNBUFFERED': '1',
+            'RCUTILS_COLORIZED_OUTPUT': '0'})
 
     def start(self, args: list[str], name: str, cwd: Path | None = None,
               env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
