@@ -31,10 +31,6 @@ PLAN_TOPIC = 'plan'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 """``diagnostic_msgs/DiagnosticArray`` of both nodes (absolute, as ``diagnostic_updater``)."""
 
-ANALYSED_TOPICS = (STATE_TOPIC, COMMAND_TOPIC, COVARIANCE_TOPIC, PLAN_TOPIC,
-                   DIAGNOSTICS_TOPIC.lstrip('/'))
-"""The topics the bag analysis reads, without leading slashes."""
-
 # ---------------------------------------------------------------------------- metadata records
 
 PLANNER_PARAMETERS = 'i2c_ros.planner_parameters'
@@ -81,12 +77,12 @@ PLANNER_COUNTERS = (REPLANS, OVERRUNS, REJECTED_STATES)
 
 PLANNER_KEYS = (TASK, SOLVE_MS, ITERATIONS, ALPHA, EXPECTED_COST, GATE_INSIDE, *PLANNER_COUNTERS,
                 STATE_AGE_MS, COMMAND_LATENCY_MS_P50, COMMAND_LATENCY_MS_P99)
-"""Every planner status key the bag tools and the demo read."""
+"""Every planner status key the bag tools and the demo read (the planner sends them all)."""
 
 # Keys of the simulator status.
 REJECTED_COMMANDS = 'rejected_commands'
 
-__all__ = ['ALPHA', 'ANALYSED_TOPICS', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
+__all__ = ['ALPHA', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
            'COMMAND_TOPIC', 'COVARIANCE_TOPIC', 'DIAGNOSTICS_TOPIC', 'EXPECTED_COST',
            'GATE_INSIDE', 'ITERATIONS', 'OVERRUNS', 'PLANNER_COUNTERS', 'PLANNER_KEYS',
            'PLANNER_NODE', 'PLANNER_PARAMETERS', 'PLANNER_STATUS', 'PLAN_TOPIC',

@@ -7,6 +7,9 @@ import sys
 
 import pytest
 
+from i2c_ros import names
+from i2c_ros.bag.analyze import analyze_bag
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 KEYS = {'task', 'duration_s', 'upright', 'time_to_upright_s', 'cost', 'replan_hz',
@@ -30,6 +33,11 @@ def test_demo_swings_the_pendulum_up_within_5_s_and_holds_it(tmp_path, ros_domai
     assert result['rejected_messages'] == 0
     assert result['replan_hz'] > 15.0
     assert bag.exists() and result['bag'] == str(bag)
+    # The nodes send every status key the bag tools read (i2c_ros.names).
+    summary = analyze_bag(bag).summary
+    assert set(names.PLANNER_KEYS) <= set(summary['planner_status'])
+    assert names.REJECTED_COMMANDS in summary['simulator_status']
+    assert summary['planner_task'] == 'pendulum'
 
 
 def test_demo_refuses_bad_arguments_cleanly(tmp_path):
