@@ -175,11 +175,11 @@ class Analyzer:
     def _t(self, log_time: int) -> float:
         return (log_time - (self.first_ns or log_time)) / 1e9
 
-    def _ensure_task(self, names: Iterable[str], actuated: bool) -> Task | None:
+    def _ensure_task(self, joints: Iterable[str], actuated: bool) -> Task | None:
         if self.task is None:
-            self.task = self._finder.by_joints(names, actuated)
+            self.task = self._finder.by_joints(joints, actuated)
             if self.task is None:
-                self._warn(f'no built-in task has the joints {sorted(set(names))}; '
+                self._warn(f'no built-in task has the joints {sorted(set(joints))}; '
                            'pass --task NAME for the cost and command statistics')
         return self.task
 
@@ -213,7 +213,7 @@ class Analyzer:
         self._timebase_cache = None
         if self.task is None:
             for record in (simulator_parameters(metadata), planner_parameters(metadata)):
-                name = record.get('task')
+                name = record.get(names.TASK)
                 if isinstance(name, str) and name in tasks.BUILTIN:
                     self.task = self._finder.get(name)
                     break
