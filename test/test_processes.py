@@ -120,12 +120,15 @@ def test_children_are_stopped_by_escalating_signals(tmp_path: Path) -> None:
     children = ChildProcesses(tmp_path, env=private_ros_env(123))
     assert children.stop_sequence[0][0] == signal.SIGINT
     proc = children.start([sys.executable, '-c', STUBBORN], 'stubborn')
-    _wait_for_output(children, proc, 'ready')
-    assert children.log_path(proc) == tmp_path / 'stubborn.log'
-    assert 'domain 123 ready' in children.log(proc)
-    assert children.stop(proc, ((signal.SIGINT, 0.5),)) is None
-    assert proc.poll() is None, 'SIGINT is ignored: still running'
-    assert children.stop(proc, ((signal.SIGINT, 0.5), (signal.SIGTERM, 10.0))) == 3
+    try:
+        _wait_for_output(children, proc, 'ready')
+        assert children.log_path(proc) == tmp_path / 'stubborn.log'
+        assert 'domain 123 ready' in children.log(proc)
+        assert children.stop(proc, ((signal.SIGINT, 0.5),)) is None
+        assert proc.poll() is None, 'SIGINT is ignored: still running'
+        assert children.stop(proc, ((signal.SIGINT, 0.5), (signal.SIGTERM, 10.0))) == 3
+    finally:
+        children.kill_all()
 
 
 def test_leaving_the_block_stops_every_child(tmp_path: Path) -> None:
@@ -136,5 +139,6 @@ def test_leaving_the_block_stops_every_child(tmp_path: Path) -> None:
         for proc in procs:
             _wait_for_output(children, proc, 'ready')
     assert [p.poll() for p in procs] == [3, 3]
+    assert [children.log(p).split()[:2] for p in procs] == [['domain', '0'], ['domain', '1']]
     with pytest.raises(OSError):
         ChildProcesses(tmp_path).start([str(tmp_path / 'no-such-program')], 'missing')
