@@ -1,27 +1,33 @@
-"""Numba set-up for the compiled solver: two decorators and a cache that always works.
+"""Numba set-up for the compiled solver: three decorators and a cache that always works.
 
 Every compiled kernel of the package is decorated with :func:`kernel`
 (``numba.njit(cache=True, nogil=True)``) or, when it allocates nothing, :func:`leaf`
-(the same without reference counting): ``nogil`` lets the ROS planner node solve in
-one thread while another one publishes commands (method page section 9 on speed), and
-``cache`` keeps the machine code between runs so that a node does not stall for the
-compilation. Numba stores that code next to the sources (``__pycache__``) and otherwise
-in ``~/.cache/numba``; when neither is writable (a read-only install run by a user
-without a home directory) it would refuse to import. Importing this module first picks a
-writable directory: an existing ``NUMBA_CACHE_DIR`` is kept; else the in-tree cache when
-the package directory is writable; else ``$XDG_CACHE_HOME/i2c_ros/numba/<key>`` (default
+(the same without reference counting); :func:`entry` makes a kernel whose leading
+arguments are first-class functions (a task's compiled model), compiled once for all.
+``nogil`` lets the ROS planner node solve in one thread while another one publishes
+commands (method page section 9 on speed), and ``cache`` keeps the machine code between
+runs so that a node does not stall for the compilation. Numba stores that code next to
+the sources (``__pycache__``) and otherwise in ``~/.cache/numba``; when neither is
+writable (a read-only install run by a user without a home directory) it would refuse to
+import. Importing this module first picks a writable directory: an existing
+``NUMBA_CACHE_DIR`` is kept; else the in-tree cache when the package directory is
+writable; else ``$XDG_CACHE_HOME/i2c_ros/numba/<key>`` (default
 ``~/.cache/i2c_ros/numba/<key>``, ``<key>`` from the package's path); else
-``<tmp>/i2c_ros-numba-<uid>/<key>``. It also drops cached
-code compiled from older kernel sources (:func:`drop_stale_cache`).
+``<tmp>/i2c_ros-numba-<uid>/<key>``. It also drops cached code compiled from older
+kernel sources (:func:`drop_stale_cache`).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
 import tempfile
+import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 FINGERPRINT_FILE = 'i2c_ros-kernels.sha256'
@@ -138,6 +144,7 @@ def configure_cache() -> Path | None:
 
 
 CACHE_DIR = configure_cache()
+warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
 
 
 def _options() -> dict[str, object]:
@@ -178,6 +185,61 @@ def leaf(fn: Callable) -> Callable:
     if _nrt_option_available():
         options['_nrt'] = False
     return njit(**options)(fn)
+
+
+class Entry:
+    """A cached kernel whose leading arguments are functions of fixed first-class types.
+
+    Called with numba dispatchers in those positions, numba would otherwise compile (and
+    fail to cache) one specialisation per function. Here each new combination of the other
+    arguments' types is compiled once with an explicit signature whose function arguments
+    have the given ``numba.types.FunctionType``; numba's cache then keys the machine code
+    on that signature alone, so it serves every model and survives between processes,
+    and the functions are called through pointers. Compilation is otherwise disabled, so
+    a call either matches a compiled signature or compiles one here, under a lock
+    (numba's ``disable_compile`` refuses a dispatcher without signatures, so its flag is
+    set directly).
+    """
+
+    def __init__(self, fn: Callable[..., Any], function_types: tuple[Any, ...]) -> None:
+        from numba import njit
+
+        self.dispatcher = njit(**_options())(fn)
+        self.dispatcher._can_compile = False
+        self.function_types = function_types
+        self._lock = threading.Lock()
+        functools.update_wrapper(self, fn)
+
+    def __call__(self, *args: Any) -> Any:
+        """Run the compiled kernel, compiling the signature of ``args`` on first sight."""
+        try:
+            return self.dispatcher(*args)
+        except TypeError as error:
+            if 'No matching definition' not in str(error):
+                raise
+        self.compile_for(args)
+        return self.dispatcher(*args)
+
+    def compile_for(self, args: tuple[Any, ...]) -> None:
+        """Compile (or load from the cache) the signature of ``args``."""
+        from numba import typeof
+
+        count = len(self.function_types)
+        signature = self.function_types + tuple(typeof(a) for a in args[count:])
+        with self._lock:
+            self.dispatcher._can_compile = True
+            try:
+                self.dispatcher.compile(signature)
+            finally:
+                self.dispatcher._can_compile = False
+
+
+def entry(*function_types: Any) -> Callable[[Callable[..., Any]], Entry]:
+    """Decorate a kernel whose first arguments are functions of ``function_types``."""
+    def wrap(fn: Callable[..., Any]) -> Entry:
+        return Entry(fn, tuple(function_types))
+
+    return wrap
 
 
 def cache_location() -> str:

@@ -13,7 +13,8 @@ The NLP (method section 1 cost, section 7 dynamics)::
 
 ``f`` and ``phi`` are written in CasADi symbolics mirroring the numpy tasks exactly
 (pendulum: semi-implicit Euler; cartpole: explicit Euler; linear: ``A x + B u + a``),
-with their parameters read from the task's :class:`~i2c_ros.tasks.CompiledModel`, and are
+with their parameters read from the task's :class:`~i2c_ros.tasks.CompiledModel` (chosen by
+its compiled dynamics function), and are
 checked numerically against the task's own functions before solving. The task clips
 ``u`` inside its dynamics; here the inputs are bounded variables, on which the clip is the
 identity, so the symbolic ``f`` leaves it out (keeping the NLP smooth). IPOPT gets the
@@ -33,7 +34,9 @@ import numpy as np
 
 from i2c_ros.baselines.derivatives import dynamics_jacobians, quadratize_cost, rollout
 from i2c_ros.baselines.lqr import BaselineResult, feedback_policy, tvlqr
-from i2c_ros.tasks import compiled
+from i2c_ros.tasks.cartpole import cartpole_step
+from i2c_ros.tasks.linear import linear_step
+from i2c_ros.tasks.pendulum import pendulum_step
 from i2c_ros.tasks.task import Task
 
 IPOPT_DEFAULTS: dict[str, object] = {
@@ -44,7 +47,7 @@ IPOPT_DEFAULTS: dict[str, object] = {
 
 
 def _pendulum(p: np.ndarray, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Pendulum step and features, as :func:`i2c_ros.tasks.pendulum.pendulum_dynamics`."""
+    """Pendulum step and features, as :func:`i2c_ros.tasks.pendulum.pendulum_step`."""
     dt, m, length, d, g = (float(v) for v in p[:5])
     th, thd = x[0], x[1]
     thdd = -(3.0 * g / (2.0 * length)) * ca.sin(th + np.pi) - d * thd \
@@ -54,7 +57,7 @@ def _pendulum(p: np.ndarray, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def _cartpole(p: np.ndarray, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Cartpole step and features, as :func:`i2c_ros.tasks.cartpole.cartpole_dynamics`."""
+    """Cartpole step and features, as :func:`i2c_ros.tasks.cartpole.cartpole_step`."""
     dt, g, mc, mp, length = (float(v) for v in p[:5])
     mt = mc + mp
     th, xd, thd = x[1], x[2], x[3]
@@ -67,41 +70,44 @@ def _cartpole(p: np.ndarray, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def _linear(p: np.ndarray, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Linear step ``A x + B u + a`` (layout of :func:`i2c_ros.tasks.linear.linear_params`)."""
+    """Linear step ``A x + B u + a`` (layout of :func:`i2c_ros.tasks.linear.linear_params`).
+
+    The features are the state (a task with no state features drops them).
+    """
     nx, nu = int(p[0]), int(p[1])
-    o = 3
+    o = 2
     A = p[o:o + nx * nx].reshape(nx, nx)
     o += nx * nx
     B = p[o:o + nx * nu].reshape(nx, nu)
     o += nx * nu
     a = p[o:o + nx]
-    features = x if p[2] > 0.5 else ca.SX(0, 1)
-    return ca.mtimes(ca.DM(A), x) + ca.mtimes(ca.DM(B), u) + ca.DM(a), features
+    return ca.mtimes(ca.DM(A), x) + ca.mtimes(ca.DM(B), u) + ca.DM(a), x
 
 
-_MODELS = {compiled.PENDULUM: _pendulum, compiled.CARTPOLE: _cartpole,
-           compiled.LINEAR: _linear}
+_MODELS = {pendulum_step: _pendulum, cartpole_step: _cartpole, linear_step: _linear}
 
 
 def symbolic_model(task: Task, check_points: int = 16, seed: int = 0,
                    atol: float = 1e-9) -> tuple[ca.Function, ca.Function]:
     """CasADi ``f(x, u) -> x'`` and ``phi(x)`` for a transcribable task.
 
-    The model is chosen by the task's compiled model id (pendulum, cartpole, linear) and
+    The model is chosen by the task's compiled dynamics (pendulum, cartpole, linear) and
     verified against ``task.dynamics``, ``task.phi`` and ``task.phi_T`` on random points
     with inputs inside the limits. Raises ``ValueError`` for anything else: no compiled
     model, an unknown model, or numpy functions that the symbolic model does not match
     (for example a task whose ``dynamics`` was replaced).
     """
     model = task.compiled
-    if model is None or model.model_id not in _MODELS:
+    if model is None or model.dynamics not in _MODELS:
         raise ValueError(
             f'T-PFC cannot transcribe task {task.name!r}: it needs symbolic dynamics, '
             'available only for the built-in pendulum, cartpole and linear tasks '
             '(tasks carrying their CompiledModel)')
     x = ca.SX.sym('x', task.nx)
     u = ca.SX.sym('u', task.nu)
-    step, features = _MODELS[model.model_id](np.asarray(model.params, dtype=float), x, u)
+    step, features = _MODELS[model.dynamics](np.asarray(model.params, dtype=float), x, u)
+    if task.nphi == 0:
+        features = ca.SX(0, 1)
     if step.shape[0] != task.nx or features.shape[0] != task.nphi:
         raise ValueError(f'T-PFC cannot transcribe task {task.name!r}: its compiled model '
                          'does not match its state or feature dimensions')

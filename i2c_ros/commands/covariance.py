@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run, evaluate, print a summary (or JSON), optionally plot."""
     from i2c_ros.evaluation import covariance
-    from i2c_ros.solver.covariance_control import SCHEDULES
+    from i2c_ros.solver.constants import SCHEDULES
 
     if args.task not in covariance.TASKS:
         raise CommandError(f"unknown task {args.task!r}; choose from "

@@ -9,7 +9,7 @@ import numpy as np
 from i2c_ros.evaluation import prior_draws
 from i2c_ros.evaluation.rollouts import rollout
 from i2c_ros.inference.rules import RULES
-from i2c_ros.solver.estep import GATES, MODES
+from i2c_ros.solver.constants import GATES, MODES
 
 HELP = 'optimise a swing-up with i2c and evaluate 100 rollouts on the stochastic plant'
 DEFAULT_ITERATIONS = {'pendulum': 200, 'cartpole': 100}

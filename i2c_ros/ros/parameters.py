@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from i2c_ros.inference.rules import RULES
-from i2c_ros.solver.estep import GATES, MODES
+from i2c_ros.solver.constants import GATES, MODES
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Covariance control: the terminal posterior set by the target (method page section 6).
 
 The paper (section IV-C) fuses the target with the tempered forward prediction,
-``p(x_H) ∝ N(x; mu*, Sigma*) N(x; m_+, S_+)^beta`` (:func:`fuse_target`, annealing
+``p(x_H) ∝ N(x; mu*, Sigma*) N(x; m_+, S_+)^beta`` (:mod:`.terminal`, annealing
 ``beta = 1 / iteration``), and lets the EM iterations ("forward and backward Riccati
 equations until both boundary conditions hold") do the rest. Taken literally - every
 posterior joint becomes the next prior, the cost is applied again, the smoother uses the
@@ -62,41 +62,48 @@ the objective, not a free parameter); passes run on the plain numpy path.
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
-from numba import njit
 
-from i2c_ros.linalg import spd_inverse, symmetrize
+from i2c_ros.solver.constants import FB, FF, SolverError
+from i2c_ros.solver.controller import conditionals
+from i2c_ros.solver.passes import Pass
+from i2c_ros.solver.solution import Solution
+from i2c_ros.tasks import Task
 
-if TYPE_CHECKING:
-    from i2c_ros.solver.i2c import I2C, Solution
-
-SCHEDULES = ('anneal', 'exact')
+Gaussian = tuple[np.ndarray, np.ndarray]
 
 
-@njit(cache=True, nogil=True)
-def fuse_target(m_pred: np.ndarray, S_pred: np.ndarray, target_mean: np.ndarray,
-                target_cov: np.ndarray, beta: float, m_out: np.ndarray,
-                S_out: np.ndarray) -> bool:
-    """Terminal posterior of covariance control; False if a covariance is not PD."""
-    n = m_pred.shape[0]
-    lam_t = np.empty((n, n))
-    if not spd_inverse(target_cov, lam_t):
-        return False
-    info = lam_t.copy()
-    vec = lam_t @ target_mean
-    if beta > 0.0:
-        lam_p = np.empty((n, n))
-        if not spd_inverse(S_pred, lam_p):
-            return False
-        info += beta * lam_p
-        vec += beta * (lam_p @ m_pred)
-    if not spd_inverse(info, S_out):
-        return False
-    symmetrize(S_out)
-    m_out[:] = S_out @ vec
-    return True
+class Solver(Protocol):
+    """What covariance control needs of the solver (:class:`~i2c_ros.solver.i2c.I2C`)."""
+
+    task: Task
+    alpha0: float
+    covariance_schedule: str
+
+    @property
+    def model_noise(self) -> np.ndarray:
+        """The planner model's process noise."""
+
+    def cold_prior(self) -> tuple[np.ndarray, np.ndarray]:
+        """The iteration-one prior joint."""
+
+    def shifted_prior(self, sol: Solution, shift: int) -> tuple[np.ndarray, np.ndarray]:
+        """The warm-start prior joint."""
+
+    def run_pass(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+                 alpha: float, beta: float, out: Pass, mode: int | None = None,
+                 noise: np.ndarray | None = None, target: Gaussian | None = None) -> None:
+        """One E-step into ``out``; raises ``SolverError``."""
+
+    def expected_cost(self, out: Pass) -> tuple[float, float]:
+        """Expected running and terminal cost of a pass."""
+
+    def solution(self, out: Pass, x0: np.ndarray, S0: np.ndarray, alpha: float,
+                 alphas: np.ndarray, costs: np.ndarray, total_iterations: int,
+                 seconds: float, iterations: int) -> Solution:
+        """The solution of a finished pass."""
 
 
 def beta_schedule(iteration: int) -> float:
@@ -114,16 +121,14 @@ def _natural(m: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return L @ m, 0.5 * (L + L.T)
 
 
-def terminal_posterior(pred: tuple[np.ndarray, np.ndarray],
-                       reference: tuple[np.ndarray, np.ndarray],
-                       target: tuple[np.ndarray, np.ndarray],
-                       beta: float) -> tuple[np.ndarray, np.ndarray]:
+def terminal_posterior(pred: Gaussian, reference: Gaussian, target: Gaussian,
+                       beta: float) -> Gaussian:
     """``p(x_H) ∝ N(m_+, S_+) N(mu*, Sigma*) N(m_ref, S_ref)^(beta - 1)`` (module docstring).
 
     ``pred`` is the smoother's own (CE) terminal prediction, ``reference`` the closed-loop
     prediction with the planner's noise, ``target`` ``(mu*, Sigma*)``. With
-    ``reference = pred`` this is :func:`fuse_target`. Raises
-    :class:`~i2c_ros.solver.i2c.SolverError` if the result is not positive definite.
+    ``reference = pred`` this is :func:`~i2c_ros.solver.terminal.fuse_target`. Raises
+    :class:`~i2c_ros.solver.constants.SolverError` if the result is not positive definite.
     """
     hp, Lp = _natural(*pred)
     hr, Lr = _natural(*reference)
@@ -132,8 +137,6 @@ def terminal_posterior(pred: tuple[np.ndarray, np.ndarray],
     h = hp + ht + (beta - 1.0) * hr
     lam = np.linalg.eigvalsh(0.5 * (L + L.T))
     if lam.min() <= 0.0:
-        from i2c_ros.solver.i2c import SolverError
-
         raise SolverError('covariance-control terminal posterior is not positive definite '
                           '(the closed-loop prediction is narrower than the smoother\'s)')
     S = np.linalg.inv(0.5 * (L + L.T))
@@ -141,30 +144,18 @@ def terminal_posterior(pred: tuple[np.ndarray, np.ndarray],
     return S @ h, S
 
 
-def _pass(solver: I2C, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
-          mode: int, alpha: float, noise: np.ndarray, target: tuple[np.ndarray, np.ndarray],
-          beta: float, out) -> None:
+def _pass(solver: Solver, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+          mode: int, alpha: float, noise: np.ndarray, target: Gaussian, beta: float,
+          out: Pass) -> None:
     """One E-step (plain path) with the given prior mode, cost scale, noise and terminal."""
-    from i2c_ros.solver import estep
-    from i2c_ros.solver.i2c import SolverError
-
-    task = solver.task
-    Fa = np.ascontiguousarray(np.sqrt(alpha) * solver._F)
-    FaT = np.ascontiguousarray(np.sqrt(alpha) * solver._FT)
-    status = estep.forward_backward_plain(
-        task.dynamics, task.phi, task.phi_T, solver.rule, solver.prm, mode, solver.gate,
-        solver.threshold, x0, S0, np.ascontiguousarray(pm), np.ascontiguousarray(pS), Fa,
-        np.ascontiguousarray(task.z_target, float), FaT,
-        np.ascontiguousarray(task.zT_target, float), np.ascontiguousarray(noise, float),
-        estep.TERMINAL_TARGET, np.ascontiguousarray(target[0], float),
-        np.ascontiguousarray(target[1], float), float(beta), out)
-    if status != estep.OK:
-        what = 'a covariance lost positive definiteness' if status == estep.NOT_PD \
-            else 'the posterior became non-finite'
-        raise SolverError(f'covariance-control E-step failed: {what}')
+    try:
+        solver.run_pass(x0, S0, pm, pS, alpha, beta, out, mode=mode, noise=noise,
+                        target=target)
+    except SolverError as error:
+        raise SolverError(f'covariance-control {error}') from None
 
 
-def solve(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray,
+def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray,
           warm_start: Solution | None = None, shift: int = 0) -> Solution:
     """Covariance-control EM iterations (module docstring); called by :meth:`I2C.solve`.
 
@@ -175,11 +166,11 @@ def solve(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray,
     iteration started from), ``beta_history`` and ``controller_history``
     (``K, k, Sigma`` of the policy it produced).
     """
-    from i2c_ros.solver import estep
-
     task = solver.task
-    target = (np.asarray(task.covariance_target.mean, float),
-              np.asarray(task.covariance_target.cov, float))
+    goal = task.covariance_target
+    if goal is None:
+        raise ValueError(f'task {task.name!r} has no covariance target')
+    target = (np.asarray(goal.mean, float), np.asarray(goal.cov, float))
     schedule = solver.covariance_schedule
     if warm_start is None:
         pm, pS = solver.cold_prior()
@@ -191,13 +182,16 @@ def solve(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray,
     noise = np.asarray(solver.model_noise, float)
     noisy = bool(np.any(noise != 0.0))
     zero = np.zeros_like(noise)
-    out = estep.Pass.empty(task.horizon, task.nx, task.nu)
-    ref = estep.Pass.empty(task.horizon, task.nx, task.nu)
-    refs, betas, controllers, costs = [], [], [], []
+    out = Pass.empty(task.horizon, task.nx, task.nu)
+    ref = Pass.empty(task.horizon, task.nx, task.nu)
+    refs: list[Gaussian] = []
+    betas: list[float] = []
+    controllers: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    costs: list[float] = []
     start = time.perf_counter()
     for it in range(1, int(iterations) + 1):
         first = warm_start is None and it == 1
-        mode = estep.FF if first else estep.FB
+        mode = FF if first else FB
         scale = alpha if first else 0.0
         beta = schedule_beta(schedule, it + offset)
         _pass(solver, x0, S0, pm, pS, mode, scale, zero, target, 1.0, out)
@@ -209,15 +203,15 @@ def solve(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray,
         terminal = terminal_posterior(pred, reference, target, beta)
         _pass(solver, x0, S0, pm, pS, mode, scale, zero, terminal, 0.0, out)
         pm, pS = out.ms.copy(), out.Ss.copy()
-        K, k, Sigma, _ = solver._controller(pm, pS)
+        K, k, Sigma, _ = conditionals(pm, pS, task.nx)
         refs.append(reference)
         betas.append(beta)
         controllers.append((K, k, Sigma))
-        costs.append(solver._expected_cost(out)[0])
+        costs.append(solver.expected_cost(out)[0])
     seconds = time.perf_counter() - start
     alphas = np.full(int(iterations) + 1, alpha)
-    sol = solver._solution(out, x0, S0, alpha, alphas, np.array(costs),
-                           int(iterations) + offset, seconds, int(iterations))
+    sol = solver.solution(out, x0, S0, alpha, alphas, np.array(costs),
+                          int(iterations) + offset, seconds, int(iterations))
     sol.extras.update({'reference_history': refs, 'beta_history': np.array(betas),
                        'controller_history': controllers, 'schedule': schedule})
     return sol

@@ -11,24 +11,25 @@ the prior update between iterations) and 6 (covariance control). The public cont
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from i2c_ros.inference.rules import rule_id
 from i2c_ros.policy import Policy, chi2_threshold
+from i2c_ros.solver import constants
 from i2c_ros.solver import covariance_control as cc
-from i2c_ros.solver import estep
-from i2c_ros.solver.covariance_control import beta_schedule
-from i2c_ros.solver.mstep import alpha_update, compiled_features, expected_cost
+from i2c_ros.solver.constants import SolverError, status_message
+from i2c_ros.solver.controller import conditionals
+from i2c_ros.solver.em import em_compiled
+from i2c_ros.solver.mstep import alpha_update, expected_cost
+from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
+from i2c_ros.solver.plain import forward_backward_plain
+from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
 
 COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
 
-
-class SolverError(RuntimeError):
-    """The E-step met a non-positive-definite covariance or a non-finite value."""
+__all__ = ['I2C', 'Solution', 'SolverError', 'validate_task']
 
 
 def _choice(kind: str, value: str, table: dict[str, int]) -> int:
@@ -80,41 +81,6 @@ def validate_task(task: Task) -> None:
         raise ValueError('u_min must not exceed u_max')
 
 
-@dataclass
-class Solution:
-    """The result of :meth:`I2C.solve`: arrays over the horizon and the EM history."""
-
-    policy: Policy
-    state_mean: np.ndarray          # (H+1, nx) posterior means of x_0..x_H
-    state_cov: np.ndarray           # (H+1, nx, nx)
-    input_mean: np.ndarray          # (H, nu)
-    input_cov: np.ndarray           # (H, nu, nu) posterior input marginal
-    input_cov_conditional: np.ndarray  # (H, nu, nu) Sigma_{u|x}
-    joint_mean: np.ndarray          # (H, n) posterior joint [x; u]
-    joint_cov: np.ndarray           # (H, n, n)
-    terminal_prediction: tuple[np.ndarray, np.ndarray]  # forward prediction of x_H
-    alpha: float
-    alpha_history: np.ndarray       # alpha used by each iteration, then the final one
-    expected_cost_history: np.ndarray  # expected cost under each iteration's posterior
-    gate_weights: np.ndarray        # (H,) w of the last E-step's joint prior
-    iterations: int
-    seconds: float
-    x0: np.ndarray
-    x0_cov: np.ndarray
-    extras: dict = field(default_factory=dict)
-
-    @property
-    def ms_per_iteration(self) -> float:
-        """Mean wall time of one EM iteration in milliseconds."""
-        return 1e3 * self.seconds / max(self.iterations, 1)
-
-    @property
-    def expected_cost(self) -> float:
-        """Expected cost under the final posterior."""
-        return float(self.expected_cost_history[-1]) if self.expected_cost_history.size else \
-            float('nan')
-
-
 class I2C:
     """Input inference for control (method page sections 2-6).
 
@@ -149,8 +115,8 @@ class I2C:
         self.rule = rule_id(inference)
         self.inference = inference
         self.mode_name = mode
-        self.mode = _choice('mode', mode, estep.MODES)
-        self.gate = _choice('gate', gate, estep.GATES)
+        self.mode = _choice('mode', mode, constants.MODES)
+        self.gate = _choice('gate', gate, constants.GATES)
         self.p = float(p)
         self.threshold = chi2_threshold(self.p, task.nx)
         self.certainty_equivalent = bool(certainty_equivalent)
@@ -183,7 +149,8 @@ class I2C:
         if covariance_control and task.covariance_target is None:
             raise ValueError(f'task {task.name!r} has no covariance target')
         if isinstance(covariance_control, str):
-            _choice('covariance_control', covariance_control, dict.fromkeys(cc.SCHEDULES, 0))
+            _choice('covariance_control', covariance_control,
+                    dict.fromkeys(constants.SCHEDULES, 0))
         self.covariance_schedule = covariance_control if isinstance(covariance_control, str) \
             else 'anneal'
         self.covariance_control = bool(covariance_control)
@@ -245,10 +212,11 @@ class I2C:
             raise ValueError(f'iterations must be an integer >= 1, got {iterations!r}')
         task = self.task
         nx = task.nx
-        x0 = np.asarray(task.x0 if x0 is None else x0, dtype=float)
+        x0 = np.ascontiguousarray(task.x0 if x0 is None else x0, dtype=float)
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'x0 must be {nx} finite numbers')
         S0 = self._x0_cov if x0_cov is None else _check_cov('x0_cov', x0_cov, nx)
+        S0 = np.ascontiguousarray(S0)
         if self.covariance_control:
             return cc.solve(self, int(iterations), x0, S0, warm_start, shift)
         if warm_start is None:
@@ -258,80 +226,108 @@ class I2C:
             pm, pS = self.shifted_prior(warm_start, shift)
             alpha = warm_start.alpha
         offset = warm_start.iterations if warm_start else 0
-        betas = np.array([beta_schedule(it + offset) for it in range(1, int(iterations) + 1)])
-        buffers = estep.Pass.empty(task.horizon, nx, task.nu)
+        betas = np.array([cc.beta_schedule(it + offset)
+                          for it in range(1, int(iterations) + 1)])
+        buffers = Pass.empty(task.horizon, nx, task.nu)
         start = time.perf_counter()
         if self.compiled:
             alphas, costs = self._em_compiled(x0, S0, pm, pS, alpha, betas, buffers)
         else:
             alphas, costs = self._em_plain(x0, S0, pm, pS, alpha, betas, buffers)
         seconds = time.perf_counter() - start
-        return self._solution(buffers, x0, S0, float(alphas[-1]), alphas, costs,
-                              int(iterations) + offset, seconds, int(iterations))
+        return self.solution(buffers, x0, S0, float(alphas[-1]), alphas, costs,
+                             int(iterations) + offset, seconds, int(iterations))
 
-    def _terminal_args(self) -> tuple[int, np.ndarray, np.ndarray]:
-        task = self.task
-        target = task.covariance_target
-        if self.covariance_control:
-            terminal = estep.TERMINAL_TARGET
-        elif self.smooth_terminal:
-            terminal = estep.TERMINAL_COST
-        else:
-            terminal = estep.TERMINAL_COST_UNSMOOTHED
-        tm = target.mean if target is not None else np.zeros(task.nx)
-        tS = target.cov if target is not None else np.eye(task.nx)
-        return terminal, np.ascontiguousarray(tm, float), np.ascontiguousarray(tS, float)
+    def settings(self, mode: int | None = None, noise: np.ndarray | None = None) -> Settings:
+        """Inference and prior settings of a pass: this solver's, or another mode or noise."""
+        return Settings(self.rule, self.prm, self.mode if mode is None else int(mode),
+                        self.gate, self.threshold,
+                        self._model_noise if noise is None else
+                        np.ascontiguousarray(noise, dtype=float))
 
-    def _cost_weights(self) -> tuple[np.ndarray, np.ndarray]:
-        """Running weight ``W`` and terminal ``Qf`` of the M-step (``Qf`` empty: none)."""
+    def cost(self, alpha: float | None = None) -> Cost:
+        """Cost factors and weights of a pass; factors scaled by ``sqrt(alpha)`` when given.
+
+        ``Qf`` is empty under covariance control: the M-step counts no terminal cost there.
+        """
         task = self.task
         Qf = np.zeros((0, 0)) if self.covariance_control else task.Qf
-        return np.ascontiguousarray(task.W, float), np.ascontiguousarray(Qf, float)
+        r = 1.0 if alpha is None else float(np.sqrt(alpha))
+        return Cost(np.ascontiguousarray(r * self._F), self._zstar,
+                    np.ascontiguousarray(r * self._FT), self._zTstar,
+                    np.ascontiguousarray(task.W, float), np.ascontiguousarray(Qf, float))
 
-    @staticmethod
-    def _failed(status: int, iteration: int) -> SolverError:
-        what = 'a covariance lost positive definiteness' if status == estep.NOT_PD \
-            else 'the posterior became non-finite'
-        return SolverError(f'E-step failed at iteration {iteration}: {what}')
+    def terminal(self, target: tuple[np.ndarray, np.ndarray] | None = None) -> Terminal:
+        """The terminal treatment: target fusion (covariance control) or the terminal cost."""
+        task = self.task
+        if self.covariance_control:
+            kind = constants.TERMINAL_TARGET
+        elif self.smooth_terminal:
+            kind = constants.TERMINAL_COST
+        else:
+            kind = constants.TERMINAL_COST_UNSMOOTHED
+        if target is None:
+            goal = task.covariance_target
+            target = (goal.mean, goal.cov) if goal is not None else \
+                (np.zeros(task.nx), np.eye(task.nx))
+        return Terminal(kind, np.ascontiguousarray(target[0], float),
+                        np.ascontiguousarray(target[1], float))
+
+    def run_pass(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+                 alpha: float, beta: float, out: Pass, mode: int | None = None,
+                 noise: np.ndarray | None = None,
+                 target: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """One E-step on the plain path into ``out``; raises :class:`SolverError` on failure.
+
+        ``mode``, ``noise`` and ``target`` override this solver's prior mode, planner noise
+        and covariance-control target (covariance control passes its own).
+        """
+        task = self.task
+        status = forward_backward_plain(
+            task.dynamics, task.phi, task.phi_T, self.settings(mode, noise), x0, S0,
+            np.ascontiguousarray(pm), np.ascontiguousarray(pS), self.cost(alpha),
+            self.terminal(target), float(beta), out)
+        if status != constants.OK:
+            raise SolverError(f'E-step failed: {status_message(status)}')
+
+    def alpha_rule(self) -> AlphaRule:
+        """The M-step's settings (method section 5)."""
+        return AlphaRule(self.alpha_adaptive, self.alpha_damping, self.alpha_max, self._n_obs)
 
     def _em_compiled(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
-                     alpha: float, betas: np.ndarray, out: estep.Pass
+                     alpha: float, betas: np.ndarray, out: Pass
                      ) -> tuple[np.ndarray, np.ndarray]:
-        """All EM iterations in one compiled call (:func:`estep.em_compiled`)."""
-        task = self.task
-        c = task.compiled
-        terminal, tm, tS = self._terminal_args()
-        W, Qf = self._cost_weights()
+        """All EM iterations in compiled calls (:func:`~i2c_ros.solver.em.em_compiled`)."""
+        model = self.task.compiled
+        assert model is not None
         out.ms[:] = pm
         out.Ss[:] = pS
         alphas = np.empty(betas.size + 1)
         alphas[0] = alpha
         costs = np.empty(betas.size)
-        params = np.ascontiguousarray(c.params, float)
-        x0, S0, noise = np.ascontiguousarray(x0), np.ascontiguousarray(S0), self._model_noise
+        settings, cost, terminal, rule = self.settings(), self.cost(), self.terminal(), \
+            self.alpha_rule()
         for i in range(0, betas.size, COMPILED_CHUNK):
             j = min(i + COMPILED_CHUNK, betas.size)
-            status, it = estep.em_compiled(
-                c.model_id, params, self.rule, self.prm, self.mode, self.gate,
-                self.threshold, x0, S0, self._F, self._zstar, self._FT, self._zTstar, noise,
-                terminal, tm, tS, betas[i:j], W, Qf, float(alphas[i]), self.alpha_adaptive,
-                self.alpha_damping, self.alpha_max, self._n_obs, out.mf, out.Sf, out.mpred,
-                out.Spred, out.gain, out.ms, out.Ss, out.mT, out.ST, out.weight,
-                alphas[i:j + 1], costs[i:j])
-            if status != estep.OK:
-                raise self._failed(status, i + it)
+            status, it = em_compiled(*model.functions, model.params, settings, x0, S0, cost,
+                                     terminal, betas[i:j], float(alphas[i]), rule, out,
+                                     alphas[i:j + 1], costs[i:j])
+            if status != constants.OK:
+                raise SolverError(f'E-step failed at iteration {i + it}: '
+                                  f'{status_message(status)}')
         return alphas, costs
 
     def _em_plain(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
-                  alpha: float, betas: np.ndarray, out: estep.Pass
+                  alpha: float, betas: np.ndarray, out: Pass
                   ) -> tuple[np.ndarray, np.ndarray]:
-        """The EM loop in Python around user numpy dynamics (same kernels, same result)."""
+        """The EM loop in Python around the task's numpy functions (same kernels, result)."""
         alphas, costs = [], []
         for it, beta in enumerate(betas, start=1):
-            status = self._estep(x0, S0, pm, pS, alpha, float(beta), out)
-            if status != estep.OK:
-                raise self._failed(status, it)
-            running, terminal = self._expected_cost(out)
+            try:
+                self.run_pass(x0, S0, pm, pS, alpha, float(beta), out)
+            except SolverError as error:
+                raise SolverError(f'{error} (iteration {it})') from None
+            running, terminal = self.expected_cost(out)
             alphas.append(alpha)
             costs.append(running + (0.0 if self.covariance_control else terminal))
             if self.alpha_adaptive:
@@ -341,67 +337,30 @@ class I2C:
         alphas.append(alpha)
         return np.array(alphas), np.array(costs)
 
-    def _estep(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
-               alpha: float, beta: float, out: estep.Pass) -> int:
-        """One E-step of the plain path (:func:`estep.forward_backward_plain`)."""
+    def expected_cost(self, out: Pass) -> tuple[float, float]:
+        """Expected running and terminal cost of a pass (the M-step's reference, section 5)."""
         task = self.task
-        Fa = np.ascontiguousarray(np.sqrt(alpha) * self._F)
-        FaT = np.ascontiguousarray(np.sqrt(alpha) * self._FT)
-        terminal, tm, tS = self._terminal_args()
-        return estep.forward_backward_plain(
-            task.dynamics, task.phi, task.phi_T, self.rule, self.prm, self.mode, self.gate,
-            self.threshold, x0, S0, np.ascontiguousarray(pm), np.ascontiguousarray(pS), Fa,
-            self._zstar, FaT, self._zTstar, self._model_noise, terminal, tm, tS, float(beta),
-            out)
-
-    def _features(self) -> Callable[[np.ndarray], np.ndarray]:
-        """``g`` on joint points ``(..., n)`` for the M-step: compiled or the task's numpy."""
-        task = self.task
+        cost = self.cost()
         nx = task.nx
-        if self.compiled:
-            c = task.compiled
 
-            def g(pts: np.ndarray) -> np.ndarray:
-                return compiled_features(c.model_id, c.params, nx, pts, task.nphi)
-        else:
-            def g(pts: np.ndarray) -> np.ndarray:
-                flat = pts.reshape(-1, pts.shape[-1])
-                return task.features(flat[:, :nx], flat[:, nx:])
-        return g
+        def g(pts: np.ndarray) -> np.ndarray:
+            flat = pts.reshape(-1, pts.shape[-1])
+            return task.features(flat[:, :nx], flat[:, nx:])
 
-    def _expected_cost(self, out: estep.Pass) -> tuple[float, float]:
-        """Expected running and terminal cost of a pass (the M-step's reference computation)."""
-        task = self.task
-        W, Qf = self._cost_weights()
-        return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, W,
-                             self._zstar, Qf, self._zTstar, task.nx, self._features(),
-                             task.phi_T)
+        return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, cost.W,
+                             self._zstar, cost.Qf, self._zTstar, nx, g, task.phi_T)
 
-    def _controller(self, ms: np.ndarray, Ss: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``K, k, Sigma_{u|x}, Sp_x^-1`` of every cell (method section 2, "Controller")."""
-        H, nx, nu = self.task.horizon, self.task.nx, self.task.nu
-        K, k = np.empty((H, nu, nx)), np.empty((H, nu))
-        Sigma, Sx_inv = np.empty((H, nu, nu)), np.empty((H, nx, nx))
-        if estep.controller(ms, Ss, nx, K, k, Sigma, Sx_inv):
-            return K, k, Sigma, Sx_inv
-        Sx, Sux, Su = Ss[:, :nx, :nx], Ss[:, nx:, :nx], Ss[:, nx:, nx:]
-        K = np.swapaxes(np.linalg.solve(Sx, np.swapaxes(Sux, 1, 2)), 1, 2)
-        k = ms[:, nx:] - np.einsum('tij,tj->ti', K, ms[:, :nx])
-        Sigma = Su - np.einsum('tij,tkj->tik', K, Sux)
-        Sigma = 0.5 * (Sigma + np.swapaxes(Sigma, 1, 2))
-        return K, k, Sigma, np.linalg.inv(Sx)
-
-    def _solution(self, out: estep.Pass, x0: np.ndarray, S0: np.ndarray, alpha: float,
-                  alphas: np.ndarray, costs: np.ndarray, total_iterations: int,
-                  seconds: float, iterations: int) -> Solution:
+    def solution(self, out: Pass, x0: np.ndarray, S0: np.ndarray, alpha: float,
+                 alphas: np.ndarray, costs: np.ndarray, total_iterations: int,
+                 seconds: float, iterations: int) -> Solution:
+        """The :class:`Solution` of a finished pass: the policy read out of its posterior."""
         task = self.task
         nx = task.nx
         ms, Ss = out.ms.copy(), out.Ss.copy()
         Sx = Ss[:, :nx, :nx]
         Su = Ss[:, nx:, nx:]
-        K, k, Sigma, Sx_inv = self._controller(ms, Ss)
-        expert = self.mode == estep.EXPERT
+        K, k, Sigma, Sx_inv = conditionals(ms, Ss, nx)
+        expert = self.mode == constants.EXPERT
         policy = Policy(K=K, k=k, Sigma=Sigma, mx=ms[:, :nx].copy(), Sx=Sx.copy(),
                         mu=ms[:, nx:].copy(), Su=Su.copy(), u_min=np.asarray(task.u_min),
                         u_max=np.asarray(task.u_max), expert=expert,

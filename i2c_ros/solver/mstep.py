@@ -20,7 +20,6 @@ import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments, n_points
 from i2c_ros.jit import kernel, leaf
-from i2c_ros.tasks import compiled as models
 
 
 @kernel
@@ -66,20 +65,6 @@ def running_expected_cost(rule: int, ms: np.ndarray, Ss: np.ndarray, pts: np.nda
     for t in range(ms.shape[0]):
         total += expected_quadratic(rule, ms[t], Ss[t], pts[t], Z[t], wm[t], wc[t], W, zstar)
     return total
-
-
-@kernel
-def compiled_features(model: int, p: np.ndarray, nx: int, pts: np.ndarray,
-                      nphi: int) -> np.ndarray:
-    """``g = [phi(x); u]`` of a built-in model on points ``(H, npt, n)``."""
-    H, npt, n = pts.shape
-    flat = pts.reshape(H * npt, n)
-    phi = np.empty((H * npt, nphi))
-    models.features(model, p, flat[:, :nx], phi)
-    Z = np.empty((H * npt, nphi + n - nx))
-    Z[:, :nphi] = phi
-    Z[:, nphi:] = flat[:, nx:]
-    return Z.reshape(H, npt, nphi + n - nx)
 
 
 def expected_cost(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray,

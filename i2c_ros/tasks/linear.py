@@ -1,13 +1,15 @@
 """Linear tasks: any linear system with a quadratic cost, and linear covariance control.
 
-Method page section 7 ("Linear covariance control") and the LQ test of section 2.
+Method page section 7 ("Linear covariance control") and the LQ test of section 2. The
+model is compiled (:mod:`~i2c_ros.tasks.model`); the task's numpy functions derive from it.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from i2c_ros.tasks import compiled
-from i2c_ros.tasks.task import CompiledModel, CovarianceTarget, Task
+from i2c_ros.jit import leaf
+from i2c_ros.tasks.model import CompiledModel, batch_dynamics, batch_features
+from i2c_ros.tasks.task import CovarianceTarget, Task
 
 
 def _matrix(name: str, value: object, shape: tuple[int, int]) -> np.ndarray:
@@ -37,28 +39,50 @@ def _covariance(name: str, value: object, n: int) -> np.ndarray:
 
 
 def linear_params(A: np.ndarray, B: np.ndarray, a: np.ndarray, u_min: np.ndarray,
-                  u_max: np.ndarray, state_features: bool) -> np.ndarray:
-    """Parameter vector of the compiled linear model (layout in :mod:`compiled`)."""
+                  u_max: np.ndarray) -> np.ndarray:
+    """``[nx, nu, A (row-major), B (row-major), a, u_min, u_max]``."""
     nx, nu = B.shape
-    return np.concatenate([[nx, nu, 1.0 if state_features else 0.0], A.ravel(), B.ravel(),
-                           a, u_min, u_max])
+    return np.concatenate([[nx, nu], A.ravel(), B.ravel(), a, u_min, u_max])
 
 
-def linear_dynamics(A: np.ndarray, B: np.ndarray, a: np.ndarray, u_min: np.ndarray,
-                    u_max: np.ndarray):
-    """Vectorised ``x' = A x + B clip(u) + a``."""
-    def step(x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return x @ A.T + np.clip(u, u_min, u_max) @ B.T + a
+@leaf
+def linear_step(p: np.ndarray, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+    """``x' = A x + B clip(u) + a`` with the layout of :func:`linear_params`."""
+    nx, nu = int(p[0]), int(p[1])
+    o_a = 2
+    o_b = o_a + nx * nx
+    o_c = o_b + nx * nu
+    o_lo = o_c + nx
+    o_hi = o_lo + nu
+    for b in range(x.shape[0]):
+        for i in range(nx):
+            acc = p[o_c + i]
+            for j in range(nx):
+                acc += p[o_a + i * nx + j] * x[b, j]
+            for j in range(nu):
+                uc = min(max(u[b, j], p[o_lo + j]), p[o_hi + j])
+                acc += p[o_b + i * nu + j] * uc
+            out[b, i] = acc
 
-    return step
+
+@leaf
+def identity_features(p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """``phi(x) = x``."""
+    for b in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            out[b, i] = x[b, i]
 
 
-def _identity(x: np.ndarray) -> np.ndarray:
-    return x
+@leaf
+def no_features(p: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """No state features (a cost on the inputs only)."""
 
 
-def _no_features(x: np.ndarray) -> np.ndarray:
-    return np.zeros(x.shape[:-1] + (0,))
+def linear_model(A: np.ndarray, B: np.ndarray, a: np.ndarray, u_min: np.ndarray,
+                 u_max: np.ndarray, state_features: bool) -> CompiledModel:
+    """The compiled linear model, with ``phi(x) = x`` or no state features."""
+    features = identity_features if state_features else no_features
+    return CompiledModel(linear_step, features, features, linear_params(A, B, a, u_min, u_max))
 
 
 def linear_quadratic(A: object, B: object, Q: object, R: object, Qf: object, horizon: int,
@@ -95,19 +119,21 @@ def linear_quadratic(A: object, B: object, Q: object, R: object, Qf: object, hor
     if mean.shape != (horizon, nu):
         raise ValueError(f'input_prior_mean must broadcast to {(horizon, nu)}')
     z_target = np.concatenate([goal, np.zeros(nu)])
+    model = linear_model(A, B, a, lo, hi, True)
+    phi = batch_features(model, nx)
     return Task(
         name=name, nx=nx, nu=nu, dt=dt, horizon=int(horizon), x0=x0v,
         x0_cov=_covariance('x0_cov', x0_cov, nx),
         process_noise=_covariance('process_noise', process_noise, nx),
-        u_min=lo, u_max=hi, dynamics=linear_dynamics(A, B, a, lo, hi),
-        phi=_identity, phi_T=_identity, z_target=z_target, zT_target=goal.copy(),
+        u_min=lo, u_max=hi, dynamics=batch_dynamics(model, nx), phi=phi, phi_T=phi,
+        z_target=z_target, zT_target=goal.copy(),
         Q=Qm, R=Rm, Qf=Qfm, input_prior_mean=mean,
         input_prior_cov=_covariance('input_prior_cov', input_prior_cov, nu),
         alpha0=float(alpha0),
         state_names=tuple(f'x{i}' for i in range(nx)),
         joint_names=tuple(f'joint{i}' for i in range(nx)),
         actuated_joints=tuple(f'input{i}' for i in range(nu)),
-        compiled=CompiledModel(compiled.LINEAR, linear_params(A, B, a, lo, hi, True)),
+        compiled=model,
     )
 
 
@@ -122,16 +148,18 @@ def linear_covariance(horizon: int = 50, alpha0: float = 1e-2) -> Task:
     x_goal = np.array([-5.0, -5.0])
     a = x_goal - A @ x_goal
     lo, hi = np.array([-np.inf]), np.array([np.inf])
+    model = linear_model(A, B, a, lo, hi, False)
+    phi = batch_features(model, 0)
     return Task(
         name='linear_covariance', nx=2, nu=1, dt=1.0, horizon=horizon,
         x0=np.array([5.0, 5.0]), x0_cov=np.diag([0.1, 5.0]),
         process_noise=np.diag([0.1, 0.1]), u_min=lo, u_max=hi,
-        dynamics=linear_dynamics(A, B, a, lo, hi), phi=_no_features, phi_T=_no_features,
+        dynamics=batch_dynamics(model, 2), phi=phi, phi_T=phi,
         z_target=np.zeros(1), zT_target=np.zeros(0), Q=np.zeros((0, 0)),
         R=np.array([[1.0]]), Qf=np.zeros((0, 0)),
         input_prior_mean=np.zeros((horizon, 1)), input_prior_cov=np.array([[100.0]]),
         alpha0=alpha0, state_names=('x0', 'x1'), joint_names=('joint0', 'joint1'),
         actuated_joints=('input0',),
         covariance_target=CovarianceTarget(mean=x_goal.copy(), cov=np.diag([2.0, 2.0])),
-        compiled=CompiledModel(compiled.LINEAR, linear_params(A, B, a, lo, hi, False)),
+        compiled=model,
     )

@@ -3,7 +3,8 @@
 A task is plain data plus vectorised functions (method page sections 1 and 7). Every
 function takes arrays with a leading batch axis: states ``(B, nx)``, inputs ``(B, nu)``.
 Input limits are applied by clipping ``u`` inside :attr:`Task.dynamics` (method section 7).
-Built-in tasks also carry a :class:`CompiledModel` for the compiled fast path.
+A task may carry a :class:`~i2c_ros.tasks.model.CompiledModel` (every built-in does) for
+the compiled E-step; without one the solver runs its kernels around the numpy functions.
 """
 from __future__ import annotations
 
@@ -12,17 +13,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from i2c_ros.tasks.model import CompiledModel
+
 Array = np.ndarray
 Dynamics = Callable[[Array, Array], Array]
 Features = Callable[[Array], Array]
-
-
-@dataclass(frozen=True)
-class CompiledModel:
-    """Identifies a built-in model for :mod:`i2c_ros.tasks.compiled` (an id and parameters)."""
-
-    model_id: int
-    params: Array
 
 
 @dataclass(frozen=True)

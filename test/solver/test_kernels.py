@@ -10,8 +10,9 @@ import pytest
 from i2c_ros import I2C, tasks
 from i2c_ros.inference.rules import RULES
 from i2c_ros.linalg import cho_solve_right, cholesky, whitened_norm2
-from i2c_ros.solver import estep
-from i2c_ros.solver.mstep import alpha_update, compiled_features, expected_cost
+from i2c_ros.solver import cells, constants, controller, estep
+from i2c_ros.solver.mstep import alpha_update, expected_cost
+from i2c_ros.solver.passes import Pass
 
 
 def _spd(rng, n):
@@ -51,13 +52,13 @@ def test_cost_update_selection_path_equals_the_dense_products():
     Fa = np.zeros((nz, nz))
     Fa[[0, 1, 4, 5, 2, 3], np.arange(nz)] = [1.0, 2.0, 0.5, 3.0, 1.5, 0.7]
     sel = np.empty(nz, np.int64)
-    estep.selection(Fa, sel)
+    cells.selection(Fa, sel)
     assert (sel >= 0).all()
     dense = np.full(nz, -1, np.int64)
-    work = estep.workspace(n, nz, nz)
+    work = cells.workspace(n, nz, nz)
     out = [(np.empty(n), np.empty((n, n))) for _ in range(2)]
-    assert estep.cost_update(m, S, mz, Sz, Csz, zstar, Fa, sel, *out[0], work)
-    assert estep.cost_update(m, S, mz, Sz, Csz, zstar, Fa, dense, *out[1], work)
+    assert cells.cost_update(m, S, mz, Sz, Csz, zstar, Fa, sel, *out[0], work)
+    assert cells.cost_update(m, S, mz, Sz, Csz, zstar, Fa, dense, *out[1], work)
     np.testing.assert_array_equal(out[0][0], out[1][0])
     np.testing.assert_allclose(out[0][1], out[1][1], rtol=0, atol=1e-15)
     prec = Fa @ Fa.T
@@ -65,21 +66,16 @@ def test_cost_update_selection_path_equals_the_dense_products():
     np.testing.assert_allclose(out[0][0], m + G @ (zstar - mz), rtol=1e-10)
     np.testing.assert_allclose(out[0][1], S - G @ Csz.T, rtol=1e-9, atol=1e-12)
     Fa[0, 1] = 0.1
-    estep.selection(Fa, sel)
+    cells.selection(Fa, sel)
     assert (sel == -1).all()
 
 
 def _pass_inputs(solver, sol):
     task = solver.task
     c = task.compiled
-    terminal, tm, tS = solver._terminal_args()
-    W, Qf = solver._cost_weights()
-    Fa = np.ascontiguousarray(np.sqrt(sol.alpha) * solver._F)
-    FaT = np.ascontiguousarray(np.sqrt(sol.alpha) * solver._FT)
-    return (c.model_id, c.params, solver.rule, solver.prm, solver.mode, solver.gate,
-            solver.threshold, task.x0, task.x0_cov, sol.joint_mean.copy(),
-            sol.joint_cov.copy(), Fa, solver._zstar, FaT, solver._zTstar,
-            solver._model_noise, terminal, tm, tS, 0.5, W, Qf)
+    return (*c.functions, c.params, solver.settings(), task.x0, task.x0_cov,
+            sol.joint_mean.copy(), sol.joint_cov.copy(), solver.cost(sol.alpha),
+            solver.terminal(), 0.5)
 
 
 @pytest.mark.parametrize(('name', 'inference'), [
@@ -91,20 +87,18 @@ def test_fused_mstep_equals_the_reference_expected_cost(name, inference):
     solver = I2C(task, inference=inference, covariance_control=covariance,
                  alpha_adaptive=not covariance)
     sol = solver.solve(iterations=3)
-    out = estep.Pass.empty(task.horizon, task.nx, task.nu)
+    out = Pass.empty(task.horizon, task.nx, task.nu)
     cost = np.empty(2)
-    status = estep.forward_backward_compiled(
-        *_pass_inputs(solver, sol), out.mf, out.Sf, out.mpred, out.Spred, out.gain, out.ms,
-        out.Ss, out.mT, out.ST, out.weight, cost)
-    assert status == estep.OK
-    W, Qf = solver._cost_weights()
-    c = task.compiled
+    status = estep.forward_backward_compiled(*_pass_inputs(solver, sol), out, cost)
+    assert status == constants.OK
+    weights = solver.cost()
 
     def g(pts):
-        return compiled_features(c.model_id, c.params, task.nx, pts, task.nphi)
+        flat = pts.reshape(-1, pts.shape[-1])
+        return task.features(flat[:, :task.nx], flat[:, task.nx:])
 
-    ref = expected_cost(solver.rule, solver.prm, out.ms, out.Ss, out.mT, out.ST, W,
-                        solver._zstar, Qf, solver._zTstar, task.nx, g, task.phi_T)
+    ref = expected_cost(solver.rule, solver.prm, out.ms, out.Ss, out.mT, out.ST, weights.W,
+                        solver._zstar, weights.Qf, solver._zTstar, task.nx, g, task.phi_T)
     assert cost[0] == pytest.approx(ref[0], rel=1e-12)
     assert cost[1] == pytest.approx(ref[1], rel=1e-12, abs=1e-300)
     if covariance:
@@ -117,14 +111,11 @@ def test_compiled_em_loop_equals_python_driven_esteps():
     fast = solver.solve(iterations=5)
     pm, pS = solver.cold_prior()
     alpha = solver.alpha0
-    out = estep.Pass.empty(task.horizon, task.nx, task.nu)
+    out = Pass.empty(task.horizon, task.nx, task.nu)
     alphas, costs = [], []
-    W, Qf = solver._cost_weights()
     for it in range(1, 6):
-        assert solver._estep(task.x0, task.x0_cov, pm, pS, alpha, 1.0 / it, out) == estep.OK
-        running, terminal = expected_cost(solver.rule, solver.prm, out.ms, out.Ss, out.mT,
-                                          out.ST, W, solver._zstar, Qf, solver._zTstar,
-                                          task.nx, solver._features(), task.phi_T)
+        solver.run_pass(task.x0, task.x0_cov, pm, pS, alpha, 1.0 / it, out)
+        running, terminal = solver.expected_cost(out)
         alphas.append(alpha)
         costs.append(running + terminal)
         alpha = alpha_update(alpha, costs[-1], solver._n_obs, solver.alpha_damping)
@@ -155,7 +146,7 @@ def test_controller_falls_back_to_numpy_when_a_state_block_is_not_pd():
     Ss = np.stack([np.eye(3), np.diag([1.0, -1.0, 1.0])])
     K, k, Sigma, Sxi = (np.empty((2, 1, 2)), np.empty((2, 1)), np.empty((2, 1, 1)),
                         np.empty((2, 2, 2)))
-    assert not estep.controller(ms, Ss, 2, K, k, Sigma, Sxi)
+    assert not controller.controller(ms, Ss, 2, K, k, Sigma, Sxi)
 
 
 def test_linearized_moments_equal_the_explicit_jacobian():
@@ -186,12 +177,16 @@ def test_every_compiled_kernel_releases_the_gil_and_is_cached():
 
     from i2c_ros import linalg
     from i2c_ros.inference import cubature, linearize, rules, unscented
-    from i2c_ros.solver import mstep
-    from i2c_ros.tasks import compiled
+    from i2c_ros.jit import Entry
+    from i2c_ros.solver import em, mstep, passes, terminal
+    from i2c_ros.tasks import cartpole, linear, pendulum
 
-    modules = (linalg, cubature, linearize, rules, unscented, compiled, estep, mstep)
-    found = [v for m in modules for v in vars(m).values() if isinstance(v, CPUDispatcher)]
-    assert estep.em_compiled in found and estep.controller in found and len(found) > 25
+    modules = (linalg, cubature, linearize, rules, unscented, pendulum, cartpole, linear, cells,
+               passes, terminal, controller, estep, em, mstep)
+    found = [v.dispatcher if isinstance(v, Entry) else v for m in modules
+             for v in vars(m).values() if isinstance(v, (CPUDispatcher, Entry))]
+    assert em.em_compiled.dispatcher in found and controller.controller in found
+    assert len(found) > 25
     for dispatcher in found:
         assert dispatcher.targetoptions['nogil'], dispatcher
         assert dispatcher._cache.__class__.__name__ == 'FunctionCache', dispatcher

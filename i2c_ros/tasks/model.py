@@ -1,0 +1,87 @@
+"""The compiled-model contract: the functions the compiled E-step calls (method page section 7).
+
+A :class:`CompiledModel` is a task's dynamics and features as numba functions plus a
+parameter vector. The E-step receives them as first-class functions of fixed signatures,
+so it is compiled (and cached) once for every model, and a model is added without
+touching solver code::
+
+    dynamics(p, x, u, out)           # out[b] = f(x[b], u[b]), inputs clipped inside
+    features(p, x, out)              # out[b] = phi(x[b])      (running state features)
+    terminal_features(p, x, out)     # out[b] = phi_T(x[b])
+
+``p`` is a C-contiguous float64 vector, ``x (B, nx)``, ``u (B, nu)`` and ``out`` are
+float64 arrays of any layout (the E-step passes views of its buffers), and each function
+returns nothing. They must not allocate in the loop nor raise: numba compiles them
+with the caller's options (:func:`i2c_ros.jit.leaf` is the built-ins' decorator), and a
+number that cannot be computed is written as NaN, which the solver's finiteness check
+reports. Everything a function captures as a global is frozen into its machine code at
+compilation; values that change between tasks belong in ``p``.
+
+:func:`batch_dynamics` and :func:`batch_features` turn a compiled model into the numpy
+functions of a :class:`~i2c_ros.tasks.task.Task` (leading batch axes), so that a model is
+written once.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import types
+
+Array = np.ndarray
+_VECTOR = types.Array(types.float64, 1, 'C')
+_BATCH = types.Array(types.float64, 2, 'A')
+DYNAMICS_TYPE = types.FunctionType(types.void(_VECTOR, _BATCH, _BATCH, _BATCH))
+FEATURES_TYPE = types.FunctionType(types.void(_VECTOR, _BATCH, _BATCH))
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """A model's compiled dynamics and features (the contract above) and their parameters."""
+
+    dynamics: Any
+    features: Any
+    terminal_features: Any
+    params: Array
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'params',
+                           np.ascontiguousarray(np.asarray(self.params, dtype=float).ravel()))
+
+    @property
+    def functions(self) -> tuple[Any, Any, Any]:
+        """``(dynamics, features, terminal_features)``, the E-step's function arguments."""
+        return self.dynamics, self.features, self.terminal_features
+
+
+def batch_dynamics(model: CompiledModel, nx: int) -> Callable[[Array, Array], Array]:
+    """``f(x, u)`` on arrays with leading batch axes, from the compiled model."""
+    def step(x: Array, u: Array) -> Array:
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        lead = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        xb = np.ascontiguousarray(np.broadcast_to(x, lead + x.shape[-1:]).reshape(-1, nx))
+        ub = np.ascontiguousarray(np.broadcast_to(u, lead + u.shape[-1:]).reshape(
+            xb.shape[0], -1))
+        out = np.empty_like(xb)
+        model.dynamics(model.params, xb, ub, out)
+        return out.reshape(lead + (nx,))
+
+    return step
+
+
+def batch_features(model: CompiledModel, size: int, terminal: bool = False
+                   ) -> Callable[[Array], Array]:
+    """``phi(x)`` (or ``phi_T`` when ``terminal``) on arrays with leading batch axes."""
+    function = model.terminal_features if terminal else model.features
+
+    def phi(x: Array) -> Array:
+        x = np.asarray(x, dtype=float)
+        xb = np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+        out = np.empty((xb.shape[0], size))
+        function(model.params, xb, out)
+        return out.reshape(x.shape[:-1] + (size,))
+
+    return phi
