@@ -27,7 +27,7 @@ import threading
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar, cast
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 FINGERPRINT_FILE = 'i2c_ros-kernels.sha256'
@@ -144,6 +144,7 @@ def configure_cache() -> Path | None:
 
 
 CACHE_DIR = configure_cache()
+F = TypeVar('F', bound=Callable[..., Any])
 warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
 
 
@@ -151,7 +152,7 @@ def _options() -> dict[str, object]:
     return {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
 
-def kernel(fn: Callable) -> Callable:
+def kernel(fn: F) -> F:
     """Compile ``fn`` in nopython mode, GIL released, machine code cached on disk.
 
     ``error_model='numpy'``: a float division by zero gives ``inf``/``nan`` (caught by the
@@ -159,7 +160,7 @@ def kernel(fn: Callable) -> Callable:
     """
     from numba import njit
 
-    return njit(**_options())(fn)
+    return cast(F, njit(**_options())(fn))
 
 
 def _nrt_option_available() -> bool:
@@ -170,7 +171,7 @@ def _nrt_option_available() -> bool:
     return hasattr(CPUTargetOptions, '_nrt')
 
 
-def leaf(fn: Callable) -> Callable:
+def leaf(fn: F) -> F:
     """:func:`kernel` for code that allocates nothing: compiled without reference counting.
 
     The per-step kernels take many arrays (and views of work buffers); with numba's
@@ -184,7 +185,7 @@ def leaf(fn: Callable) -> Callable:
     options = _options()
     if _nrt_option_available():
         options['_nrt'] = False
-    return njit(**options)(fn)
+    return cast(F, njit(**options)(fn))
 
 
 class Entry:

@@ -107,7 +107,7 @@ class I2C:
                  alpha_adaptive: bool = True, alpha_damping: float = 0.95,
                  alpha_max: float = np.inf,
                  input_prior_mean: object = None, input_prior_cov: object = None,
-                 gate: str = 'soft', p: float = 0.95, unscented: tuple = (1.0, 2.0, 1.0),
+                 gate: str = 'soft', p: float = 0.95, unscented: tuple[float, float, float] = (1.0, 2.0, 1.0),
                  linearize_eps: float = 1e-6, covariance_control: bool | str = False,
                  smooth_terminal: bool = True, compiled: bool | None = None) -> None:
         validate_task(task)
@@ -215,7 +215,7 @@ class I2C:
         x0 = np.ascontiguousarray(task.x0 if x0 is None else x0, dtype=float)
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'x0 must be {nx} finite numbers')
-        S0 = self._x0_cov if x0_cov is None else _check_cov('x0_cov', x0_cov, nx)
+        S0 = self._x0_cov if x0_cov is None else _check_cov('x0_cov', np.asarray(x0_cov), nx)
         S0 = np.ascontiguousarray(S0)
         if self.covariance_control:
             return cc.solve(self, int(iterations), x0, S0, warm_start, shift)

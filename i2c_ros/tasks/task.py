@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ class Task:
     @property
     def nphi(self) -> int:
         """Dimension of the running state features ``phi(x)``."""
-        return self.Q.shape[0]
+        return int(self.Q.shape[0])
 
     @property
     def nz(self) -> int:
@@ -80,7 +81,7 @@ class Task:
     @property
     def nzT(self) -> int:
         """Dimension of the terminal features ``phi_T(x)``."""
-        return self.Qf.shape[0]
+        return int(self.Qf.shape[0])
 
     @property
     def W(self) -> Array:
@@ -93,11 +94,11 @@ class Task:
 
     def features(self, x: Array, u: Array) -> Array:
         """Running features ``g(x, u) = [phi(x); u]`` for batches ``(B, nx)``, ``(B, nu)``."""
-        return np.concatenate([self.phi(x), u], axis=-1)
+        return np.asarray(np.concatenate([self.phi(x), u], axis=-1))
 
     def clip(self, u: Array) -> Array:
         """Saturate inputs to the limits."""
-        return np.clip(u, self.u_min, self.u_max)
+        return np.asarray(np.clip(u, self.u_min, self.u_max))
 
     def cost(self, xs: Array, us: Array) -> Array:
         """Cost ``J`` (method section 1) of ``xs (..., H+1, nx)`` and ``us (..., H, nu)``."""
@@ -109,9 +110,9 @@ class Task:
         running = np.einsum('bi,ij,bj->b', e, self.W, e).reshape(*lead, H).sum(axis=-1)
         eT = self.phi_T(xs[..., H, :].reshape(-1, self.nx)) - self.zT_target
         terminal = np.einsum('bi,ij,bj->b', eT, self.Qf, eT).reshape(lead)
-        return running + terminal
+        return np.asarray(running + terminal)
 
-    def with_options(self, **changes: object) -> Task:
+    def with_options(self, **changes: Any) -> Task:
         """A copy with some fields changed (for example ``horizon`` or ``process_noise``)."""
         task = replace(self, **changes)
         if 'horizon' in changes and task.input_prior_mean.shape[0] != task.horizon:
