@@ -107,7 +107,8 @@ class I2C:
                  alpha_adaptive: bool = True, alpha_damping: float = 0.95,
                  alpha_max: float = np.inf,
                  input_prior_mean: object = None, input_prior_cov: object = None,
-                 gate: str = 'soft', p: float = 0.95, unscented: tuple[float, float, float] = (1.0, 2.0, 1.0),
+                 gate: str = 'soft', p: float = 0.95,
+                 unscented: tuple[float, float, float] = (1.0, 2.0, 1.0),
                  linearize_eps: float = 1e-6, covariance_control: bool | str = False,
                  smooth_terminal: bool = True, compiled: bool | None = None) -> None:
         validate_task(task)
