@@ -4,8 +4,9 @@ Subscribes ``state`` (``sensor_msgs/JointState``); answers each state at once wi
 ``command`` (``JointState`` effort, stamped with the state's stamp) and
 ``command_covariance``; replans on a timer in its own callback group (the compiled E-step
 releases the GIL) and publishes ``plan`` and ``/diagnostics`` after each replan.
-Parameters: :mod:`i2c_ros.ros.parameters`. Bad states are refused with a throttled
-warning and a counter; no non-finite command is ever published.
+Parameters: :mod:`i2c_ros.ros.parameters` (generated from :mod:`i2c_ros.options`). Bad
+states are refused with a throttled warning and a counter; no non-finite command is ever
+published.
 """
 from __future__ import annotations
 
@@ -60,7 +61,7 @@ class PlannerNode(Node):
         super().__init__('planner_node')
         values = parameters.declare(self)
         self.task = tasks.make(values['task'])
-        self.planner = RecedingHorizon(self.task, values)
+        self.planner = RecedingHorizon(self.task, parameters.planner_options(values))
         self._values = values
         self._pending: dict[str, object] = {}
         self._pending_lock = threading.Lock()
@@ -203,7 +204,7 @@ class PlannerNode(Node):
         if not changes:
             return
         self._values.update(changes)
-        self.planner.configure(self._values)
+        self.planner.configure(parameters.planner_options(self._values))
         if 'replan_rate' in changes or 'replan_trigger' in changes:
             self._make_timer()
         self.get_logger().info(f'applied parameters {sorted(changes)}')
