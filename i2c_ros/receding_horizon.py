@@ -14,11 +14,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from i2c_ros.options import PlannerOptions
 from i2c_ros.policy import Action, Policy
 from i2c_ros.solver.i2c import I2C, Solution, SolverError
 from i2c_ros.tasks import Task
-
-COLD_OPTIONS = ('horizon', 'alpha', 'input_prior_cov', 'model_process_noise')
 
 
 @dataclass(frozen=True)
@@ -56,40 +55,31 @@ class ReplanResult:
 class RecedingHorizon:
     """Warm-started i2c replanning about the newest state (method sections 2-5)."""
 
-    def __init__(self, base_task: Task, options: Mapping[str, object]) -> None:
+    def __init__(self, base_task: Task,
+                 options: PlannerOptions | Mapping[str, object] | None = None) -> None:
         self.base_task = base_task
-        self.options: dict[str, object] = {}
+        self.options = PlannerOptions()
         self.plan: Plan | None = None
         self._cold = True
-        self.configure(options)
+        self.configure(PlannerOptions() if options is None else options)
 
-    def configure(self, options: Mapping[str, object]) -> None:
-        """Apply solver options; some (horizon, alpha, priors) restart the plan cold."""
-        merged = {**self.options, **options}
-        if any(merged.get(k) != self.options.get(k) for k in COLD_OPTIONS) and self.options:
+    def configure(self, options: PlannerOptions | Mapping[str, object]) -> None:
+        """Apply options; a change of a cold one (horizon, alpha, priors) restarts cold.
+
+        A :class:`~i2c_ros.options.PlannerOptions` replaces the current options. A mapping
+        updates them: its option values are validated (:class:`~i2c_ros.options.
+        OptionsError`, a ``ValueError``, one reason per bad value) and other names,
+        such as a node's own parameters in a config file, are left to their owner.
+        """
+        new = options if isinstance(options, PlannerOptions) else \
+            self.options.updated(options, ignore_unknown=True)
+        task = self.base_task.with_options(horizon=new.horizon or self.base_task.horizon)
+        if new.model_process_noise > 0.0:
+            task = task.with_options(process_noise=new.model_process_noise * np.eye(task.nx))
+        solver = I2C(task, **new.solver.to_i2c_kwargs())
+        if self.options.cold_changes(new):
             self._cold = True
-        self.options = merged
-        o = merged
-        horizon = int(o.get('horizon') or 0) or self.base_task.horizon
-        task = self.base_task.with_options(horizon=horizon)
-        noise = float(o.get('model_process_noise') or 0.0)
-        if noise > 0.0:
-            task = task.with_options(process_noise=noise * np.eye(task.nx))
-        self.task = task
-        self.solver = I2C(
-            task, inference=str(o.get('inference', 'cubature')),
-            mode=str(o.get('mode', 'expert')), gate=str(o.get('gate', 'soft')),
-            certainty_equivalent=bool(o.get('certainty_equivalent', True)),
-            alpha=float(o.get('alpha') or 0.0) or None,
-            alpha_adaptive=bool(o.get('alpha_adaptive', True)),
-            alpha_damping=float(o.get('alpha_damping', 0.95)),
-            alpha_max=float(o.get('alpha_max') or np.inf),
-            input_prior_cov=float(o.get('input_prior_cov') or 0.0) or None,
-            p=float(o.get('gate_probability', 0.95)))
-        self.expert_execution = bool(o.get('expert_execution', True))
-        self.iterations = int(o.get('iterations_per_replan', 10))
-        self.warmup_iterations = int(o.get('warmup_iterations', 200))
-        self.refresh_input_cov = bool(o.get('refresh_input_cov', True))
+        self.options, self.task, self.solver = new, task, solver
         if self.plan is not None and not self._cold:
             self.plan = self._plan(self.plan.solution, self.plan.origin_ns)
 
@@ -105,7 +95,7 @@ class RecedingHorizon:
         would stiffen without bound over a run. The means and gains are kept: ``K = Sp_ux
         Sp_x^-1`` and ``Sigma_{u|x}`` becomes the input prior covariance.
         """
-        if not self.refresh_input_cov:
+        if not self.options.refresh_input_cov:
             return sol
         nx = self.task.nx
         S = sol.joint_cov.copy()
@@ -115,8 +105,8 @@ class RecedingHorizon:
         return replace(sol, joint_cov=S)
 
     def _plan(self, sol: Solution, origin_ns: int | None) -> Plan:
-        policy = sol.policy.gated(self.expert_execution and self.solver.mode_name == 'expert',
-                                  self.solver.p)
+        expert = self.options.expert_execution and self.solver.mode_name == 'expert'
+        policy = sol.policy.gated(expert, self.solver.p)
         return Plan(sol, policy, origin_ns, int(round(self.task.dt * 1e9)))
 
     def warm_up(self, x0: np.ndarray | None = None) -> ReplanResult:
@@ -134,11 +124,11 @@ class RecedingHorizon:
         shift = 0
         cold = self._cold or prev is None
         try:
-            if cold:
-                iterations = self.warmup_iterations
+            if cold or prev is None:
+                iterations = self.options.warmup_iterations
                 sol = self.solver.solve(iterations=iterations, x0=x)
             else:
-                iterations = self.iterations
+                iterations = self.options.iterations_per_replan
                 if prev.origin_ns is not None and stamp_ns is not None:
                     shift = max(0, int(round((stamp_ns - prev.origin_ns) / prev.dt_ns)))
                 sol = self.solver.solve(iterations=iterations, x0=x,

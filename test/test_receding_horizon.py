@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from i2c_ros import tasks
+from i2c_ros.options import OptionsError, PlannerOptions, SolverOptions
 from i2c_ros.receding_horizon import RecedingHorizon, SolverError
 
 DT_NS = 50_000_000
@@ -69,3 +70,35 @@ def test_a_failed_replan_keeps_the_last_plan_and_restarts_cold(planner):
     planner.solver.compiled = True
     again = planner.replan(base.x0, 2 * DT_NS)
     assert again.cold and again.iterations == 30
+
+
+def test_a_cold_option_restarts_cold_and_a_warm_one_keeps_the_plan(planner):
+    planner.warm_up()
+    planner.adopt_origin(0)
+    planner.configure({'iterations_per_replan': 5, 'replan_rate': 7.0})
+    assert planner.plan is not None
+    warm = planner.replan(planner.task.x0, DT_NS)
+    assert not warm.cold and warm.iterations == 5
+    planner.configure({'alpha': 0.02})
+    cold = planner.replan(planner.task.x0, 2 * DT_NS)
+    assert cold.cold and cold.iterations == 30 and planner.solver.alpha0 == 0.02
+
+
+def test_a_bad_option_is_refused_with_its_reason_and_changes_nothing(planner):
+    planner.warm_up()
+    before, plan = planner.options, planner.plan
+    with pytest.raises(OptionsError) as err:
+        planner.configure({'alpha_damping': 2.0, 'iterations_per_replan': True,
+                           'horizon': 40})
+    assert err.value.reasons == {
+        'alpha_damping': 'alpha_damping must be in [0.0, 1.0], got 2.0',
+        'iterations_per_replan': 'iterations_per_replan must be an integer, got True'}
+    assert planner.options is before and planner.plan is plan and planner.task.horizon == 30
+
+
+def test_an_options_object_replaces_the_options_and_zero_means_no_ceiling():
+    options = PlannerOptions(warmup_iterations=12, solver=SolverOptions(alpha_max=0.0))
+    planner = RecedingHorizon(tasks.pendulum(horizon=30), options)
+    assert planner.options is options and planner.solver.alpha_max == np.inf
+    assert planner.warm_up().iterations == 12
+    assert RecedingHorizon(tasks.pendulum(horizon=30)).solver.alpha_max == 1.0
