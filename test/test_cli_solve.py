@@ -54,6 +54,15 @@ def test_alpha_options_reach_the_solver():
     assert free['alpha'] != pytest.approx(damped['alpha'], rel=1e-6)
 
 
+def test_alpha_max_reaches_the_solver_and_zero_means_no_ceiling():
+    capped = _json('--alpha-max', '0.0105')
+    free = _json('--alpha-max', '0')
+    default = _json()
+    assert capped['alpha'] == pytest.approx(0.0105) and capped['alpha_max'] == 0.0105
+    assert free['alpha'] > 0.011 and free['alpha_max'] == 0.0
+    assert default['alpha_max'] == 1.0 and default['alpha'] == free['alpha']
+
+
 def test_unsmoothed_terminal_reaches_the_solver():
     smoothed = _json('--rollouts', '5')
     unsmoothed = _json('--rollouts', '5', '--unsmoothed-terminal')
@@ -63,6 +72,9 @@ def test_unsmoothed_terminal_reaches_the_solver():
 
 @pytest.mark.parametrize('args', [('solve', '--task', 'acrobot'),
                                   ('solve', '--alpha-damping', '2'),
+                                  ('solve', '--alpha-max', '-1'),
+                                  ('solve', '--alpha', 'nan'),
+                                  ('solve', '--alpha', 'high'),
                                   ('solve', '--iterations', '0'),
                                   ('solve', '--prior-seeds', '0'),
                                   ('solve', '--inference', 'magic')])

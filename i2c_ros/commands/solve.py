@@ -3,37 +3,75 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from i2c_ros.evaluation import prior_draws
 from i2c_ros.evaluation.rollouts import rollout
-from i2c_ros.inference.rules import RULES
-from i2c_ros.solver.estep import GATES, MODES
+from i2c_ros.options import OPTIONS, Option, SolverOptions
 
 HELP = 'optimise a swing-up with i2c and evaluate 100 rollouts on the stochastic plant'
 DEFAULT_ITERATIONS = {'pendulum': 200, 'cartpole': 100}
+SOLVER_FLAGS = {'inference': '--inference', 'mode': '--mode', 'gate': '--gate',
+                'certainty_equivalent': '--ce/--stochastic', 'alpha': '--alpha',
+                'alpha_damping': '--alpha-damping', 'alpha_max': '--alpha-max',
+                'alpha_adaptive': '--freeze-alpha', 'smooth_terminal': '--unsmoothed-terminal'}
+"""The solver options of :mod:`i2c_ros.options` that ``solve`` sets, by their flags."""
+
+
+def _value(opt: Option) -> Callable[[str], object]:
+    """An argparse ``type`` that parses and checks one value of ``opt``."""
+    def parse(text: str) -> object:
+        value = opt.kind(text)
+        reason = opt.check(value)
+        if reason:
+            raise argparse.ArgumentTypeError(reason)
+        return value
+
+    parse.__name__ = opt.kind.__name__
+    return parse
+
+
+def _add(parser: argparse.ArgumentParser, name: str, **kwargs: Any) -> None:
+    """A flag for option ``name``: default, choices, type and help from its :class:`Option`."""
+    opt = OPTIONS[name]
+    if opt.choices:
+        kwargs['choices'] = opt.choices
+    else:
+        kwargs['type'] = _value(opt)
+    parser.add_argument(SOLVER_FLAGS[name], dest=name, default=opt.default,
+                        help=f'{opt.description} (default: %(default)s)', **kwargs)
+
+
+def _switch(parser: argparse.ArgumentParser, name: str, help: str) -> None:
+    """A flag that turns the boolean option ``name`` away from its default."""
+    default = OPTIONS[name].default
+    parser.add_argument(SOLVER_FLAGS[name], dest=name, default=default,
+                        action='store_false' if default else 'store_true', help=help)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``solve``."""
+    """Options of ``solve``; the solver's come from :mod:`i2c_ros.options`."""
     parser.add_argument('--task', choices=sorted(DEFAULT_ITERATIONS), default='pendulum')
     parser.add_argument('--iterations', type=int, default=None,
                         help='EM iterations (default: 200 pendulum, 100 cartpole)')
-    parser.add_argument('--inference', choices=sorted(RULES), default='cubature')
-    parser.add_argument('--mode', choices=sorted(MODES), default='expert')
-    parser.add_argument('--gate', choices=sorted(GATES), default='soft',
-                        help='expert weight during optimisation (method section 2)')
+    _add(parser, 'inference')
+    _add(parser, 'mode')
+    _add(parser, 'gate')
     ce = parser.add_mutually_exclusive_group()
-    ce.add_argument('--ce', dest='ce', action='store_true', default=True,
-                    help='certainty equivalent: plan without process noise (default)')
-    ce.add_argument('--stochastic', dest='ce', action='store_false',
-                    help='S setting: plan with the plant process noise')
-    parser.add_argument('--alpha', type=float, default=None,
-                        help="initial alpha (default: the task's, method section 7)")
-    parser.add_argument('--alpha-damping', type=float, default=0.95, metavar='C',
-                        help='M-step damping c in [0, 1] (method section 5; default 0.95)')
-    parser.add_argument('--freeze-alpha', action='store_true', help='keep alpha fixed')
+    default = OPTIONS['certainty_equivalent'].default
+    ce.add_argument('--ce', dest='certainty_equivalent', action='store_true', default=default,
+                    help='certainty equivalent: plan without process noise'
+                    + (' (default)' if default else ''))
+    ce.add_argument('--stochastic', dest='certainty_equivalent', action='store_false',
+                    default=default, help='S setting: plan with the plant process noise'
+                    + ('' if default else ' (default)'))
+    _add(parser, 'alpha')
+    _add(parser, 'alpha_damping', metavar='C')
+    _add(parser, 'alpha_max')
+    _switch(parser, 'alpha_adaptive', 'keep alpha fixed')
     parser.add_argument('--execute', choices=('linear', 'expert'), default='linear',
                         help='rollout policy: time-varying linear (the reference protocol) '
                         'or the expert controller')
@@ -44,15 +82,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--prior-seeds', type=int, default=1, metavar='N',
                         help='also solve the prior draws 0..N-1 and report the spread of the '
                         'percentiles over them (same rollouts)')
-    parser.add_argument('--unsmoothed-terminal', action='store_true',
-                        help='ablation: the research code\'s smoother, which never sees the '
-                        'terminal cost (method section 2, step 4)')
+    _switch(parser, 'smooth_terminal',
+            'ablation: the research code\'s smoother, which never sees the terminal cost '
+            '(method section 2, step 4)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
 def run(args: argparse.Namespace) -> int:
     """Optimise, roll out, print a summary (or JSON)."""
-    from i2c_ros import I2C, tasks
+    from i2c_ros import tasks
+    from i2c_ros.solver.i2c import I2C
 
     iterations = DEFAULT_ITERATIONS[args.task] if args.iterations is None else args.iterations
     if iterations < 1:
@@ -62,10 +101,8 @@ def run(args: argparse.Namespace) -> int:
     if args.prior_seeds < 1:
         raise ValueError('--prior-seeds must be >= 1')
     task = tasks.make(args.task, seed=args.prior_seed)
-    options = dict(inference=args.inference, mode=args.mode, gate=args.gate,
-                   certainty_equivalent=args.ce, smooth_terminal=not args.unsmoothed_terminal,
-                   alpha=args.alpha, alpha_damping=args.alpha_damping,
-                   alpha_adaptive=not args.freeze_alpha)
+    chosen = SolverOptions.from_mapping({name: getattr(args, name) for name in SOLVER_FLAGS})
+    options = chosen.to_i2c_kwargs()
     solver = I2C(task, **options)
     solver.solve(iterations=1)
     sol = solver.solve(iterations=iterations)
@@ -76,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
     k = task.upright_index
     result = {
         'task': task.name, 'iterations': iterations, 'inference': args.inference,
-        'mode': args.mode, 'setting': 'CE' if args.ce else 'S', 'execute': args.execute,
+        'mode': args.mode, 'setting': 'CE' if chosen.certainty_equivalent else 'S',
+        'execute': args.execute,
         'final_state': sol.state_mean[-1].tolist(),
         'final_cos_theta': float(np.cos(sol.state_mean[-1, k])),
         'noiseless_rollout_cos_theta': float(np.cos(noiseless.states[0, -1, k])),
@@ -85,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         'rollouts': args.rollouts, 'seed': args.seed, 'prior_seed': args.prior_seed,
         'smooth_terminal': solver.smooth_terminal, 'alpha0': solver.alpha0,
         'alpha_adaptive': solver.alpha_adaptive, 'alpha_damping': solver.alpha_damping,
+        'alpha_max': chosen.alpha_max,
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
         'noiseless_rollout_cost': float(noiseless.costs[0]),
         'success_rate': float(np.mean(np.cos(rolls.states[:, -1, k]) > 0.95)),
@@ -93,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     if args.prior_seeds > 1:
         others = [k for k in range(args.prior_seeds) if k != args.prior_seed]
         solved = {d.prior_seed: d for d in prior_draws.solve_draws(
-            args.task, others, iterations, options, args.rollouts, args.seed,
+            args.task, others, iterations, dict(options), args.rollouts, args.seed,
             args.execute == 'expert')}
         solved[args.prior_seed] = prior_draws.Draw(args.prior_seed, (p10, p50, p90),
                                                    result['final_cos_theta'])
