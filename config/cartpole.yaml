@@ -1,4 +1,6 @@
 # planner_node for the cartpole swing-up: 25 Hz replanning, commands at 250 Hz (1 / dt).
+# The replan schedule is stated here; every other parameter keeps its default
+# (i2c_ros/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
 planner_node:
   ros__parameters:
     task: cartpole
@@ -7,18 +9,6 @@ planner_node:
     replan_trigger: timer
     iterations_per_replan: 3
     warmup_iterations: 100
-    inference: cubature
-    mode: expert
-    gate: soft
-    certainty_equivalent: true
-    alpha_adaptive: true
-    alpha_damping: 0.95
-    alpha_max: 1.0
-    refresh_input_cov: true
-    gate_probability: 0.95
-    expert_execution: true
-    state_timeout: 0.5
-    max_state_age: 1.0
 
 simulator_node:
   ros__parameters:

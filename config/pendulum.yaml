@@ -1,4 +1,6 @@
 # planner_node for the pendulum swing-up: replans on every state (20 Hz = 1 / dt).
+# The replan schedule is stated here; every other parameter keeps its default
+# (i2c_ros/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
 planner_node:
   ros__parameters:
     task: pendulum
@@ -7,18 +9,6 @@ planner_node:
     replan_trigger: state
     iterations_per_replan: 10
     warmup_iterations: 200
-    inference: cubature
-    mode: expert
-    gate: soft
-    certainty_equivalent: true
-    alpha_adaptive: true
-    alpha_damping: 0.95
-    alpha_max: 1.0
-    refresh_input_cov: true
-    gate_probability: 0.95
-    expert_execution: true
-    state_timeout: 0.5
-    max_state_age: 1.0
 
 # The demo's plant noise is 1e-4 I: ten times below the Table-1 protocol (1e-3 I), ten
 # times above the research code's plant (1e-5 I). At 1e-3 the closed loop swings up as
