@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from i2c_ros.inference.rules import rule_id
+from i2c_ros.options import SolverOptions
 from i2c_ros.policy import Policy, chi2_threshold
 from i2c_ros.solver import constants
 from i2c_ros.solver import covariance_control as cc
@@ -28,6 +29,7 @@ from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
 
 COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
+_D = SolverOptions().to_i2c_kwargs()  # the option defaults: one source, i2c_ros.options
 
 __all__ = ['I2C', 'Solution', 'SolverError', 'validate_task']
 
@@ -87,30 +89,36 @@ class I2C:
     Options: ``inference`` in ``linearize|cubature|unscented``; ``mode`` in
     ``open_loop|feedback|expert``; ``certainty_equivalent`` (CE: the planner's model
     has no process noise; S otherwise); ``alpha`` (initial, default the task's),
-    ``alpha_adaptive`` and ``alpha_damping`` ``c`` (M-step, section 5) with an optional
-    ceiling ``alpha_max`` (near a zero-cost optimum the expected cost is all posterior
-    covariance, which scales as ``1/alpha``, so the M-step alone would grow alpha without
-    bound, as in receding-horizon use once the task is solved); the input prior;
-    ``gate`` in ``chi2|soft`` and ``p`` for the expert (sections 2 and 4);
+    ``alpha_adaptive`` and ``alpha_damping`` ``c`` (M-step, section 5) with a ceiling
+    ``alpha_max`` (``inf`` for none; near a zero-cost optimum the expected cost is all
+    posterior covariance, which scales as ``1/alpha``, so the M-step alone would grow
+    alpha without bound, as in receding-horizon use once the task is solved); the input
+    prior; ``gate`` in ``chi2|soft`` and ``p`` for the expert (sections 2 and 4);
     ``covariance_control`` uses the task's target terminal distribution (section 6):
     ``True``/``'anneal'`` with ``beta = 1 / iteration``, ``'exact'`` with ``beta = 0``
     (:mod:`~i2c_ros.solver.covariance_control` has the iteration and its derivation).
-    ``smooth_terminal=False`` is an ablation: the smoother starts from the prediction of
-    ``x_H``, so the terminal cost never reaches it, as in the research code's quadrature
-    path (method section 2, step 4); the M-step still counts the terminal cost. The cells'
-    posteriors are then not conditioned on it, while ``state_mean[-1]`` is still the
-    terminal posterior.
+    Every default is that of :class:`~i2c_ros.options.SolverOptions`, the one place
+    option defaults live. ``smooth_terminal=False`` is an ablation: the smoother starts
+    from the prediction of ``x_H``, so the terminal cost never reaches it, as in the
+    research code's quadrature path (method section 2, step 4); the M-step still counts
+    the terminal cost. The cells' posteriors are then not conditioned on it, while
+    ``state_mean[-1]`` is still the terminal posterior.
     """
 
-    def __init__(self, task: Task, inference: str = 'cubature', mode: str = 'expert',
-                 certainty_equivalent: bool = True, alpha: float | None = None,
-                 alpha_adaptive: bool = True, alpha_damping: float = 0.95,
-                 alpha_max: float = np.inf,
-                 input_prior_mean: object = None, input_prior_cov: object = None,
-                 gate: str = 'soft', p: float = 0.95,
+    def __init__(self, task: Task, inference: str = _D['inference'], mode: str = _D['mode'],
+                 certainty_equivalent: bool = _D['certainty_equivalent'],
+                 alpha: float | None = _D['alpha'],
+                 alpha_adaptive: bool = _D['alpha_adaptive'],
+                 alpha_damping: float = _D['alpha_damping'],
+                 alpha_max: float = _D['alpha_max'],
+                 input_prior_mean: object = None,
+                 input_prior_cov: object = _D['input_prior_cov'],
+                 gate: str = _D['gate'], p: float = _D['p'],
                  unscented: tuple[float, float, float] = (1.0, 2.0, 1.0),
-                 linearize_eps: float = 1e-6, covariance_control: bool | str = False,
-                 smooth_terminal: bool = True, compiled: bool | None = None) -> None:
+                 linearize_eps: float = 1e-6,
+                 covariance_control: bool | str = _D['covariance_control'],
+                 smooth_terminal: bool = _D['smooth_terminal'],
+                 compiled: bool | None = None) -> None:
         validate_task(task)
         self.task = task
         self.rule = rule_id(inference)
