@@ -24,6 +24,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -220,6 +221,30 @@ def dimension_curve(dims: Sequence[int], runs: int, iterations: int) -> dict[str
             'points': points}
 
 
+EXAMPLES_DIR = Path(__file__).resolve().parent.parent / 'examples'
+USER_TASK = 'user_pendulum:make_task'
+
+
+def user_task(runs: int, iterations: int, examples: Path = EXAMPLES_DIR) -> dict[str, object]:
+    """The pendulum written as a user module (``examples/user_pendulum.py``), both paths.
+
+    ``user_task_compiled_ms_per_iter``: its numba model through the compiled E-step;
+    ``user_task_numpy_ms_per_iter``: its numpy functions through the plain path (fewer
+    runs, it is about ten times slower). Skipped, with the reason, outside a source tree.
+    """
+    from i2c_ros import tasks
+
+    if not (examples / 'user_pendulum.py').is_file():
+        return {'skipped': f'no {examples}/user_pendulum.py (not a source checkout)'}
+    if str(examples) not in sys.path:
+        sys.path.insert(0, str(examples))
+    compiled = ms_per_iteration(tasks.make(USER_TASK), 'cubature', runs, iterations)
+    plain = ms_per_iteration(tasks.make(USER_TASK, {'compiled': False}), 'cubature',
+                             max(1, runs // 4), iterations)
+    return {'task': USER_TASK, 'user_task_compiled_ms_per_iter': median(compiled),
+            'user_task_numpy_ms_per_iter': median(plain)}
+
+
 def run(settings: Settings, progress: Callable[[str], None] | None = None
         ) -> dict[str, object]:
     """All benchmarks; a flat dict of the headline figures plus details."""
@@ -237,6 +262,12 @@ def run(settings: Settings, progress: Callable[[str], None] | None = None
         authors = AUTHORS_MS_PER_ITER[name]
         result[f'{name}_cubature_speedup_vs_authors'] = \
             authors / result[f'{name}_cubature_ms_per_iter']
+    say('user task')
+    user = user_task(settings.runs, settings.iterations)
+    result['user_task'] = user
+    for key in ('user_task_compiled_ms_per_iter', 'user_task_numpy_ms_per_iter'):
+        if key in user:
+            result[key] = user[key]
     replans = {}
     for name in ('pendulum', 'cartpole'):
         say(f'{name} replanning')
@@ -276,6 +307,14 @@ def format_report(r: dict) -> str:
                              f'{ref / ms:8.0f}x')
             else:
                 lines.append(f"{name:10s} {inference:10s} {ms:9.3f} {'':>9s} {'':>9s}")
+    user = r.get('user_task', {})
+    if 'skipped' in user:
+        lines.append(f"user task: skipped ({user['skipped']})")
+    elif user:
+        lines.append(f"pendulum as a user module, cubature: compiled "
+                     f"{r['user_task_compiled_ms_per_iter']:.3f} ms/iter, numpy "
+                     f"{r['user_task_numpy_ms_per_iter']:.3f} ms/iter (built-in "
+                     f"{r['pendulum_cubature_ms_per_iter']:.3f})")
     lines += ['', f"{'replanning':10s} {'horizon':>8s} {'iters':>6s} {'shift':>6s} "
               f"{'median ms':>10s} {'max ms':>8s} {'period ms':>10s} {'act us':>8s}"]
     for name, p in r['replanning'].items():

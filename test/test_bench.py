@@ -6,7 +6,8 @@ import sys
 
 KEYS = ('pendulum_cubature_ms_per_iter', 'cartpole_cubature_ms_per_iter',
         'pendulum_linearize_ms_per_iter', 'cartpole_linearize_ms_per_iter',
-        'pendulum_replan_ms', 'cartpole_replan_ms', 'act_us')
+        'pendulum_replan_ms', 'cartpole_replan_ms', 'act_us',
+        'user_task_compiled_ms_per_iter', 'user_task_numpy_ms_per_iter')
 
 
 def test_bench_quick_json_has_the_contract_keys():
@@ -26,6 +27,7 @@ def test_bench_quick_json_has_the_contract_keys():
     assert all(p['ms_per_iter'] > 0.0 for p in curve['points'])
     assert 0.0 < curve['fit']['r2'] <= 1.0
     assert all(p['ms_per_iter'] > 0.0 for p in result['dimension_curve']['points'])
+    assert result['user_task']['task'] == 'user_pendulum:make_task'
     machine = result['machine']
     assert machine['cores'] >= 1 and machine['numba'] and machine['numpy']
 

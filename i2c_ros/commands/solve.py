@@ -1,8 +1,15 @@
-"""``i2c-ros solve``: optimise a built-in task and evaluate it on the protocol of section 8."""
+"""``i2c-ros solve``: optimise a task and evaluate it on the protocol of section 8.
+
+``--task`` is a built-in name, an installed plugin's name or ``package.module:factory``
+(:mod:`i2c_ros.tasks.registry`), ``--task-args`` the factory's keyword arguments as YAML
+or JSON. Swing-up figures (``final_cos_theta``, ``success_rate``) are reported for tasks
+that define an upright angle and left out for the others.
+"""
 from __future__ import annotations
 
 import argparse
 import json
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -12,8 +19,9 @@ from i2c_ros.evaluation import prior_draws
 from i2c_ros.evaluation.rollouts import rollout
 from i2c_ros.options import OPTIONS, Option, SolverOptions
 
-HELP = 'optimise a swing-up with i2c and evaluate 100 rollouts on the stochastic plant'
+HELP = 'optimise a task with i2c and evaluate 100 rollouts on the stochastic plant'
 DEFAULT_ITERATIONS = {'pendulum': 200, 'cartpole': 100}
+OTHER_ITERATIONS = 100
 SOLVER_FLAGS = {'inference': '--inference', 'mode': '--mode', 'gate': '--gate',
                 'certainty_equivalent': '--ce/--stochastic', 'alpha': '--alpha',
                 'alpha_damping': '--alpha-damping', 'alpha_max': '--alpha-max',
@@ -54,9 +62,13 @@ def _switch(parser: argparse.ArgumentParser, name: str, help: str) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``solve``; the solver's come from :mod:`i2c_ros.options`."""
-    parser.add_argument('--task', choices=sorted(DEFAULT_ITERATIONS), default='pendulum')
+    parser.add_argument('--task', default='pendulum', metavar='TASK',
+                        help='a built-in (pendulum, cartpole), an installed task plugin or '
+                        'package.module:factory (default: %(default)s)')
+    parser.add_argument('--task-args', default=None, metavar='YAML',
+                        help="keyword arguments of the task factory, e.g. '{horizon: 80}'")
     parser.add_argument('--iterations', type=int, default=None,
-                        help='EM iterations (default: 200 pendulum, 100 cartpole)')
+                        help='EM iterations (default: 200 pendulum, 100 otherwise)')
     _add(parser, 'inference')
     _add(parser, 'mode')
     _add(parser, 'gate')
@@ -93,14 +105,15 @@ def run(args: argparse.Namespace) -> int:
     from i2c_ros import tasks
     from i2c_ros.solver.i2c import I2C
 
-    iterations = DEFAULT_ITERATIONS[args.task] if args.iterations is None else args.iterations
+    iterations = DEFAULT_ITERATIONS.get(args.task, OTHER_ITERATIONS) if args.iterations is None \
+        else args.iterations
     if iterations < 1:
         raise ValueError('--iterations must be >= 1')
     if args.rollouts < 1:
         raise ValueError('--rollouts must be >= 1')
     if args.prior_seeds < 1:
         raise ValueError('--prior-seeds must be >= 1')
-    task = tasks.make(args.task, seed=args.prior_seed)
+    task = tasks.make(args.task, args.task_args, optional={'seed': args.prior_seed})
     chosen = SolverOptions.from_mapping({name: getattr(args, name) for name in SOLVER_FLAGS})
     options = chosen.to_i2c_kwargs()
     solver = I2C(task, **options)
@@ -111,13 +124,12 @@ def run(args: argparse.Namespace) -> int:
     noiseless = rollout(task, policy, n=1, process_noise=np.zeros((task.nx, task.nx)))
     p10, p50, p90 = rolls.percentiles(10, 50, 90)
     k = task.upright_index
-    result = {
-        'task': task.name, 'iterations': iterations, 'inference': args.inference,
+    result: dict[str, Any] = {
+        'task': task.name, 'task_spec': args.task, 'iterations': iterations,
+        'inference': args.inference,
         'mode': args.mode, 'setting': 'CE' if chosen.certainty_equivalent else 'S',
         'execute': args.execute,
         'final_state': sol.state_mean[-1].tolist(),
-        'final_cos_theta': float(np.cos(sol.state_mean[-1, k])),
-        'noiseless_rollout_cos_theta': float(np.cos(noiseless.states[0, -1, k])),
         'expected_cost': sol.expected_cost, 'alpha': sol.alpha,
         'ms_per_iteration': sol.ms_per_iteration,
         'rollouts': args.rollouts, 'seed': args.seed, 'prior_seed': args.prior_seed,
@@ -126,16 +138,20 @@ def run(args: argparse.Namespace) -> int:
         'alpha_max': chosen.alpha_max,
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
         'noiseless_rollout_cost': float(noiseless.costs[0]),
-        'success_rate': float(np.mean(np.cos(rolls.states[:, -1, k]) > 0.95)),
     }
+    if k is not None:
+        result.update({
+            'final_cos_theta': float(np.cos(sol.state_mean[-1, k])),
+            'noiseless_rollout_cos_theta': float(np.cos(noiseless.states[0, -1, k])),
+            'success_rate': float(np.mean(np.cos(rolls.states[:, -1, k]) > 0.95))})
     draws = []
     if args.prior_seeds > 1:
         others = [k for k in range(args.prior_seeds) if k != args.prior_seed]
         solved = {d.prior_seed: d for d in prior_draws.solve_draws(
             args.task, others, iterations, dict(options), args.rollouts, args.seed,
-            args.execute == 'expert')}
+            args.execute == 'expert', tasks.parse_task_args(args.task_args))}
         solved[args.prior_seed] = prior_draws.Draw(args.prior_seed, (p10, p50, p90),
-                                                   result['final_cos_theta'])
+                                                   result.get('final_cos_theta', math.nan))
         draws = [solved[k] for k in range(args.prior_seeds)]
         result['prior_draws'] = [{'prior_seed': d.prior_seed, 'rollout_cost_p10_p50_p90':
                                   list(d.percentiles), 'final_cos_theta': d.final_cos_theta}
@@ -146,12 +162,12 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"i2c {args.mode} ({result['setting']}, {args.inference}) on {task.name}: "
           f"{iterations} iterations, {sol.ms_per_iteration:.2f} ms/iteration")
-    print(f"  posterior x_H = {np.round(sol.state_mean[-1], 4).tolist()}  "
-          f"cos(theta_H) = {result['final_cos_theta']:.4f}")
+    upright = f"  cos(theta_H) = {result['final_cos_theta']:.4f}" if k is not None else ''
+    print(f"  posterior x_H = {np.round(sol.state_mean[-1], 4).tolist()}{upright}")
     print(f"  expected cost {sol.expected_cost:.1f}, alpha {sol.alpha:.4g}")
     print(f"  {args.rollouts} rollouts ({args.execute} policy, seed {args.seed}): cost "
-          f"p10/p50/p90 = {p10 / 1e3:.2f} / {p50 / 1e3:.2f} / {p90 / 1e3:.2f} x1e3, "
-          f"success {100 * result['success_rate']:.0f} %")
+          f"p10/p50/p90 = {p10 / 1e3:.2f} / {p50 / 1e3:.2f} / {p90 / 1e3:.2f} x1e3"
+          + (f", success {100 * result['success_rate']:.0f} %" if k is not None else ''))
     if draws:
         print(f'  over the input-prior draws 0..{len(draws) - 1} (same rollouts), x1e3:')
         for d in draws:

@@ -27,11 +27,12 @@ from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
 from i2c_ros.solver.plain import forward_backward_plain
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
+from i2c_ros.tasks.validation import check_covariance, validate_task
 
 COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
 _D = SolverOptions().to_i2c_kwargs()  # the option defaults: one source, i2c_ros.options
 
-__all__ = ['I2C', 'Solution', 'SolverError', 'validate_task']
+__all__ = ['I2C', 'Solution', 'SolverError']
 
 
 def _choice(kind: str, value: str, table: dict[str, int]) -> int:
@@ -50,37 +51,6 @@ def _sqrt_factor(W: np.ndarray) -> np.ndarray:
         raise ValueError('cost weights must be positive semi-definite')
     keep = lam > 1e-14 * max(1.0, lam.max())
     return np.ascontiguousarray(V[:, keep] * np.sqrt(lam[keep]))
-
-
-def _check_cov(name: str, S: np.ndarray, n: int, definite: bool = True) -> np.ndarray:
-    S = np.asarray(S, dtype=float)
-    if S.shape != (n, n):
-        raise ValueError(f'{name} must have shape {(n, n)}, got {S.shape}')
-    if not np.all(np.isfinite(S)) or not np.allclose(S, S.T, rtol=1e-9, atol=1e-12):
-        raise ValueError(f'{name} must be finite and symmetric')
-    lam = np.linalg.eigvalsh(S)
-    if (lam.min() <= 0.0) if definite else (lam.min() < -1e-12 * max(1.0, lam.max())):
-        kind = 'positive definite' if definite else 'positive semi-definite'
-        raise ValueError(f'{name} must be {kind} (smallest eigenvalue {lam.min():.3g})')
-    return S
-
-
-def validate_task(task: Task) -> None:
-    """Raise ``ValueError`` with a clear reason when a task is malformed."""
-    H, nx, nu = task.horizon, task.nx, task.nu
-    if isinstance(H, bool) or not isinstance(H, (int, np.integer)) or H < 1:
-        raise ValueError(f'horizon must be an integer >= 1, got {H!r}')
-    if np.shape(task.x0) != (nx,) or not np.all(np.isfinite(task.x0)):
-        raise ValueError(f'x0 must be {nx} finite numbers')
-    _check_cov('x0_cov', task.x0_cov, nx)
-    _check_cov('process_noise', task.process_noise, nx, definite=False)
-    if np.shape(task.input_prior_mean) != (H, nu):
-        raise ValueError(f'input_prior_mean must have shape {(H, nu)}')
-    _check_cov('input_prior_cov', task.input_prior_cov, nu)
-    if np.shape(task.z_target) != (task.nz,) or np.shape(task.zT_target) != (task.nzT,):
-        raise ValueError('z_target/zT_target do not match the feature weights Q, R, Qf')
-    if np.any(np.asarray(task.u_min) > np.asarray(task.u_max)):
-        raise ValueError('u_min must not exceed u_max')
 
 
 class I2C:
@@ -150,7 +120,7 @@ class I2C:
         cov = task.input_prior_cov if input_prior_cov is None else input_prior_cov
         cov = np.asarray(cov, dtype=float)
         cov = np.eye(nu) * float(cov) if cov.ndim == 0 else cov
-        self.input_prior_cov = _check_cov('input_prior_cov', cov, nu)
+        self.input_prior_cov = check_covariance('input_prior_cov', cov, nu)
         if not np.all(np.isfinite(self.input_prior_mean)):
             raise ValueError('input_prior_mean must be finite')
         a, b, k = (float(v) for v in unscented)
@@ -175,7 +145,7 @@ class I2C:
         self._FT = _sqrt_factor(task.Qf)
         nz, nzt = task.nz, task.nzT
         self._n_obs = nz * H + (0 if self.covariance_control else nzt)
-        self._x0_cov = _check_cov('x0_cov', task.x0_cov, task.nx)
+        self._x0_cov = check_covariance('x0_cov', task.x0_cov, task.nx)
         self._zstar = np.ascontiguousarray(task.z_target, dtype=float)
         self._zTstar = np.ascontiguousarray(task.zT_target, dtype=float)
 
@@ -224,7 +194,7 @@ class I2C:
         x0 = np.ascontiguousarray(task.x0 if x0 is None else x0, dtype=float)
         if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'x0 must be {nx} finite numbers')
-        S0 = self._x0_cov if x0_cov is None else _check_cov('x0_cov', np.asarray(x0_cov), nx)
+        S0 = self._x0_cov if x0_cov is None else check_covariance('x0_cov', np.asarray(x0_cov), nx)
         S0 = np.ascontiguousarray(S0)
         if self.covariance_control:
             return cc.solve(self, int(iterations), x0, S0, warm_start, shift)
