@@ -19,8 +19,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from i2c_ros.options import OPTIONS, Option, PlannerOptions
 
 NODE = (
-    Option('task', 'pendulum', 'The built-in task the planner controls.',
-           choices=('pendulum', 'cartpole'), read_only=True),
+    Option('task', 'pendulum', 'The task the planner controls: a built-in (pendulum, '
+           'cartpole), a task plugin installed under the i2c_ros.tasks entry points, or '
+           'package.module:factory. Loaded once at start-up.', read_only=True),
+    Option('task_args', '', 'Keyword arguments of the task factory, as YAML or JSON text '
+           "(e.g. '{horizon: 80}'); empty for none.", read_only=True),
     Option('replan_rate', 20.0, 'Replanning timer rate in Hz.', 0.5, 500.0),
     Option('replan_trigger', 'timer', "What starts a replan: the timer at replan_rate, or "
            "'state': a new state, polled at 4 x replan_rate and replanned at most at "
@@ -39,8 +42,8 @@ OFFLINE_ONLY = ('smooth_terminal', 'covariance_control')
 """Solver options the node does not declare: an ablation, and covariance control (the
 node's tasks have no covariance target)."""
 
-PLANNER = NODE[:1] + tuple(o for o in OPTIONS.values() if o.name not in OFFLINE_ONLY) \
-    + NODE[1:]
+PLANNER = NODE[:2] + tuple(o for o in OPTIONS.values() if o.name not in OFFLINE_ONLY) \
+    + NODE[2:]
 BY_NAME = {s.name: s for s in PLANNER}
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,

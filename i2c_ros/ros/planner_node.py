@@ -23,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
@@ -60,7 +61,7 @@ class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__('planner_node')
         values = parameters.declare(self)
-        self.task = tasks.make(values['task'])
+        self.task = tasks.make(values['task'], values['task_args'])
         self.planner = RecedingHorizon(self.task, parameters.planner_options(values))
         self._values = values
         self._pending: dict[str, object] = {}
@@ -287,7 +288,11 @@ def main(args: list[str] | None = None) -> int:
     node = None
     control_thread = None
     try:
-        node = PlannerNode()
+        try:
+            node = PlannerNode()
+        except ValueError as error:
+            get_logger('planner_node').fatal(f'cannot start: {error}')
+            return 1
         planning.add_node(node)
         control.add_node(node.control)
         control_thread = threading.Thread(target=_spin, args=(control, stop), daemon=True,
