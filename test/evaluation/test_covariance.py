@@ -80,15 +80,82 @@ def test_annealed_schedule_also_converges_on_the_linear_system():
     assert r.kl <= 1e-2 and r.kl_history[-1] < r.kl_history[0] / 100
 
 
-def test_pendulum_closed_loop_reaches_the_target():
-    """Factor 2 on each variance, mean within 0.05 (Monte Carlo, clipped plant)."""
-    r = cv.run_pendulum(iterations=15, schedule='exact', rollouts=300, final_rollouts=4000)
-    target = r.target
-    assert np.all(np.abs(r.terminal_mean - target.mean) <= 0.05)
-    ratio = np.diag(r.terminal_cov) / np.diag(target.cov)
-    assert np.all((ratio >= 0.5) & (ratio <= 2.0)), ratio
-    assert r.info['mirrored'] in (True, False)
+@pytest.fixture(scope='module')
+def pendulum():
+    """The README's pendulum run: 200 swing-up iterations, then 300 annealed ones."""
+    return cv.run_pendulum(rollouts=100)
+
+
+def _pooled_terminal_moments(task, policy, chunks: int, size: int = 100_000):
+    """Closed-loop terminal mean and covariance from ``chunks * size`` rollouts (seeds 1..)."""
+    n, total, outer = 0, np.zeros(task.nx), np.zeros((task.nx, task.nx))
+    for seed in range(1, chunks + 1):
+        X, _ = cv.monte_carlo(task, policy.K, policy.k, policy.Sigma, size, seed=seed)
+        x = X[:, -1]
+        n, total, outer = n + x.shape[0], total + x.sum(0), outer + x.T @ x
+    mean = total / n
+    return mean, (outer - n * np.outer(mean, mean)) / (n - 1), n
+
+
+@pytest.mark.slow
+def test_pendulum_closed_loop_meets_the_readme_claim(pendulum):
+    """Sections 6 and 7, the README's claim: after the 200-iteration swing-up and 300
+    annealed (``beta = 1 / i``) covariance-control iterations, the closed loop of the
+    stochastic policy on the clipped plant has its terminal variances within 1 % of the
+    target ``diag(1e-3, 1e-3)`` and its terminal mean within 1e-4 of ``(0, 0)``.
+
+    10,000 rollouts resolve a variance to about 1.4 % (one standard error) and a mean to
+    3e-4, too coarse for the claim, so the final policy is re-evaluated with 1e6 rollouts
+    (standard errors 0.14 % and 3.2e-5).
+    """
+    r = pendulum
+    assert r.iterations == 300 and r.info['swing_up_iterations'] == 200
+    assert r.info['schedule'] == 'anneal' and r.info['final_rollouts'] == 10_000
+    # the swing-up ends at 2 pi and is reflected onto the target's upright (theta = 0)
+    assert r.info['mirrored'] is True
     assert r.rollouts.shape[1:] == (101, 2)
+    target = r.target
+    mean, cov, n = _pooled_terminal_moments(r.task, r.solution.policy, chunks=10)
+    assert n == 1_000_000
+    ratio = np.diag(cov) / np.diag(target.cov)
+    assert np.all(np.abs(ratio - 1.0) <= 0.01), ratio
+    assert np.all(np.abs(mean - target.mean) <= 1e-4), mean
+    assert abs(cov[0, 1]) <= 1e-2 * target.cov[0, 0], cov
+    # the run's own 10,000-rollout moments agree within their Monte Carlo error
+    se_var = np.sqrt(2.0 / 10_000) * np.diag(cov)
+    assert np.all(np.abs(np.diag(r.terminal_cov) - np.diag(cov)) <= 4 * se_var)
+    assert np.all(np.abs(r.terminal_mean - mean) <= 4 * np.sqrt(np.diag(cov) / 10_000))
+
+
+def test_swing_up_stage_is_reflected_onto_the_targets_upright():
+    """Section 7 pendulum variant, first stage: the swing-up ends at ``2 pi``; its
+    reflection ``theta -> 2 pi - theta``, ``u -> -u`` ends at the target's ``theta = 0``
+    and is a trajectory of the same plant (noise-free rollouts of the two input
+    sequences from ``x0 = (pi, 0)`` are mirror images), with the same covariances."""
+    task = cv.pendulum_task()
+    warm, mirrored = cv.swing_up(task)
+    assert mirrored is True
+    raw = cv.mirror(warm)
+    assert abs(raw.state_mean[-1, 0] - 2.0 * np.pi) < 0.05
+    assert abs(warm.state_mean[-1, 0] - task.covariance_target.mean[0]) < 0.05
+    np.testing.assert_allclose(warm.joint_mean[:, 2], warm.input_mean[:, 0], rtol=0,
+                               atol=1e-12)
+    np.testing.assert_allclose(warm.joint_mean[:, :2], warm.state_mean[:-1], rtol=0,
+                               atol=1e-12)
+    np.testing.assert_array_equal(warm.joint_cov, raw.joint_cov)
+    np.testing.assert_array_equal(warm.state_cov, raw.state_cov)
+
+    def plant(U):
+        x = np.array([task.x0])
+        xs = [x[0]]
+        for u in U:
+            x = task.dynamics(x, u[None])
+            xs.append(x[0])
+        return np.array(xs)
+
+    offset = np.array([2.0 * np.pi, 0.0])
+    np.testing.assert_allclose(plant(warm.input_mean), offset - plant(raw.input_mean),
+                               rtol=0, atol=1e-9)
 
 
 def test_unknown_schedule_is_rejected():
