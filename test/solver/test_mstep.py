@@ -80,12 +80,13 @@ def test_freeze_keeps_alpha(short_pendulum, compiled):
         assert sol.expected_cost_history.shape == (5,)
 
 
-def test_alpha_ceiling_caps_the_m_step(short_pendulum):
+@pytest.mark.parametrize('compiled', [True, False])
+def test_alpha_ceiling_caps_the_m_step(short_pendulum, compiled):
     """``alpha_max`` bounds each M-step from above (unless alpha already started higher)."""
-    free = I2C(short_pendulum, alpha=1e-4, alpha_damping=0.0).solve(iterations=3)
+    options = {'alpha': 1e-4, 'alpha_damping': 0.0, 'compiled': compiled}
+    free = I2C(short_pendulum, **options).solve(iterations=3)
     assert free.alpha_history[1] > 5e-3  # the free M-step jumps to about 1e-2
-    capped = I2C(short_pendulum, alpha=1e-4, alpha_damping=0.0, alpha_max=5e-3).solve(
-        iterations=3)
+    capped = I2C(short_pendulum, alpha_max=5e-3, **options).solve(iterations=3)
     np.testing.assert_array_equal(capped.alpha_history[1:], 5e-3)
 
 
