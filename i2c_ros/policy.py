@@ -59,7 +59,7 @@ class Policy:
     @property
     def horizon(self) -> int:
         """Number of time steps the policy covers."""
-        return self.k.shape[0]
+        return int(self.k.shape[0])
 
     def gated(self, expert: bool, p: float = 0.95) -> Policy:
         """The same controller with the expert gate on or off at probability ``p``."""
@@ -73,7 +73,9 @@ class Policy:
         if not self.expert:
             return np.ones(x.shape[:-1], dtype=bool)
         d = x - self.mx[t]
-        return np.einsum('...i,ij,...j->...', d, self.Sx_inv[t], d) <= self.threshold
+        sx_inv = self.Sx_inv[t] if self.Sx_inv is not None else np.linalg.inv(self.Sx[t])
+        inside: np.ndarray = np.einsum('...i,ij,...j->...', d, sx_inv, d) <= self.threshold
+        return inside
 
     def mean_batch(self, t: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mean inputs (unclipped) and gate flags for a batch of states ``(B, nx)``."""

@@ -250,12 +250,18 @@ def kl_step(task: Task, dist: Distribution, prev: Controller, epsilon: float, et
         kl = expected_kl(ctrl, prev, prev_Cinv, mu, S)
         return ctrl, kl if np.isfinite(kl) else np.inf
 
+    def found(ctrl: Controller | None, kl: float, eta: float
+              ) -> tuple[Controller, float, float, int]:
+        if ctrl is None:  # only with KL = inf, which no bound accepts
+            raise RuntimeError('GPS dual search: accepted an infeasible step')
+        return ctrl, kl, eta, evals
+
     hi_bound = epsilon * (1.0 + kl_tol)
     lo_bound = epsilon * (1.0 - kl_tol)
     eta = float(np.clip(eta, eta_min, eta_max))
     ctrl, kl = evaluate(eta)
     if lo_bound <= kl <= hi_bound:
-        return ctrl, kl, eta, evals
+        return found(ctrl, kl, eta)
     best = None
     if kl > hi_bound:
         lo = eta
@@ -272,7 +278,7 @@ def kl_step(task: Task, dist: Distribution, prev: Controller, epsilon: float, et
         hi, best = eta, (ctrl, kl, eta)
         while True:
             if eta <= eta_min or evals >= max_evals:
-                return best[0], best[1], best[2], evals
+                return found(*best)
             eta = max(eta / 10.0, eta_min)
             ctrl, kl = evaluate(eta)
             if kl > hi_bound:
@@ -280,9 +286,9 @@ def kl_step(task: Task, dist: Distribution, prev: Controller, epsilon: float, et
                 break
             hi, best = eta, (ctrl, kl, eta)
             if kl >= lo_bound:
-                return ctrl, kl, eta, evals
+                return found(ctrl, kl, eta)
     if best[1] >= lo_bound:
-        return best[0], best[1], best[2], evals
+        return found(*best)
     while evals < max_evals and hi / lo > 1.0 + 1e-9:
         eta = float(np.sqrt(lo * hi))
         ctrl, kl = evaluate(eta)
@@ -292,7 +298,7 @@ def kl_step(task: Task, dist: Distribution, prev: Controller, epsilon: float, et
             hi, best = eta, (ctrl, kl, eta)
             if kl >= lo_bound:
                 break
-    return best[0], best[1], best[2], evals
+    return found(*best)
 
 
 @dataclass

@@ -182,9 +182,10 @@ def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 200, tol: fl
     mus: list[float] = []
     steps: list[float] = []
     iterations = 0
-    recompute = True
     small = 0
-    A = B = cq = None
+    A, B = dynamics_jacobians(task, xs, us)
+    cq = quadratize_cost(task, xs, us)
+    recompute = False
     for _ in range(max_iter):
         iterations += 1
         if recompute:

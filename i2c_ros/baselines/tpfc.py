@@ -27,6 +27,7 @@ The LQR ignores the input limits; the executed input is clipped.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -36,7 +37,7 @@ from i2c_ros.baselines.lqr import BaselineResult, feedback_policy, tvlqr
 from i2c_ros.tasks import compiled
 from i2c_ros.tasks.task import Task
 
-IPOPT_DEFAULTS: dict[str, object] = {
+IPOPT_DEFAULTS: dict[str, Any] = {
     'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False,
     'ipopt.max_iter': 1000, 'ipopt.tol': 1e-8, 'ipopt.acceptable_tol': 1e-6,
     'ipopt.bound_relax_factor': 0.0,
@@ -144,6 +145,7 @@ def transcribe(task: Task) -> tuple[dict[str, ca.SX], dict[str, np.ndarray]]:
     defects = X[:, 1:] - f.map(H)(X[:, :H], U)
     g = ca.vertcat(X[:, 0] - ca.DM(task.x0), ca.vec(defects))
     W, z = task.W, task.z_target
+    terminal: ca.SX | int
     if nphi:
         e = ca.vertcat(phi.map(H)(X[:, :H]), U) - ca.repmat(ca.DM(z), 1, H)
         eT = phi(X[:, H]) - ca.DM(task.zT_target)
@@ -161,7 +163,7 @@ def transcribe(task: Task) -> tuple[dict[str, ca.SX], dict[str, np.ndarray]]:
 
 
 def tpfc(task: Task, us0: np.ndarray | None = None,
-         ipopt_options: dict[str, object] | None = None) -> BaselineResult:
+         ipopt_options: dict[str, Any] | None = None) -> BaselineResult:
     """Solve the transcribed problem with IPOPT and wrap the optimum with TV-LQR feedback.
 
     ``us0`` initial inputs (default the task's ``input_prior_mean``); the initial states

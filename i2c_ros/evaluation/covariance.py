@@ -32,11 +32,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from i2c_ros import tasks as task_library
 from i2c_ros.tasks import CovarianceTarget, Task
+
+if TYPE_CHECKING:
+    from i2c_ros.solver.i2c import Solution
 
 TASKS = ('linear', 'pendulum')
 SCHEDULE = {'linear': 'exact', 'pendulum': 'anneal'}
@@ -65,7 +69,7 @@ class CovarianceResult:
     """
 
     task: Task
-    solution: object
+    solution: Solution
     kl_history: np.ndarray
     terminal_mean: np.ndarray
     terminal_cov: np.ndarray
@@ -80,7 +84,7 @@ class CovarianceResult:
     @property
     def target(self) -> CovarianceTarget:
         """The target terminal distribution."""
-        return self.task.covariance_target
+        return target_of(self.task)
 
     @property
     def kl(self) -> float:
@@ -108,6 +112,13 @@ class CovarianceResult:
         return {'kl': self.kl, 'terminal_mean': self.terminal_mean.tolist(),
                 'terminal_cov': self.terminal_cov.tolist(), 'iterations': self.iterations,
                 'kl_history': self.kl_history.tolist()}
+
+
+def target_of(task: Task) -> CovarianceTarget:
+    """The task's covariance-control target (``ValueError`` if it has none)."""
+    if task.covariance_target is None:
+        raise ValueError(f'task {task.name!r} has no covariance target')
+    return task.covariance_target
 
 
 def gaussian_kl(m0: np.ndarray, S0: np.ndarray, m1: np.ndarray, S1: np.ndarray) -> float:
@@ -218,7 +229,7 @@ def run_linear(iterations: int = LINEAR_ITERATIONS, alpha: float = LINEAR_ALPHA,
     sol = I2C(task, mode='feedback', certainty_equivalent=False, alpha=alpha,
               alpha_adaptive=False, covariance_control=schedule).solve(iterations=iterations)
     seconds = time.perf_counter() - start
-    target = task.covariance_target
+    target = target_of(task)
     kls = []
     for K, k, Sigma in sol.extras['controller_history']:
         m, S = closed_loop_moments(task, K, k, Sigma, model)
@@ -230,7 +241,7 @@ def run_linear(iterations: int = LINEAR_ITERATIONS, alpha: float = LINEAR_ALPHA,
                             seconds, {'alpha': alpha, 'schedule': schedule})
 
 
-def mirror(sol: object, about: float = np.pi) -> object:
+def mirror(sol: Solution, about: float = np.pi) -> Solution:
     """A pendulum solution reflected by ``theta -> 2 about - theta``, ``thd, u -> -thd, -u``.
 
     The pendulum's dynamics (``sin(theta + pi)``, symmetric limits) and a cost on ``u``
@@ -246,7 +257,7 @@ def mirror(sol: object, about: float = np.pi) -> object:
                    input_mean=-sol.input_mean, iterations=0)
 
 
-def swing_up(task: Task, iterations: int = SWING_UP_ITERATIONS) -> tuple[object, bool]:
+def swing_up(task: Task, iterations: int = SWING_UP_ITERATIONS) -> tuple[Solution, bool]:
     """The first annealing stage: the pendulum's own swing-up ending at the target's upright.
 
     i2c with the swing-up cost of method section 7 (defaults: CE, expert mode, adaptive
@@ -259,7 +270,7 @@ def swing_up(task: Task, iterations: int = SWING_UP_ITERATIONS) -> tuple[object,
     base = task_library.pendulum(horizon=task.horizon,
                                  process_noise=float(task.process_noise[0, 0]))
     sol = I2C(base).solve(iterations=iterations)
-    theta_H, goal = float(sol.state_mean[-1, 0]), float(task.covariance_target.mean[0])
+    theta_H, goal = float(sol.state_mean[-1, 0]), float(target_of(task).mean[0])
     if abs(2.0 * np.pi - theta_H - goal) < abs(theta_H - goal):
         return mirror(sol), True
     return replace(sol, iterations=0), False
@@ -284,7 +295,7 @@ def run_pendulum(iterations: int = PENDULUM_ITERATIONS, schedule: str = 'anneal'
                  alpha_adaptive=False, covariance_control=schedule, compiled=False)
     sol = solver.solve(iterations=iterations, warm_start=warm)
     seconds = time.perf_counter() - start
-    target = task.covariance_target
+    target = target_of(task)
     kls = []
     for K, k, Sigma in sol.extras['controller_history']:
         X, _ = monte_carlo(task, K, k, Sigma, rollouts, seed)
@@ -304,7 +315,7 @@ def run_pendulum(iterations: int = PENDULUM_ITERATIONS, schedule: str = 'anneal'
                             X[:keep], U[:keep], 'monte carlo', seconds, info)
 
 
-def run(task: str, iterations: int | None = None, **options: object) -> CovarianceResult:
+def run(task: str, iterations: int | None = None, **options: Any) -> CovarianceResult:
     """:func:`run_linear` or :func:`run_pendulum` by name (``ValueError`` otherwise)."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")

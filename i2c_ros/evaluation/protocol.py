@@ -31,7 +31,9 @@ method page's.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,6 +41,9 @@ from i2c_ros import tasks as task_library
 from i2c_ros.evaluation.rollouts import rollout
 from i2c_ros.policy import Policy
 from i2c_ros.tasks import Task
+
+if TYPE_CHECKING:
+    from i2c_ros.baselines.lqr import BaselineResult
 
 TASKS = ('pendulum', 'cartpole')
 COLUMNS = ('i2c_S_E', 'i2c_CE_E', 'i2c_S_FF', 'i2c_S_FB', 'i2c_CE_FF', 'i2c_CE_FB',
@@ -221,8 +226,12 @@ def make_task(name: str, settings: Settings) -> Task:
 def _optimise_i2c(task: Task, spec: Column, iterations: int) -> tuple[Policy, float, dict]:
     from i2c_ros.solver.i2c import I2C
 
+    mode = spec.mode
+    if mode is None:
+        raise ValueError(f'column {spec.name!r} has no i2c optimisation mode')
+
     def solver() -> I2C:
-        return I2C(task, inference='cubature', mode=spec.mode,
+        return I2C(task, inference='cubature', mode=mode,
                    certainty_equivalent=spec.setting == 'CE', p=GATE_P)
 
     solver().solve(iterations=1)
@@ -237,7 +246,9 @@ def _optimise_i2c(task: Task, spec: Column, iterations: int) -> tuple[Policy, fl
 def _optimise_baseline(task: Task, spec: Column, options: dict) -> tuple[Policy, float, dict]:
     from i2c_ros import baselines
 
-    solve = {'tpfc': baselines.tpfc, 'ilqr': baselines.ilqr, 'gps': baselines.gps}[spec.solver]
+    solvers: dict[str, Callable[..., BaselineResult]] = {
+        'tpfc': baselines.tpfc, 'ilqr': baselines.ilqr, 'gps': baselines.gps}
+    solve = solvers[spec.solver]
     start = time.perf_counter()
     res = solve(task, **options)
     seconds = time.perf_counter() - start
