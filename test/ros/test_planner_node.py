@@ -1,8 +1,10 @@
 """planner_node over real DDS: parameters, bad input, timeouts, restarts."""
 from __future__ import annotations
 
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -192,3 +194,43 @@ def test_state_timeout_gives_zero_effort_and_a_simulator_restart_recovers(ros, p
     assert planner.poll() is None
     assert processes.stop(sim2) == 0
     assert processes.stop(planner) == 0
+
+
+EXAMPLES = str(Path(__file__).resolve().parents[2] / 'examples')
+
+
+def test_planner_runs_a_user_task_from_an_import_path(ros, processes):
+    env = {'PYTHONPATH': os.pathsep.join([EXAMPLES, os.environ.get('PYTHONPATH', '')])}
+    args = [sys.executable, '-m', 'i2c_ros.ros.planner_node', '--ros-args',
+            '-p', 'task:=point_mass:make_task', '-p', "task_args:='{goal: [1.0, 0.5]}'",
+            '-p', 'warmup_iterations:=30', '-p', 'state_timeout:=0.4']
+    proc = processes.start(args, 'planner', env=env)
+    client = Client(ros)
+    client.wait_ready(proc, processes)
+    assert 'task point_mass' in processes.log(proc)
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(ros.node.get_clock().now().nanoseconds)
+    msg.name = ['x', 'y']
+    msg.position = [0.0, 0.0]
+    msg.velocity = [0.0, 0.0]
+    client.state_pub.publish(msg)
+    assert ros.spin_until(lambda: client.commands, 10.0), processes.log(proc)[-2000:]
+    command = client.commands[-1]
+    assert list(command.name) == ['x', 'y'] and len(command.effort) == 2
+    assert np.all(np.isfinite(command.effort)) and np.all(np.abs(command.effort) <= 1.0)
+    assert command.effort[0] > 0.1 and command.effort[1] > 0.05, list(command.effort)
+
+
+@pytest.mark.parametrize(('task', 'reason'), [
+    ('point_mass:absent', "'point_mass' has no 'absent'"),
+    ('no_such_module:make', "cannot import 'no_such_module'"),
+    ('pendulm', "unknown task 'pendulm'"),
+])
+def test_planner_refuses_a_bad_task_with_one_fatal_line(processes, task, reason):
+    env = {'PYTHONPATH': os.pathsep.join([EXAMPLES, os.environ.get('PYTHONPATH', '')])}
+    proc = processes.start([sys.executable, '-m', 'i2c_ros.ros.planner_node', '--ros-args',
+                            '-p', f'task:={task}'], 'planner', env=env)
+    assert proc.wait(timeout=60) != 0
+    log = processes.log(proc)
+    assert reason in log and 'Traceback' not in log, log
+    assert sum('[FATAL]' in line for line in log.splitlines()) == 1, log
