@@ -33,7 +33,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -216,7 +216,7 @@ def check_names(task_names: list[str] | tuple[str, ...],
 
 def make_task(name: str, settings: Settings) -> Task:
     """The protocol's task: the built-in one with its default (protocol) plant noise."""
-    options: dict[str, object] = {'seed': settings.task_seed}
+    options: dict[str, Any] = {'seed': settings.task_seed}
     horizon = settings.horizon.get(name)
     if horizon is not None:
         options['horizon'] = int(horizon)
