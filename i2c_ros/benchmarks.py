@@ -25,8 +25,12 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from i2c_ros.tasks import Task
 
 AUTHORS_MS_PER_ITER = {'pendulum': 46.0, 'cartpole': 254.0}
 HORIZONS = (50, 100, 200, 500, 1000, 2000)
@@ -91,7 +95,7 @@ def machine_info() -> dict[str, object]:
             'numba_cache': cache_location()}
 
 
-def ms_per_iteration(task: object, inference: str, runs: int, iterations: int,
+def ms_per_iteration(task: Task, inference: str, runs: int, iterations: int,
                      mode: str = 'expert') -> list[float]:
     """``Solution.ms_per_iteration`` of ``runs`` cold solves of ``iterations`` iterations."""
     from i2c_ros.solver.i2c import I2C
@@ -139,10 +143,14 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
     x = np.asarray(task.x0, dtype=float)
     stamp = 0
     planner.adopt_origin(stamp)
-    times, shifts, iterations, failures = [], [], 0, 0
+    times: list[float] = []
+    shifts: list[int] = []
+    iterations, failures = 0, 0
     while len(times) < runs and failures <= runs:
         for _ in range(steps):
-            u = planner.plan.act(x, stamp).u
+            current = planner.plan
+            assert current is not None
+            u = current.act(x, stamp).u
             x = task.dynamics(x[None], u[None])[0] + scale * rng.standard_normal(task.nx)
             stamp += dt_ns
         start = time.perf_counter()
@@ -159,6 +167,7 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
     if not times:
         raise SolverError(f'{task_name}: every replan failed')
     plan = planner.plan
+    assert plan is not None
     act = []
     for _ in range(act_calls):
         start = time.perf_counter()
@@ -197,7 +206,7 @@ def horizon_curve(horizons: Sequence[int], runs: int, iterations: int) -> dict[s
     return {'task': 'pendulum', 'inference': 'cubature', 'points': points, 'fit': fit}
 
 
-def linear_task(nx: int, horizon: int = DIM_HORIZON, seed: int = 0) -> object:
+def linear_task(nx: int, horizon: int = DIM_HORIZON, seed: int = 0) -> Task:
     """A random, mildly unstable linear-quadratic task with ``nu = max(1, nx // 2)``."""
     from i2c_ros import tasks
 
@@ -251,7 +260,7 @@ def run(settings: Settings, progress: Callable[[str], None] | None = None
     from i2c_ros import tasks
 
     say = progress or (lambda text: None)
-    result: dict[str, object] = {}
+    result: dict[str, Any] = {}
     for name in ('pendulum', 'cartpole'):
         for inference in ('cubature', 'linearize'):
             say(f'{name} {inference}')

@@ -148,7 +148,7 @@ F = TypeVar('F', bound=Callable[..., Any])
 warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
 
 
-def _options() -> dict[str, object]:
+def _options() -> dict[str, Any]:
     return {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
 

@@ -26,12 +26,13 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, Si
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import tasks
-from i2c_ros.receding_horizon import RecedingHorizon, SolverError
+from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult, SolverError
 from i2c_ros.ros import parameters
 from i2c_ros.ros.conversions import (
     MessageError,
@@ -79,7 +80,7 @@ class PlannerNode(Node):
         self._timed_out = False
         self._last_inside = True
         self._last_warn: dict[str, float] = {}
-        self._last_result = None
+        self._last_result: ReplanResult | None = None
         self._status = ('OK', 'warming up')
         self._plan_points: dict = {}
 
@@ -94,13 +95,14 @@ class PlannerNode(Node):
         self.pub_command = self.control.create_publisher(JointState, 'command', COMMAND_QOS)
         self.pub_cov = self.control.create_publisher(Float64MultiArray, 'command_covariance',
                                                      COMMAND_QOS)
-        self.control.create_subscription(JointState, 'state', self._on_state, STATE_QOS,
+        self.control.create_subscription(JointState, 'state', self._on_state,  # type: ignore[arg-type]
+                                         STATE_QOS,
                                          callback_group=MutuallyExclusiveCallbackGroup())
         self.pub_plan = self.create_publisher(JointTrajectory, 'plan', PLAN_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
         self._watchdog = self.create_timer(0.05, self._check_timeout,
                                            callback_group=self._planning)
-        self._timer = None
+        self._timer: Timer | None = None
         self._last_replan_start = 0.0
         self._make_timer()
         gc.collect()
@@ -162,6 +164,8 @@ class PlannerNode(Node):
         self.counters['states'] += 1
         self.planner.adopt_origin(stamp)
         plan = self.planner.plan
+        if plan is None:
+            return
         action = plan.act(x, stamp)
         u, cov = action.u, action.cov
         if not (np.all(np.isfinite(u)) and np.all(np.isfinite(cov))):
