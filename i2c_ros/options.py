@@ -36,7 +36,13 @@ from dataclasses import dataclass, field
 from typing import Any, TypedDict, TypeVar, cast
 
 from i2c_ros.inference.rules import RULES
-from i2c_ros.solver.constants import GATES, MODES, SCHEDULES
+from i2c_ros.solver.constants import (
+    EXECUTION_GATES,
+    GATES,
+    MODES,
+    OPT_SCHEDULES,
+    SCHEDULES,
+)
 
 Scalar = bool | int | float | str
 T = TypeVar('T', bool, int, float, str)
@@ -169,6 +175,11 @@ class I2CKwargs(TypedDict):
     input_prior_cov: float | None
     smooth_terminal: bool
     covariance_control: bool | str
+    schedule: str
+    open_loop_iterations: int
+    tempered_prior_scale: float
+    execution_gate: str
+    gate_per_trajectory: bool
 
 
 @dataclass(frozen=True)
@@ -204,6 +215,30 @@ class SolverOptions:
                                      'terminal distribution (method section 6): anneal '
                                      '(beta = 1 / iteration) or exact (beta = 0).',
                                      choices=('off', *SCHEDULES))
+    schedule: str = option('best', 'Optimisation schedule of a cold expert-mode solve '
+                           '(docs/results/claim.md): expert (expert mode from the first '
+                           'iteration), open_loop_first (open_loop_iterations open-loop '
+                           'iterations, then expert mode warm-started from them), tempered '
+                           '(expert mode from the input prior variance times '
+                           'tempered_prior_scale) or best (all three, each with the full '
+                           'budget; the one whose policy costs least on the noise-free '
+                           'model is kept).',
+                           choices=OPT_SCHEDULES)
+    open_loop_iterations: int = option(30, 'Open-loop (FF) iterations before the expert '
+                                       'mode takes over in the open_loop_first schedule '
+                                       '(at most the budget minus one).', low=1, high=10000)
+    tempered_prior_scale: float = option(4.0, 'Factor on the input prior variance of the '
+                                         'tempered schedule.', low=1.0, high=1e4)
+    execution_gate: str = option('induced', 'Region of the expert gate at run time: '
+                                 'posterior (the posterior state marginal, the paper) or '
+                                 'induced (the state distribution the policy induces on '
+                                 'the plant under its process noise, propagated by '
+                                 'cubature, plus the posterior covariance; '
+                                 'i2c_ros/solver/induced.py).', choices=EXECUTION_GATES)
+    gate_per_trajectory: bool = option(True, 'Read the gate probability p as the '
+                                       'probability for a whole trajectory to stay inside '
+                                       '(per step 1 - (1 - p) / H, the union bound) instead '
+                                       'of per step.')
 
     def __post_init__(self) -> None:
         _validate(self, SolverOptions)
@@ -216,7 +251,10 @@ class SolverOptions:
             alpha_adaptive=self.alpha_adaptive, alpha_damping=self.alpha_damping,
             alpha_max=self.alpha_max or math.inf, input_prior_cov=self.input_prior_cov or None,
             smooth_terminal=self.smooth_terminal,
-            covariance_control=self.covariance_control != 'off' and self.covariance_control)
+            covariance_control=self.covariance_control != 'off' and self.covariance_control,
+            schedule=self.schedule, open_loop_iterations=self.open_loop_iterations,
+            tempered_prior_scale=self.tempered_prior_scale,
+            execution_gate=self.execution_gate, gate_per_trajectory=self.gate_per_trajectory)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> SolverOptions:

@@ -7,11 +7,14 @@ The controller of each cell is the conditional ``p(u | x)`` of the posterior joi
 
 The expert controller (method section 4, the paper's section IV-A) applies it only inside
 the ``p``-confidence region of the posterior state, and otherwise the open-loop input
-marginal ``N(mp_u, Sp_u)``.
+marginal ``N(mp_u, Sp_u)``. The gate's region is the posterior state marginal (the
+paper's) unless the policy carries another one (``gate_mean``, ``gate_inv``: the state
+distribution the policy induces on the plant, :mod:`i2c_ros.solver.induced`); with
+``per_trajectory`` the probability ``p`` is for a whole trajectory (union bound).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,7 +43,10 @@ class Policy:
 
     Arrays over the horizon ``H``: ``K (H, nu, nx)``, ``k (H, nu)``, ``Sigma (H, nu, nu)``
     (conditional input covariance), the posterior state marginal ``mx (H, nx)``,
-    ``Sx (H, nx, nx)`` and input marginal ``mu (H, nu)``, ``Su (H, nu, nu)``.
+    ``Sx (H, nx, nx)`` and input marginal ``mu (H, nu)``, ``Su (H, nu, nu)``. The gate's
+    region: centre ``gate_mean (H, nx)`` and inverse covariance ``gate_inv (H, nx, nx)``
+    when given, else ``mx`` and ``Sx_inv``; ``per_trajectory``: :meth:`gated` reads ``p``
+    as the probability for the whole trajectory (per step ``1 - (1 - p) / H``).
     """
 
     K: np.ndarray
@@ -55,6 +61,9 @@ class Policy:
     expert: bool = False
     threshold: float = np.inf
     Sx_inv: np.ndarray | None = None
+    gate_mean: np.ndarray | None = None
+    gate_inv: np.ndarray | None = None
+    per_trajectory: bool = False
 
     @property
     def horizon(self) -> int:
@@ -65,15 +74,26 @@ class Policy:
         """The same controller with the expert gate on or off at probability ``p``."""
         nx = self.mx.shape[1]
         sx_inv = self.Sx_inv if self.Sx_inv is not None else np.linalg.inv(self.Sx)
-        return Policy(self.K, self.k, self.Sigma, self.mx, self.Sx, self.mu, self.Su,
-                      self.u_min, self.u_max, expert, chi2_threshold(p, nx), sx_inv)
+        if self.per_trajectory:
+            from i2c_ros.solver.induced import step_probability
+
+            p = step_probability(p, self.horizon)
+        return replace(self, expert=expert, threshold=chi2_threshold(p, nx), Sx_inv=sx_inv)
+
+    def with_gate(self, mean: np.ndarray, cov: np.ndarray, per_trajectory: bool) -> Policy:
+        """The same controller gated on ``N(mean_t, cov_t)`` (threshold unchanged)."""
+        return replace(self, gate_mean=np.asarray(mean, dtype=float),
+                       gate_inv=np.linalg.inv(cov), per_trajectory=bool(per_trajectory))
 
     def inside(self, t: int, x: np.ndarray) -> np.ndarray:
         """Whether states ``x (..., nx)`` lie in the gate region of step ``t``."""
         if not self.expert:
             return np.ones(x.shape[:-1], dtype=bool)
-        d = x - self.mx[t]
-        return np.einsum('...i,ij,...j->...', d, self.Sx_inv[t], d) <= self.threshold
+        centre = self.mx if self.gate_mean is None else self.gate_mean
+        inv = self.Sx_inv if self.gate_inv is None else self.gate_inv
+        assert inv is not None
+        d = x - centre[t]
+        return np.einsum('...i,ij,...j->...', d, inv[t], d) <= self.threshold
 
     def mean_batch(self, t: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mean inputs (unclipped) and gate flags for a batch of states ``(B, nx)``."""

@@ -94,7 +94,10 @@ def test_the_receding_horizon_takes_every_planner_option_to_its_solver():
                'expert_execution': False, 'inference': 'unscented', 'mode': 'feedback',
                'gate': 'chi2', 'gate_probability': 0.9, 'certainty_equivalent': False,
                'alpha': 0.02, 'alpha_adaptive': False, 'alpha_damping': 0.5,
-               'alpha_max': 0.0, 'input_prior_cov': 3.0, 'smooth_terminal': False}
+               'alpha_max': 0.0, 'input_prior_cov': 3.0, 'smooth_terminal': False,
+               'schedule': 'open_loop_first', 'open_loop_iterations': 3,
+               'tempered_prior_scale': 2.0, 'execution_gate': 'posterior',
+               'gate_per_trajectory': False}
     assert set(changes) == set(OPTIONS) - {'covariance_control'}
     planner = RecedingHorizon(tasks.pendulum(), {**changes, 'replan_rate': 5.0})
     assert planner.options.values() == {**changes, 'covariance_control': 'off'}
@@ -105,6 +108,8 @@ def test_the_receding_horizon_takes_every_planner_option_to_its_solver():
     assert (s.alpha0, s.alpha_adaptive, s.alpha_damping, s.alpha_max) == (
         0.02, False, 0.5, math.inf)
     assert s.input_prior_cov[0, 0] == 3.0 and s.smooth_terminal is False
+    assert (s.schedule, s.open_loop_iterations, s.tempered_prior_scale, s.execution_gate,
+            s.gate_per_trajectory) == ('open_loop_first', 3, 2.0, 'posterior', False)
     planner.warm_up()
     assert planner.plan.solution.iterations == 7
 

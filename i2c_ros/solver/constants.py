@@ -22,6 +22,10 @@ TERMINAL_TARGET = 1
 TERMINAL_COST_UNSMOOTHED = 2
 
 SCHEDULES = ('anneal', 'exact')
+OPT_SCHEDULES = ('expert', 'open_loop_first', 'tempered', 'best')
+"""Optimisation schedules of a cold expert-mode solve (:mod:`i2c_ros.solver.schedule`)."""
+EXECUTION_GATES = ('posterior', 'induced')
+"""Regions of the expert gate at run time (:mod:`i2c_ros.solver.induced`)."""
 
 OK = 0
 NOT_PD = 1

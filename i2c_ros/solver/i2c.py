@@ -11,17 +11,19 @@ the prior update between iterations) and 6 (covariance control). The public cont
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from i2c_ros.inference.rules import rule_id
 from i2c_ros.options import SolverOptions
 from i2c_ros.policy import Policy, chi2_threshold
-from i2c_ros.solver import constants
+from i2c_ros.solver import constants, schedule
 from i2c_ros.solver import covariance_control as cc
 from i2c_ros.solver.constants import SolverError, status_message
 from i2c_ros.solver.controller import conditionals
 from i2c_ros.solver.em import em_compiled
+from i2c_ros.solver.induced import induced_states
 from i2c_ros.solver.mstep import alpha_update, expected_cost
 from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
 from i2c_ros.solver.plain import forward_backward_plain
@@ -102,7 +104,10 @@ class I2C:
     from the prediction of ``x_H``, so the terminal cost never reaches it, as in the
     research code's quadrature path (method section 2, step 4); the M-step still counts
     the terminal cost. The cells' posteriors are then not conditioned on it, while
-    ``state_mean[-1]`` is still the terminal posterior.
+    ``state_mean[-1]`` is still the terminal posterior. ``schedule``,
+    ``open_loop_iterations`` and ``tempered_prior_scale``: how a cold expert-mode solve starts
+    (:mod:`~i2c_ros.solver.schedule`); ``execution_gate`` and ``gate_per_trajectory``: the
+    region of the expert policy's gate at run time (:mod:`~i2c_ros.solver.induced`).
     """
 
     def __init__(self, task: Task, inference: str = _D['inference'], mode: str = _D['mode'],
@@ -118,6 +123,11 @@ class I2C:
                  linearize_eps: float = 1e-6,
                  covariance_control: bool | str = _D['covariance_control'],
                  smooth_terminal: bool = _D['smooth_terminal'],
+                 schedule: str = _D['schedule'],
+                 open_loop_iterations: int = _D['open_loop_iterations'],
+                 tempered_prior_scale: float = _D['tempered_prior_scale'],
+                 execution_gate: str = _D['execution_gate'],
+                 gate_per_trajectory: bool = _D['gate_per_trajectory'],
                  compiled: bool | None = None) -> None:
         validate_task(task)
         self.task = task
@@ -129,6 +139,17 @@ class I2C:
         self.p = float(p)
         self.threshold = chi2_threshold(self.p, task.nx)
         self.certainty_equivalent = bool(certainty_equivalent)
+        _choice('schedule', schedule, dict.fromkeys(constants.OPT_SCHEDULES, 0))
+        _choice('execution_gate', execution_gate, dict.fromkeys(constants.EXECUTION_GATES, 0))
+        if isinstance(open_loop_iterations, bool) or int(open_loop_iterations) < 1:
+            raise ValueError(f'open_loop_iterations must be >= 1, got {open_loop_iterations!r}')
+        self.schedule = schedule
+        self.open_loop_iterations = int(open_loop_iterations)
+        if not tempered_prior_scale >= 1.0:
+            raise ValueError(f'tempered_prior_scale must be >= 1, got {tempered_prior_scale!r}')
+        self.tempered_prior_scale = float(tempered_prior_scale)
+        self.execution_gate = execution_gate
+        self.gate_per_trajectory = bool(gate_per_trajectory)
         alpha = task.alpha0 if alpha is None else alpha
         if not np.isfinite(alpha) or alpha <= 0.0:
             raise ValueError(f'alpha must be a positive number, got {alpha!r}')
@@ -228,6 +249,9 @@ class I2C:
         S0 = np.ascontiguousarray(S0)
         if self.covariance_control:
             return cc.solve(self, int(iterations), x0, S0, warm_start, shift)
+        if warm_start is None and self.mode == constants.EXPERT \
+                and self.schedule != 'expert' and iterations >= 2:
+            return schedule.solve(self, int(iterations), x0, S0)
         if warm_start is None:
             pm, pS = self.cold_prior()
             alpha = self.alpha0
@@ -346,6 +370,24 @@ class I2C:
         alphas.append(alpha)
         return np.array(alphas), np.array(costs)
 
+    def execution_policy(self, policy: Policy, x0: np.ndarray, S0: np.ndarray) -> Policy:
+        """The expert policy with this solver's run-time gate (method section 4).
+
+        ``execution_gate='induced'``: the gate region of step ``t`` is ``N(m_t, S_t +
+        Sp_x(t))``, the closed-loop state distribution under the task's process noise
+        (:func:`~i2c_ros.solver.induced.induced_states`) widened by the posterior's;
+        ``'posterior'``: the paper's ``N(mp_x, Sp_x)``. ``gate_per_trajectory``: ``p`` is
+        the probability for the whole trajectory (union bound).
+        """
+        if self.execution_gate == 'induced':
+            task = self.task
+            m, S = induced_states(task.dynamics, task.clip, policy.K, policy.k, x0, S0,
+                                  task.process_noise)
+            policy = policy.with_gate(m, S + policy.Sx, self.gate_per_trajectory)
+        elif self.gate_per_trajectory:
+            policy = replace(policy, per_trajectory=True)
+        return policy.gated(True, self.p)
+
     def expected_cost(self, out: Pass) -> tuple[float, float]:
         """Expected running and terminal cost of a pass (the M-step's reference, section 5)."""
         task = self.task
@@ -374,6 +416,8 @@ class I2C:
                         mu=ms[:, nx:].copy(), Su=Su.copy(), u_min=np.asarray(task.u_min),
                         u_max=np.asarray(task.u_max), expert=expert,
                         threshold=self.threshold if expert else np.inf, Sx_inv=Sx_inv)
+        if expert:
+            policy = self.execution_policy(policy, x0, S0)
         state_mean = np.vstack([ms[:, :nx], out.mT[None]])
         state_cov = np.concatenate([Sx, out.ST[None]], axis=0)
         return Solution(

@@ -107,7 +107,8 @@ def test_fused_mstep_equals_the_reference_expected_cost(name, inference):
 
 def test_compiled_em_loop_equals_python_driven_esteps():
     task = tasks.cartpole(horizon=30)
-    solver = I2C(task, inference='cubature', mode='expert', alpha_damping=0.5)
+    solver = I2C(task, inference='cubature', mode='expert', alpha_damping=0.5,
+                 schedule='expert')
     fast = solver.solve(iterations=5)
     pm, pS = solver.cold_prior()
     alpha = solver.alpha0

@@ -112,7 +112,8 @@ def test_solver_matches_the_independent_reference(name, horizon, mode, damping, 
         ratios = alphas[1:] / alphas[:-1]
         assert np.all(ratios > 0.5 + 1e-6)
     sol = I2C(task, inference='cubature', mode=mode, gate='soft', alpha=alpha,
-              alpha_damping=damping, compiled=True).solve(iterations=iterations)
+              alpha_damping=damping, compiled=True,
+              schedule='expert').solve(iterations=iterations)
     np.testing.assert_allclose(sol.alpha_history, alphas, rtol=1e-9)
     np.testing.assert_allclose(sol.expected_cost_history, costs, rtol=1e-9)
     assert alphas[-1] != alphas[0]
