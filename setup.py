@@ -16,6 +16,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
+    extras_require={'ray': ['ray>=2.9']},  # sweeps on a cluster: i2c-ros table1 --address
     zip_safe=False,
     maintainer='i2c_ros developers',
     maintainer_email='dev@i2c-ros.invalid',

@@ -68,7 +68,7 @@ class Policy:
     @property
     def horizon(self) -> int:
         """Number of time steps the policy covers."""
-        return self.k.shape[0]
+        return int(self.k.shape[0])
 
     def gated(self, expert: bool, p: float = 0.95) -> Policy:
         """The same controller with the expert gate on or off at probability ``p``."""
@@ -93,7 +93,8 @@ class Policy:
         inv = self.Sx_inv if self.gate_inv is None else self.gate_inv
         assert inv is not None
         d = x - centre[t]
-        return np.einsum('...i,ij,...j->...', d, inv[t], d) <= self.threshold
+        dist: np.ndarray = np.einsum('...i,ij,...j->...', d, inv[t], d)
+        return dist <= self.threshold
 
     def mean_batch(self, t: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mean inputs (unclipped) and gate flags for a batch of states ``(B, nx)``."""

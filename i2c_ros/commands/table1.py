@@ -37,6 +37,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='worker processes (default: every core)')
     parser.add_argument('--quick', action='store_true',
                         help='smoke test: short horizons, few iterations, 10 rollouts')
+    parser.add_argument('--draws', type=int, default=None,
+                        help='input-prior draws (task seeds 0..N-1); every cell is also '
+                        'reported as the median over them with the range, in '
+                        'table1_draws.md/csv (default 10, 1 with --quick)')
+    parser.add_argument('--address', default=None,
+                        help='run the sweep on the Ray cluster at this address (\'local\' '
+                        'starts one; needs the optional extra ray); default: a local '
+                        'process pool')
     parser.add_argument('--json', action='store_true',
                         help='print {task: {column: {p10, p50, p90, success_rate}}} for '
                         'the nine columns (percentiles x1e3)')
@@ -69,11 +77,30 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f'--out {out} is not a directory')
     command = shlex.join(['i2c-ros', 'table1', *sys.argv[2:]]) \
         if len(sys.argv) > 1 and sys.argv[1] == 'table1' else ''
-    table = table1.run_table(task_names, columns, settings, workers=args.workers,
-                             command=command)
-    paths = table1.write(table, out)
+    draws = (1 if args.quick else 10) if args.draws is None else args.draws
+    if draws < 1:
+        raise CommandError('--draws must be >= 1')
+    if draws == 1 and args.address is None:
+        table = table1.run_table(task_names, columns, settings, workers=args.workers,
+                                 command=command)
+        paths = table1.write(table, out)
+        summary: dict = table.summary()
+    else:
+        from i2c_ros.evaluation import draws_table
+
+        try:
+            many = draws_table.run_draws(task_names, columns, settings, draws,
+                                         workers=args.workers, command=command,
+                                         address=args.address)
+        except RuntimeError as err:
+            raise CommandError(str(err)) from None
+        table = table1.Table(many.results[0], settings, many.seconds, many.workers, command,
+                             table1.machine_info())
+        paths = {**table1.write(table, out),
+                 **{f'draws_{k}': v for k, v in draws_table.write(many, out).items()}}
+        summary = many.summary()
     if args.json:
-        print(json.dumps(table.summary()))
+        print(json.dumps(summary))
     else:
         print(table1.markdown(table))
     print(f'table1: {table.seconds:.1f} s with {table.workers} workers; wrote '

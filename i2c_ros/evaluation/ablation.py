@@ -1,0 +1,77 @@
+"""Ablations of issue 16 over input-prior draws: ``python -m i2c_ros.evaluation.ablation``.
+
+For one task, a set of solver options and draws (task seeds), the protocol of method page
+section 8 (100 rollouts, rollout seed 0, the protocol noise) with the (CE, E) solution
+executed both ways: the linear controller and the expert controller with the solver's
+run-time gate. Prints one line per draw and the median over the draws (docs/results/claim.md
+quotes these lines with their commands)::
+
+    python -m i2c_ros.evaluation.ablation --task cartpole --draws 0-9 --schedule expert \
+        --execution-gate posterior --per-step
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from i2c_ros import tasks
+from i2c_ros.evaluation.protocol import GATE_P, ITERATIONS
+from i2c_ros.evaluation.rollouts import rollout
+from i2c_ros.options import OPTIONS
+from i2c_ros.solver.i2c import I2C
+
+
+def _draws(text: str) -> list[int]:
+    lo, _, hi = text.partition('-')
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def run(task: str, draws: list[int], options: dict[str, object]) -> list[list[float]]:
+    """Per draw: linear p10, p90, expert p10, p90 (x1e3), expert gate-inside share."""
+    rows = []
+    for seed in draws:
+        problem = tasks.make(task, seed=seed)
+        sol = I2C(problem, inference='cubature', certainty_equivalent=True, p=GATE_P,
+                  **options).solve(iterations=ITERATIONS[task])
+        lin = rollout(problem, sol.policy.gated(False), n=100, seed=0)
+        exp = rollout(problem, sol.policy.gated(True, GATE_P), n=100, seed=0)
+        row = [*np.percentile(lin.costs, [10, 90]) / 1e3,
+               *np.percentile(exp.costs, [10, 90]) / 1e3, float(exp.inside.mean())]
+        rows.append(row)
+        kept = sol.extras.get('schedule', {}).get('kept', '')
+        print(f'draw {seed}: linear {row[0]:.2f} / {row[1]:.2f}, expert {row[2]:.2f} / '
+              f'{row[3]:.2f}, inside {100 * row[4]:.1f} % {kept}', flush=True)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse the flags, run, print the medians (and JSON with ``--json``)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--task', choices=sorted(ITERATIONS), required=True)
+    parser.add_argument('--draws', default='0-9', help='task seeds, e.g. 0-9 or 10-19')
+    parser.add_argument('--schedule', choices=OPTIONS['schedule'].choices,
+                        default=OPTIONS['schedule'].default)
+    parser.add_argument('--execution-gate', choices=OPTIONS['execution_gate'].choices,
+                        default=OPTIONS['execution_gate'].default)
+    parser.add_argument('--per-step', action='store_true',
+                        help='p per step (the paper) instead of per trajectory')
+    parser.add_argument('--open-loop-iterations', type=int,
+                        default=OPTIONS['open_loop_iterations'].default)
+    parser.add_argument('--json', action='store_true')
+    a = parser.parse_args(argv)
+    options = {'schedule': a.schedule, 'execution_gate': a.execution_gate,
+               'gate_per_trajectory': not a.per_step,
+               'open_loop_iterations': a.open_loop_iterations}
+    rows = np.array(run(a.task, _draws(a.draws), options))
+    med = np.median(rows, axis=0)
+    print(f'median over draws {a.draws}: linear {med[0]:.2f} / {med[1]:.2f}, expert '
+          f'{med[2]:.2f} / {med[3]:.2f}, inside {100 * med[4]:.1f} %; max expert p90 '
+          f'{rows[:, 3].max():.2f}')
+    if a.json:
+        print(json.dumps({'options': options, 'median': med.tolist(), 'rows': rows.tolist()}))
+
+
+if __name__ == '__main__':
+    main()
