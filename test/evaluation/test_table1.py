@@ -167,16 +167,27 @@ def test_pool_and_in_process_runs_score_the_same_rollouts(quick_table, recorded)
                                           in_process.results[task][column].costs)
 
 
+def _gate_probability(policy: Policy) -> float:
+    """0.95 per step, or per trajectory (union bound: 0.05 / H per step)."""
+    return 1.0 - 0.05 / policy.horizon if policy.per_trajectory else 0.95
+
+
 def _expert_inputs(policy: Policy, X: np.ndarray, task: Task):
-    """Method section 4, written out: ``k + K x`` inside ``d' Sx^-1 d <= chi2_nx^-1(0.95)``,
-    else the open-loop mean ``mu``; clipped. Returns the inputs, gate flags and margin."""
-    threshold = chi2.ppf(0.95, task.nx)
+    """Method section 4, written out: ``k + K x`` inside ``d' S^-1 d <= chi2_nx^-1(p)``,
+    else the open-loop mean ``mu``; clipped. ``N(c, S)`` is the policy's gate distribution
+    (the posterior state, or the state distribution the policy induces on the plant).
+    Returns the inputs, gate flags and margin."""
+    threshold = chi2.ppf(_gate_probability(policy), task.nx)
     U = np.empty(X.shape[:2] + (task.nu,))
     inside = np.empty(X.shape[:2], dtype=bool)
     margin = np.empty(X.shape[:2])
     for t in range(X.shape[1]):
-        d = X[:, t] - policy.mx[t]
-        m2 = np.einsum('bi,bi->b', d, np.linalg.solve(policy.Sx[t], d.T).T)
+        centre = policy.mx[t] if policy.gate_mean is None else policy.gate_mean[t]
+        d = X[:, t] - centre
+        if policy.gate_inv is None:
+            m2 = np.einsum('bi,bi->b', d, np.linalg.solve(policy.Sx[t], d.T).T)
+        else:
+            m2 = np.einsum('bi,ij,bj->b', d, policy.gate_inv[t], d)
         inside[:, t] = m2 <= threshold
         margin[:, t] = np.abs(m2 - threshold) / threshold
         fb = policy.k[t] + X[:, t] @ policy.K[t].T
@@ -188,8 +199,9 @@ def _expert_inputs(policy: Policy, X: np.ndarray, task: Task):
 @pytest.mark.parametrize('name', TASKS)
 def test_expert_columns_execute_the_chi_squared_expert_controller(recorded, name):
     """Section 4 / 8: the E columns apply ``k + K x`` only inside the 0.95 chi-squared
-    region of the posterior state (of the task's real dimension) and the open-loop input
-    outside; every other i2c column applies ``k + K x`` everywhere."""
+    region (of the task's real dimension) of the gate distribution and the open-loop
+    input outside; every other i2c column applies ``k + K x`` everywhere. The CE E column
+    gates on the distribution the policy induces on the plant, inside for most steps."""
     table, calls = recorded
     for column in ALL_COLUMNS:
         call = calls[name, column]['noisy']
@@ -197,14 +209,16 @@ def test_expert_columns_execute_the_chi_squared_expert_controller(recorded, name
         X = out.states[:, :-1]
         if column in EXPERT:
             assert pol.expert
-            assert pol.threshold == pytest.approx(chi2.ppf(0.95, task.nx), rel=1e-12)
+            assert pol.threshold == pytest.approx(chi2.ppf(_gate_probability(pol), task.nx),
+                                                  rel=1e-12)
             U, inside, margin = _expert_inputs(pol, X, task)
             clear = margin > 1e-9
             np.testing.assert_allclose(out.inputs[clear], U[clear], rtol=0, atol=1e-12,
                                        err_msg=column)
             assert table.results[name][column].gate_inside == pytest.approx(inside.mean())
-            if column == 'i2c_CE_E':  # both branches occur, so both were checked
-                assert 0.05 < inside.mean() < 0.95, inside.mean()
+            if column == 'i2c_CE_E':  # the induced gate holds the plant's states
+                assert pol.gate_mean is not None and pol.per_trajectory
+                assert inside.mean() > 0.8, inside.mean()
         else:
             assert not pol.expert and np.isnan(table.results[name][column].gate_inside)
             if SPECS[column].solver == 'i2c':
