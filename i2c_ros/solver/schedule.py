@@ -21,16 +21,33 @@ phase; ``extras['schedule']`` records what ran and what was kept.
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING
+from typing import Protocol, TypeVar
 
 import numpy as np
 
 from i2c_ros.policy import Policy
+from i2c_ros.solver import constants
+from i2c_ros.solver.solution import Solution
+from i2c_ros.tasks import Task
 
-if TYPE_CHECKING:
-    from i2c_ros.solver.i2c import I2C
-    from i2c_ros.solver.solution import Solution
-    from i2c_ros.tasks import Task
+S = TypeVar('S', bound='Solver')
+
+
+class Solver(Protocol):
+    """What a schedule needs of the solver (:class:`~i2c_ros.solver.i2c.I2C`)."""
+
+    task: Task
+    mode: int
+    mode_name: str
+    schedule: str
+    input_prior_cov: np.ndarray
+    tempered_prior_scale: float
+    open_loop_iterations: int
+
+    def solve(self, iterations: int = 1, x0: object = None,
+              warm_start: Solution | None = None, shift: int = 0,
+              x0_cov: object = None) -> Solution:
+        """Run EM iterations (:meth:`I2C.solve`)."""
 
 
 def model_cost(task: Task, policy: Policy, x0: np.ndarray) -> float:
@@ -47,17 +64,15 @@ def model_cost(task: Task, policy: Policy, x0: np.ndarray) -> float:
     return float(task.cost(xs, us)[0])
 
 
-def variant(solver: I2C, mode: str) -> I2C:
+def variant(solver: S, mode: str) -> S:
     """A copy of ``solver`` in ``mode`` with the plain (expert-only) schedule."""
-    from i2c_ros.solver import constants
-
     other = copy.copy(solver)
     other.mode_name, other.mode = mode, constants.MODES[mode]
     other.schedule = 'expert'
     return other
 
 
-def tempered(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray) -> Solution:
+def tempered(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> Solution:
     """Expert mode from the input prior with its variance times ``tempered_prior_scale``."""
     other = variant(solver, solver.mode_name)
     other.input_prior_cov = solver.input_prior_cov * float(solver.tempered_prior_scale)
@@ -66,7 +81,7 @@ def tempered(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray) -> So
     return sol
 
 
-def open_loop_first(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray
+def open_loop_first(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray
                     ) -> Solution:
     """``n`` FF iterations, then expert iterations warm-started from them (``n + m = it``)."""
     n = min(int(solver.open_loop_iterations), iterations - 1)
@@ -78,7 +93,7 @@ def open_loop_first(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray
     return sol
 
 
-def solve(solver: I2C, iterations: int, x0: np.ndarray, S0: np.ndarray) -> Solution:
+def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> Solution:
     """A cold solve under ``solver.schedule`` (``open_loop_first``, ``tempered``, ``best``)."""
     if solver.schedule == 'open_loop_first':
         return open_loop_first(solver, iterations, x0, S0)
