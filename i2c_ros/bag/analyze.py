@@ -112,9 +112,11 @@ class Analyzer:
 
     def __init__(self, task_name: str | None = None, dt: float | None = None,
                  max_points: int = 4000, max_plans: int = 6, reservoir_size: int = 100_000,
-                 warn: Warn | None = None) -> None:
+                 warn: Warn | None = None, task_args: str = '') -> None:
         self._finder = TaskFinder()
-        self.task: Task | None = self._finder.get(task_name) if task_name else None
+        self.task: Task | None = self._finder.get(task_name, task_args) if task_name else None
+        self._task_warned = False
+        self._recorded_task: str | None = None
         self.forced_task = task_name is not None
         self.dt_override = dt
         if dt is not None and not (dt > 0 and math.isfinite(dt)):
@@ -178,9 +180,14 @@ class Analyzer:
     def _ensure_task(self, joints: Iterable[str], actuated: bool) -> Task | None:
         if self.task is None:
             self.task = self._finder.by_joints(joints, actuated)
-            if self.task is None:
-                self._warn(f'no built-in task has the joints {sorted(set(joints))}; '
-                           'pass --task NAME for the cost and command statistics')
+            if self.task is None and not self._task_warned:
+                self._task_warned = True
+                recorded = (f'the recorded task {self._recorded_task!r} cannot be made here '
+                            '(is its module on PYTHONPATH?) and ') if self._recorded_task \
+                    else ''
+                self._warn(f'{recorded}no built-in task has the joints '
+                           f'{sorted(set(joints))}; pass --task for the cost and command '
+                           'statistics')
         return self.task
 
     def add(self, m: BagMessage) -> None:
@@ -214,9 +221,11 @@ class Analyzer:
         if self.task is None:
             for record in (simulator_parameters(metadata), planner_parameters(metadata)):
                 name = record.get(names.TASK)
-                if isinstance(name, str) and name in tasks.BUILTIN:
-                    self.task = self._finder.get(name)
-                    break
+                if isinstance(name, str) and name:
+                    self._recorded_task = name
+                    self.task = self._finder.find(name, record.get('task_args', ''))
+                    if self.task is not None:
+                        break
 
     def timebase(self) -> tuple[float, float] | None:
         """Return ``(dt, period)``: the task's step and the stamp spacing of one plant step.
@@ -396,6 +405,7 @@ class Analyzer:
             'cost_steps': steps,
             'cost_per_second': [{'t_s': b, 'cost': v} for b, v in bins],
             'time_to_upright_s': self.time_to_upright,
+            'upright_defined': bool(task is not None and task.upright_index is not None),
             'state_count': self.state_count,
             'state_period_ms_p50': self._period.percentile(50),
             'states_before_first_command': self._states_before_command,
@@ -450,10 +460,15 @@ class Analyzer:
 def analyze_bag(path: str | os.PathLike[str], task_name: str | None = None,
                 dt: float | None = None, warn: Warn | None = None,
                 progress: Callable[[int, int], None] | None = None,
-                max_points: int = 4000) -> Analysis:
-    """Read the bag at ``path`` once and analyse it; raises :class:`BagError` on bad input."""
+                max_points: int = 4000, task_args: str = '') -> Analysis:
+    """Read the bag at ``path`` once and analyse it; raises :class:`BagError` on bad input.
+
+    ``task_name`` (with ``task_args``) forces the task: a built-in, a plugin or an import
+    path; else the bag's recorded task, else the built-in with the states' joints.
+    """
     reader = open_bag(path, on_warning=warn, progress=progress)
-    analyzer = Analyzer(task_name=task_name, dt=dt, warn=warn, max_points=max_points)
+    analyzer = Analyzer(task_name=task_name, dt=dt, warn=warn, max_points=max_points,
+                        task_args=task_args)
     analyzer.set_metadata(reader.read_metadata())
     for message in reader.messages():
         analyzer.add(message)

@@ -72,16 +72,27 @@ def parse_int(text: Any) -> int | None:
 
 
 class TaskFinder:
-    """Make built-in tasks by name (each once) and find them by joint names."""
+    """Make tasks by name (each once) and find built-ins by joint names."""
 
     def __init__(self) -> None:
-        self._cache: dict[str, Task] = {}
+        self._cache: dict[tuple[str, str], Task] = {}
 
-    def get(self, name: str) -> Task:
-        """Return the built-in task ``name`` (made on first use)."""
-        if name not in self._cache:
-            self._cache[name] = tasks.make(name)
-        return self._cache[name]
+    def get(self, name: str, task_args: str = '') -> Task:
+        """Return the task ``name`` with ``task_args`` (made on first use)."""
+        key = (name, task_args or '')
+        if key not in self._cache:
+            self._cache[key] = tasks.make(name, task_args or None)
+        return self._cache[key]
+
+    def find(self, name: str, task_args: object = '') -> Task | None:
+        """The recorded task of a run, or ``None`` where it cannot be made here.
+
+        A plugin task whose module is not importable where the bag is analysed, say.
+        """
+        try:
+            return self.get(name, task_args if isinstance(task_args, str) else '')
+        except tasks.TaskError:
+            return None
 
     def by_joints(self, names: Iterable[str], actuated: bool) -> Task | None:
         """Return the built-in task whose (actuated) joints are exactly ``names``, else ``None``."""

@@ -12,7 +12,6 @@ import sys
 import time
 from typing import IO, Any
 
-from i2c_ros import tasks
 from i2c_ros.commands import CommandError
 
 HELP = 'analyse a recorded run (MCAP bag): cost, time to upright, commands, latency, solve time'
@@ -27,8 +26,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--plots', metavar='DIR', help='write the figures as PNG files in DIR')
     parser.add_argument('--report', metavar='PATH',
                         help='write a self-contained HTML report to PATH')
-    parser.add_argument('--task', metavar='NAME', choices=sorted(tasks.BUILTIN),
-                        help='the task (default: from the joint names of the states)')
+    parser.add_argument('--task', metavar='TASK',
+                        help='the task: a built-in, a task plugin or package.module:factory '
+                        "(default: the bag's recorded task, else from the states' joints)")
+    parser.add_argument('--task-args', default='', metavar='YAML',
+                        help='keyword arguments of the task factory')
     parser.add_argument('--dt', type=float, metavar='SECONDS',
                         help="the task's step for the cost (default: recorded planner "
                              "parameter dt, else the task's)")
@@ -104,7 +106,8 @@ def text_summary(summary: dict[str, Any]) -> str:
         lines.append(f"  {name:<24} {t['count']:>8}  {_fmt(t['rate_hz'], 'Hz')}  {t['type']}")
     lines += [
         f"cost J: {_fmt(s['cost'], digits=6)} over {_fmt(s['cost_steps'])} steps",
-        f"time to upright: {_fmt(s['time_to_upright_s'], 's')}",
+        *([f"time to upright: {_fmt(s['time_to_upright_s'], 's')}"]
+          if s.get('upright_defined') else []),
         f"commands: {s['command_count']}  mean {_fmt(s['command_mean'])}  "
         f"std {_fmt(s['command_std'])}  min {_fmt(s['command_min'])}  "
         f"max {_fmt(s['command_max'])}  saturated {_fmt(s['saturation_fraction'])}",
@@ -139,8 +142,8 @@ def run(args: argparse.Namespace) -> int:
         _warn(text)
 
     try:
-        analysis = analyze_bag(args.bag, task_name=args.task, dt=args.dt, warn=warn,
-                               progress=bar)
+        analysis = analyze_bag(args.bag, task_name=args.task, task_args=args.task_args,
+                               dt=args.dt, warn=warn, progress=bar)
     except BagError as err:
         raise CommandError(str(err)) from None
     finally:

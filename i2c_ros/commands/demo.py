@@ -38,7 +38,14 @@ STOP_SEQUENCE = ((signal.SIGINT, 15.0), (signal.SIGKILL, 5.0))
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``demo``."""
-    parser.add_argument('--task', choices=('pendulum', 'cartpole'), default='pendulum')
+    parser.add_argument('--task', default='pendulum', metavar='TASK',
+                        help='a built-in (pendulum, cartpole), an installed task plugin or '
+                        'package.module:factory (default: %(default)s)')
+    parser.add_argument('--task-args', default='', metavar='YAML',
+                        help='keyword arguments of the task factory (both nodes get them)')
+    parser.add_argument('--config', default=None, metavar='YAML',
+                        help='parameter file of both nodes (default: the shipped '
+                        'config/<task>.yaml of a built-in, none for other tasks)')
     parser.add_argument('--duration', type=float, default=10.0, help='seconds of closed loop')
     parser.add_argument('--bag', default=None, help='MCAP path (default bags/<task>-<UTC>.mcap)')
     parser.add_argument('--domain-id', type=int, default=None,
@@ -57,10 +64,11 @@ def ros_env(domain_id: int) -> dict[str, str]:
     return env
 
 
-def node_command(module: str, params_file: Path, extra: list[str]) -> list[str]:
+def node_command(module: str, params_file: Path | None, extra: list[str]) -> list[str]:
     """The command line of one of our nodes with a parameter file and overrides."""
-    cmd = [sys.executable, '-m', f'i2c_ros.ros.{module}', '--ros-args',
-           '--params-file', str(params_file)]
+    cmd = [sys.executable, '-m', f'i2c_ros.ros.{module}', '--ros-args']
+    if params_file is not None:
+        cmd += ['--params-file', str(params_file)]
     for p in extra:
         cmd += ['-p', p]
     return cmd
@@ -78,11 +86,21 @@ def _wait_for(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: floa
     raise CommandError(f'{log.stem}: no {text!r} after {timeout:.0f} s; see {log}')
 
 
+def task_parameters(task: str, task_args: str) -> list[str]:
+    """``task`` and ``task_args`` as ``-p`` overrides (YAML-quoted, so they stay strings)."""
+    quoted = [f'task:={task}']
+    if task_args:
+        quoted.append("task_args:='" + task_args.replace("'", "''") + "'")
+    return quoted
+
+
 def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
-                    params: list[str], log_dir: Path) -> dict[str, int | None]:
+                    params: list[str], log_dir: Path, config: Path | None = None,
+                    task_args: str = '') -> dict[str, int | None]:
     """Run both nodes; returns their exit codes. The bag is finalised on return."""
-    cfg = config_path(task)
-    by_node: dict[str, list[str]] = {names.PLANNER_NODE: [], names.SIMULATOR_NODE: []}
+    cfg = config
+    by_node: dict[str, list[str]] = {names.PLANNER_NODE: task_parameters(task, task_args),
+                                     names.SIMULATOR_NODE: task_parameters(task, task_args)}
     for p in params:
         node, _, rest = p.partition(':')
         if node not in by_node or ':=' not in rest:
@@ -121,12 +139,16 @@ def _number(text: Any) -> float | None:
 
 
 def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
-    """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`)."""
+    """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`).
+
+    ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle.
+    """
+    from i2c_ros import tasks
     from i2c_ros.bag.analyze import analyze_bag, wrap_angle
 
-    analysis = analyze_bag(bag, task_name=task)
+    analysis = analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None)
     s, series = analysis.summary, analysis.series
-    upright = False
+    upright: bool | None = None
     if series.states.size and series.angle_index is not None:
         t = series.state_t
         last = t >= t[-1] - 1.0
@@ -139,9 +161,12 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     planner = s.get('planner_status') or {}
     simulator = s.get('simulator_status') or {}
+    swing_up: dict[str, object] = {} if upright is None else {
+        'upright': upright, 'time_to_upright_s': s.get('time_to_upright_s')}
+    final = series.states[-1].tolist() if series.states.size else None
     return {
-        'task': task, 'duration_s': duration, 'upright': upright,
-        'time_to_upright_s': s.get('time_to_upright_s'), 'cost': s.get('cost'),
+        'task': task, 'duration_s': duration, **swing_up, 'final_state': final,
+        'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
         'command_latency_ms_p50': _number(planner.get(names.COMMAND_LATENCY_MS_P50)),
@@ -160,8 +185,15 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo and print the summary."""
     if args.duration <= 0:
         raise ValueError('--duration must be positive')
+    from i2c_ros import tasks
+
+    task = tasks.make(args.task, args.task_args or None)
+    config = Path(args.config) if args.config else (
+        config_path(args.task) if args.task in tasks.BUILTIN else None)
+    if config is not None and not config.is_file():
+        raise CommandError(f'no parameter file {config}')
     stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
-    bag = Path(args.bag or f'bags/{args.task}-{stamp}.mcap').resolve()
+    bag = Path(args.bag or f'bags/{task.name}-{stamp}.mcap').resolve()
     bag.parent.mkdir(parents=True, exist_ok=True)
     if bag.exists():
         raise CommandError(f'{bag} exists; choose another --bag')
@@ -171,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
             print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID '
                   f'{domain.domain_id} (logs in {log_dir})', file=sys.stderr)
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
-                                log_dir)
+                                log_dir, config, args.task_args)
     result = summarise(args.task, args.duration, bag)
     result['exit_codes'] = codes
     if args.json:

@@ -74,7 +74,6 @@ from i2c_ros.ros.qos import DIAGNOSTICS_QOS, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 
 NODE_NAME = names.SIMULATOR_NODE
-TASKS = ('pendulum', 'cartpole')
 DRAIN_SECONDS = 0.25
 MAX_CATCH_UP = 5
 """Plant steps one late timer tick may make up (zero-order hold on the held input)."""
@@ -155,16 +154,21 @@ class SimulatorNode(Node):
 
     def _declare_parameters(self) -> None:
         name = self._parameter('task', 'pendulum', ParameterDescriptor(
-            description='Task whose plant is simulated (method page section 7).',
-            additional_constraints="one of 'pendulum', 'cartpole'",
+            description='Task whose plant is simulated: a built-in (pendulum, cartpole), a '
+                        'task plugin installed under the i2c_ros.tasks entry points, or '
+                        'package.module:factory (method page section 7).',
             read_only=True))
-        if name not in TASKS:
-            raise ValueError(f"parameter task must be one of {', '.join(TASKS)}, not {name!r}")
-        protocol = tasks.make(name)
+        task_args = self._parameter('task_args', '', ParameterDescriptor(
+            description="Keyword arguments of the task factory as YAML or JSON text "
+                        "(e.g. '{horizon: 80}'); empty for none.", read_only=True))
+        protocol = tasks.make(name, task_args)
+        self._task_noise = np.asarray(protocol.process_noise, dtype=float)
         noise = self._parameter(
             'process_noise', float(protocol.process_noise[0, 0]), ParameterDescriptor(
                 description='Variance scale of the plant noise eta ~ N(0, process_noise I); '
-                            'default the evaluation protocol (method section 8).',
+                            "default the task's (the evaluation protocol's for the "
+                            "built-ins, method section 8; a task's non-isotropic noise is "
+                            'kept while this stays at its default).',
                 floating_point_range=_float_range(0.0, 1.0)))
         self._seed: int = self._parameter('seed', 0, ParameterDescriptor(
             description='Seed of the plant noise generator.',
@@ -181,7 +185,7 @@ class SimulatorNode(Node):
             description='Seconds after the last valid command at which the input drops to '
                         'zero; 0 holds the last command forever.',
             floating_point_range=_float_range(0.0, 3600.0)))
-        self._bag_path = self._parameter('bag_path', default_bag_path(name),
+        self._bag_path = self._parameter('bag_path', default_bag_path(protocol.name),
                                                 ParameterDescriptor(
             description="MCAP file to record to; '' disables recording.",
             read_only=True))
@@ -225,10 +229,18 @@ class SimulatorNode(Node):
         self._step_rate = 0.0
 
     def _set_process_noise(self, value: float) -> None:
+        """Plant noise ``value I``; the task's own matrix while ``value`` is its default."""
         self._process_noise = value
         cov = value * np.eye(self._task.nx)
+        if value == float(self._task_noise[0, 0]):
+            cov = self._task_noise
         self._task = self._task.with_options(process_noise=cov)
-        self._noise_chol = np.sqrt(value) * np.eye(self._task.nx) if value > 0 else None
+        if np.array_equal(cov, cov[0, 0] * np.eye(self._task.nx)):
+            scale = float(cov[0, 0])
+            self._noise_chol = np.sqrt(scale) * np.eye(self._task.nx) if scale > 0 else None
+        else:
+            lam, vectors = np.linalg.eigh(cov)
+            self._noise_chol = vectors * np.sqrt(np.clip(lam, 0.0, None))
 
     def _validate_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         for p in parameters:

@@ -47,3 +47,29 @@ def test_demo_refuses_bad_arguments_cleanly(tmp_path):
     assert out.returncode != 0
     assert 'Traceback' not in out.stderr
     assert 'duration' in out.stderr
+
+
+def test_demo_runs_a_user_task_from_its_module(tmp_path, ros_domain_id, monkeypatch):
+    """Issue 11: a task factory on PYTHONPATH, closed loop over DDS, the bag analysed."""
+    import os
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[2] / 'examples'
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(
+        [str(examples), str(examples.parent), os.environ.get('PYTHONPATH', '')])}
+    bag = tmp_path / 'point_mass.mcap'
+    out = subprocess.run(
+        [sys.executable, '-m', 'i2c_ros.cli', 'demo', '--task', 'point_mass:make_task',
+         '--task-args', '{goal: [1.0, 0.5]}', '--config', str(examples / 'point_mass.yaml'),
+         '--duration', '6', '--bag', str(bag), '--domain-id', str(ros_domain_id), '--json'],
+        capture_output=True, text=True, timeout=400, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    result = json.loads(out.stdout)
+    assert 'upright' not in result and 'time_to_upright_s' not in result
+    x, y = result['final_state'][:2]
+    assert abs(x - 1.0) < 0.1 and abs(y - 0.5) < 0.1, result['final_state']
+    assert result['commands'] >= 0.95 * result['states'] > 80
+    assert result['cost'] is not None and result['rejected_messages'] == 0
+    monkeypatch.syspath_prepend(str(examples))
+    summary = analyze_bag(bag).summary
+    assert summary['task'] == 'point_mass' and not summary['upright_defined']
