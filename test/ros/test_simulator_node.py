@@ -316,6 +316,6 @@ def test_invalid_parameters_fail_cleanly(processes, tmp_path: Path) -> None:
                                     name='bad_state')
     assert bad_task.wait(timeout=30) == 1
     assert bad_state.wait(timeout=30) == 1
-    assert "task must be one of pendulum, cartpole, not 'acrobot'" in processes.log(bad_task)
+    assert "unknown task 'acrobot'; choose one of pendulum, cartpole" in processes.log(bad_task)
     assert 'initial_state must hold 2 finite values' in processes.log(bad_state)
     assert not (tmp_path / 'bags').exists()
