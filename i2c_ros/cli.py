@@ -9,15 +9,24 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 from i2c_ros.commands import CommandError
 
 COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (and exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``<prog>: error: <message> (see <prog> --help)`` and exit 2."""
+        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog='i2c-ros', description='Input inference for control (i2c) for ROS 2.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for name in COMMANDS:

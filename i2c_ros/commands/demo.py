@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -74,12 +75,30 @@ def node_command(module: str, params_file: Path | None, extra: list[str]) -> lis
     return cmd
 
 
+def failure_reason(log: Path) -> str:
+    """The node's own last ``[FATAL]``/``[ERROR]`` line, else its last line (or '')."""
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors='replace').splitlines() if ln.strip()]
+    except OSError:
+        return ''
+    for line in reversed(lines):
+        if '[FATAL]' in line or '[ERROR]' in line:
+            return line.split(']: ', 1)[-1]
+    return lines[-1] if lines else ''
+
+
+def _exited(name: str, proc: subprocess.Popen[bytes], log: Path) -> CommandError:
+    reason = failure_reason(log)
+    return CommandError(f'{name} exited early ({proc.returncode})'
+                        + (f': {reason}' if reason else '') + f'; log: {log}')
+
+
 def _wait_for(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float) -> None:
     """Wait until ``text`` appears in a node's log (it exits or times out: CommandError)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise CommandError(f'{log.stem} exited early ({proc.returncode}); see {log}')
+            raise _exited(log.stem, proc, log)
         if text in log.read_text(errors='replace'):
             return
         time.sleep(0.05)
@@ -122,8 +141,7 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         while time.monotonic() < end:
             for name, proc in ((names.PLANNER_NODE, planner), (names.SIMULATOR_NODE, simulator)):
                 if proc.poll() is not None:
-                    raise CommandError(f'{name} exited early ({proc.returncode}); see '
-                                       f'{children.log_path(proc)}')
+                    raise _exited(name, proc, children.log_path(proc))
             time.sleep(0.05)
     finally:
         codes = children.stop_all()
@@ -201,14 +219,40 @@ def run(args: argparse.Namespace) -> int:
     with DomainLock(args.domain_id) as domain:
         if not args.json:
             print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID '
-                  f'{domain.domain_id} (logs in {log_dir})', file=sys.stderr)
+                  f'{domain.domain_id}; starting the planner (compiles and solves cold, '
+                  f'logs in {log_dir}) ...', file=sys.stderr)
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
                                 log_dir, config, args.task_args)
     result = summarise(args.task, args.duration, bag)
     result['exit_codes'] = codes
+    ok = all(c == 0 for c in codes.values())
+    if ok:
+        shutil.rmtree(log_dir, ignore_errors=True)
     if args.json:
         print(json.dumps(result))
     else:
-        for key, value in result.items():
-            print(f'{key:>24}: {value}')
-    return 0 if all(c == 0 for c in codes.values()) else 1
+        print(format_summary(result))
+    return 0 if ok else 1
+
+
+UNITS = {'duration_s': ('s', 1), 'time_to_upright_s': ('s', 2), 'cost': ('', 1),
+         'replan_hz': ('Hz', 1), 'solve_ms_p50': ('ms', 2), 'solve_ms_p99': ('ms', 2),
+         'command_latency_ms_p50': ('ms', 2), 'command_latency_ms_p99': ('ms', 2),
+         'round_trip_ms_p50': ('ms', 2), 'round_trip_ms_p99': ('ms', 2)}
+
+
+def format_summary(result: dict[str, Any]) -> str:
+    """The summary as aligned lines with units and sensible rounding."""
+    lines = []
+    for key, value in result.items():
+        unit, digits = UNITS.get(key, ('', None))
+        if isinstance(value, float) and digits is not None:
+            text = f'{value:.{digits}f}' + (f' {unit}' if unit else '')
+        elif isinstance(value, list) and all(isinstance(v, float) for v in value):
+            text = '[' + ', '.join(f'{v:.3f}' for v in value) + ']'
+        elif isinstance(value, dict):
+            text = ', '.join(f'{k} {v}' for k, v in value.items())
+        else:
+            text = 'n/a' if value is None else str(value)
+        lines.append(f"{key.replace('_', ' '):>24}: {text}")
+    return '\n'.join(lines)

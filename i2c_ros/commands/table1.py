@@ -31,8 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         'i2c_CE_E_linear)')
     parser.add_argument('--seed', type=int, default=protocol.ROLLOUT_SEED,
                         help='rollout noise seed, the same for every column')
-    parser.add_argument('--out', default='table1',
-                        help='directory for table1.md, table1.csv, table1.png')
+    parser.add_argument('--out', default=None,
+                        help='directory for table1.md, table1.csv, table1.png (default: '
+                        'table1-results, or table1-quick with --quick, in the current '
+                        'directory; printed before the run)')
     parser.add_argument('--workers', type=int, default=None,
                         help='worker processes (default: every core)')
     parser.add_argument('--quick', action='store_true',
@@ -72,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
         settings.validate()
     except ValueError as err:
         raise CommandError(f'--{err}') from None
-    out = Path(args.out)
+    out = Path(args.out or ('table1-quick' if args.quick else 'table1-results'))
+    print(f"table1: {'quick run (not the protocol), ' if args.quick else ''}writing to "
+          f'{out.resolve()}', file=sys.stderr)
     if out.exists() and not out.is_dir():
         raise CommandError(f'--out {out} is not a directory')
     command = shlex.join(['i2c-ros', 'table1', *sys.argv[2:]]) \

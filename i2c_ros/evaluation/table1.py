@@ -233,13 +233,16 @@ def markdown(table: Table) -> str:
     lines += ['', 'success: `cos(theta_H) > 0.95`; noiseless J: the executed policy without '
               'plant noise; gate inside: share of rollout steps where the expert gate '
               'applied the feedback law. Deterministic optimum of J under the input limits '
-              '(method page section 9): '
+              '(method section 9): '
               + ', '.join(f'{t} {protocol.FLOOR[t]:.2f}' for t in table.tasks
                           if t in protocol.FLOOR) + '.',
-              '', '## Targets of the issue (i2c CE, E)', '']
-    for claim, holds, numbers in check_targets(table):
-        mark = 'n/a' if holds is None else ('holds' if holds else '**does not hold**')
-        lines.append(f'- {claim}: {mark} ({numbers})')
+              '', '## Targets (i2c CE, E)', '']
+    if s.quick:
+        lines.append('- not checked: a quick run is not the protocol')
+    else:
+        for claim, holds, numbers in check_targets(table):
+            mark = 'n/a' if holds is None else ('holds' if holds else '**does not hold**')
+            lines.append(f'- {claim}: {mark} ({numbers})')
     m = table.machine
     lines += ['', '## Run', '', f'- command: `{table.command or "(Python API)"}`',
               f'- wall time: {table.seconds:.1f} s with {table.workers} worker processes',
@@ -303,7 +306,8 @@ def plot(table: Table, path: Path) -> None:
         ax.set_xticklabels([SPECS[c].label.replace(', linear execution', '\nlinear exec.')
                             for c in cols], fontsize=8)
         ax.set_ylabel('cost J (x1e3)')
-        ax.set_title(f'{t}: {table.settings.rollouts} rollouts per controller '
+        quick = 'QUICK RUN, not the protocol - ' if table.settings.quick else ''
+        ax.set_title(f'{quick}{t}: {table.settings.rollouts} rollouts per controller '
                      '(box: quartiles, whiskers: p10-p90)')
         ax.grid(axis='y', alpha=0.3)
         lo = min(min(float(np.percentile(d, 1)) for d in data),

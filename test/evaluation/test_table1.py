@@ -410,3 +410,17 @@ def test_bad_task_via_subprocess_has_no_traceback():
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert 'Traceback' not in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_cli_quick_run_is_marked_and_writes_where_it_says(tmp_path):
+    """A quick run says where it writes, is marked quick and is not target-checked."""
+    out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'table1', '--quick',
+                          '--tasks', 'pendulum', '--columns', 'i2c_CE_E'],
+                         capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    target = tmp_path / 'table1-quick'
+    assert f'writing to {target}' in out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['table1-quick']
+    text = (target / 'table1.md').read_text()
+    assert '**Quick run**' in text and 'not checked: a quick run is not the protocol' in text
+    assert 'holds' not in text

@@ -73,3 +73,15 @@ def test_demo_runs_a_user_task_from_its_module(tmp_path, ros_domain_id, monkeypa
     monkeypatch.syspath_prepend(str(examples))
     summary = analyze_bag(bag).summary
     assert summary['task'] == 'point_mass' and not summary['upright_defined']
+
+
+def test_demo_shows_why_a_node_died(tmp_path, ros_domain_id):
+    out = subprocess.run(
+        [sys.executable, '-m', 'i2c_ros.cli', 'demo', '--task', 'pendulum', '--duration', '2',
+         '--bag', str(tmp_path / 'x.mcap'), '--domain-id', str(ros_domain_id),
+         '--param', "planner_node:task_args:='{no_such_argument: 1}'"],
+        capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and 'Traceback' not in out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert 'planner_node exited early (1): cannot start:' in last
+    assert "bad task_args ['no_such_argument']" in last
