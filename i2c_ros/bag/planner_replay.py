@@ -270,6 +270,17 @@ def replay_planner(path: str | os.PathLike[str], rate: float = 1.0,
     return out
 
 
+def check_matches(task: Task, state: JointState) -> None:
+    """Refuse (``ValueError``) a task whose joints or state size differ from the bag's."""
+    recorded = list(state.name)
+    if sorted(recorded) != sorted(task.joint_names):
+        raise ValueError(f'task {task.name!r} has the joints {list(task.joint_names)} but the '
+                         f"bag's states have {recorded}; pass the bag's task with --task")
+    size = len(state.position) + len(state.velocity)
+    if size != task.nx:
+        raise ValueError(f"task {task.name!r} has {task.nx} states but the bag's carry {size}")
+
+
 def _run_planner_session(reader: BagReader, ros: RosEndpoint, proc: subprocess.Popen[bytes],
                          log_path: Path, out: PlannerComparison, task: Task | None,
                          state_topic: str, command_topic: str, rate: float,
@@ -287,6 +298,7 @@ def _run_planner_session(reader: BagReader, ros: RosEndpoint, proc: subprocess.P
         if task is None:
             raise ValueError(f'no built-in task has the joints {list(first_state.name)}; '
                              'pass --task NAME')
+    check_matches(task, first_state)
     out.task = task.name
     session = _PlannerSession(task, state_topic, command_topic)
     publisher = node.create_publisher(JointState, state_topic, reliable(50))

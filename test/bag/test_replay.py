@@ -170,8 +170,11 @@ def test_replay_errors_are_one_line(mcap_bag: Path, tmp_path: Path) -> None:
     for args in (['replay', str(mcap_bag), '--topics', 'nope'],
                  ['replay', str(tmp_path / 'missing.mcap')],
                  ['replay', str(mcap_bag), '--rate', '0'],
-                 ['replay', str(mcap_bag), '--planner', '--loop']):
+                 ['replay', str(mcap_bag), '--planner', '--loop'],
+                 ['replay', str(mcap_bag), '--planner', '--task', 'cartpole']):
         p = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', *args], cwd=ROOT,
                            capture_output=True, text=True, timeout=60)
         assert p.returncode == 2, (args, p.stderr)
         assert len(p.stderr.strip().splitlines()) == 1 and 'Traceback' not in p.stderr
+        if '--task' in args:
+            assert "task 'cartpole' has the joints ['cart', 'pole']" in p.stderr, p.stderr
