@@ -50,6 +50,8 @@ class DiagnosticsTrack:
         self.simulator: dict[str, str] | None = None
         self.planner: dict[str, str] | None = None
         self._series = Decimator(max_points)
+        self._replans_first: tuple[float, int] | None = None
+        self._replans_last: tuple[float, int] | None = None
 
     def add(self, t: float, msg: Any) -> None:
         """Take one ``DiagnosticArray`` logged ``t`` seconds into the bag."""
@@ -90,6 +92,11 @@ class DiagnosticsTrack:
             v = parse_int(values.get(key))
             if v is not None:
                 self._counters[key] = v
+        replans = parse_int(values.get(names.REPLANS))
+        if replans is not None:
+            self._replans_last = (t, replans)
+            if self._replans_first is None:
+                self._replans_first = (t, replans)
         age = parse_float(values.get(names.STATE_AGE_MS))
         if age is not None:
             self._state_age.add(age)
@@ -115,6 +122,7 @@ class DiagnosticsTrack:
             'expected_cost_last': self._expected_cost_last,
             'gate_inside_fraction': self._gate[0] / self._gate[1] if self._gate[1] else None,
             'replans': self._counters.get(names.REPLANS),
+            'replan_hz': self.replan_rate(),
             'overruns': self._counters.get(names.OVERRUNS),
             'rejected_states': self._counters.get(names.REJECTED_STATES),
             'state_age_ms_p50': self._state_age.percentile(50),
@@ -124,6 +132,17 @@ class DiagnosticsTrack:
             'simulator_status': self.simulator,
             'planner_status': self.planner,
         }
+
+    def replan_rate(self) -> float | None:
+        """Replans per second over the whole run.
+
+        The planner's ``replans`` counter from its first to its last status: not the
+        decimated series, nor the rate of statuses.
+        """
+        if self._replans_first is None or self._replans_last is None:
+            return None
+        (t0, n0), (t1, n1) = self._replans_first, self._replans_last
+        return (n1 - n0) / (t1 - t0) if t1 > t0 and n1 > n0 else None
 
     def fill(self, series: Series) -> None:
         """Put the decimated solve time, alpha and gate series into ``series``."""

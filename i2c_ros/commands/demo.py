@@ -172,10 +172,7 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
         last = t >= t[-1] - 1.0
         theta = np.array([wrap_angle(v) for v in series.states[last, series.angle_index]])
         upright = bool(t[-1] - t[0] >= 1.0 and np.all(np.abs(theta) < 0.2))
-    diag_t = series.diag_t
-    replan_hz = None
-    if diag_t.size > 2 and s.get('replans'):
-        replan_hz = float((diag_t.size - 1) / (diag_t[-1] - diag_t[0]))
+    replan_hz = s.get('replan_hz')
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     planner = s.get('planner_status') or {}
     simulator = s.get('simulator_status') or {}
