@@ -5,7 +5,7 @@ Every compiled kernel of the package is decorated with :func:`kernel`
 (the same without reference counting); :func:`entry` makes a kernel whose leading
 arguments are first-class functions (a task's compiled model), compiled once for all.
 ``nogil`` lets the ROS planner node solve in one thread while another one publishes
-commands (method page section 9 on speed), and ``cache`` keeps the machine code between
+commands (method section 9 on speed), and ``cache`` keeps the machine code between
 runs so that a node does not stall for the compilation. Numba stores that code next to
 the sources (``__pycache__``) and otherwise in ``~/.cache/numba``; when neither is
 writable (a read-only install run by a user without a home directory) it would refuse to

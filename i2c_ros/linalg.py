@@ -4,7 +4,7 @@ The matrices of one i2c cell are tiny (``n = nx + nu`` of 3 to 50), where hand-w
 loops beat a LAPACK or BLAS call's overhead and its temporaries; every kernel here is
 numba-compiled (``nogil``, cached, :mod:`i2c_ros.jit`), writes into buffers given by the
 caller instead of allocating, and reports a non-positive-definite matrix through its
-return value instead of raising (method page section 2 asks for symmetrised,
+return value instead of raising (method section 2 asks for symmetrised,
 positive-definite covariances). Arguments may be views (``a[:k, :k]`` of a larger
 work buffer): only their shapes count.
 """

@@ -1,7 +1,7 @@
 """The solver's and the receding-horizon planner's options: one typed source (ROS-free).
 
 Two frozen dataclasses. :class:`SolverOptions` holds the settings of the i2c method that
-:class:`~i2c_ros.solver.i2c.I2C` takes as keywords (method page sections 2-6);
+:class:`~i2c_ros.solver.i2c.I2C` takes as keywords (method sections 2-6);
 :class:`PlannerOptions` holds the receding-horizon planner's own settings (warm starts and
 replans, section 5) and a ``solver`` section, the :class:`SolverOptions` it passes whole to
 ``I2C``. Two objects, because the solver runs without the planner (``i2c-ros solve``, the
@@ -184,7 +184,7 @@ class I2CKwargs(TypedDict):
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """The i2c solver's options (method page sections 2-6); see :class:`I2CKwargs`."""
+    """The i2c solver's options (method sections 2-6); see :class:`I2CKwargs`."""
 
     inference: str = option('cubature', 'Approximate inference rule (method section 3).',
                             choices=RULES)
@@ -271,7 +271,7 @@ class SolverOptions:
 
 @dataclass(frozen=True)
 class PlannerOptions:
-    """The receding-horizon planner's options and its solver's (method page section 5)."""
+    """The receding-horizon planner's options and its solver's (method section 5)."""
 
     horizon: int = option(0, 'Planning horizon in steps of the task dt; 0 means the task '
                           'default.', low=0, high=5000, cold=True)

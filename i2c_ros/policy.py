@@ -1,7 +1,7 @@
 """Time-varying linear-Gaussian controllers and the expert controller.
 
 The controller of each cell is the conditional ``p(u | x)`` of the posterior joint
-(method page section 2, "Controller")::
+(method section 2, "Controller")::
 
     K_t = Sp_ux Sp_x^-1,  k_t = mp_u - K_t mp_x,  Sigma_{u|x,t} = Sp_u - K_t Sp_ux'
 

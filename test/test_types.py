@@ -1,4 +1,4 @@
-"""mypy over ``i2c_ros`` with the repository's ``mypy.ini`` (issue 10).
+"""mypy over ``i2c_ros`` with the repository's ``mypy.ini``.
 
 Strict on the solver, the tasks, the policy, the receding-horizon planner and the options;
 mypy's default checks on every other module of the package. mypy runs in a child process

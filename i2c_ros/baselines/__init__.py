@@ -1,4 +1,4 @@
-"""The baselines of the paper's Table 1 (method page section 8), ROS-free.
+"""The baselines of the paper's Table 1 (method section 8), ROS-free.
 
 - :func:`ilqr` - iLQR (CE, FB): box-DDP with Gauss-Newton cost Hessians.
 - :func:`gps` - GPS (S, FB): KL-constrained linear-Gaussian trajectory optimisation.

@@ -1,6 +1,6 @@
 """Finite-difference derivatives of a :class:`~i2c_ros.tasks.Task` and its Gauss-Newton cost.
 
-Shared by the baselines (method page section 8). Everything is vectorised over the
+Shared by the baselines (method section 8). Everything is vectorised over the
 horizon: the ``2 (nx + nu)`` central-difference perturbations of every time step go
 through **one** call of the task's batched dynamics (or features).
 

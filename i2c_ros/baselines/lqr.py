@@ -2,7 +2,7 @@
 
 The LQR feedback of T-PFC (Parunandi & Chakravorty 2019, "T-PFC: a trajectory-optimized
 perturbation feedback control approach") and the policy read-out shared by all baselines
-of the paper's Table 1 (method page section 8).
+of the paper's Table 1 (method section 8).
 
 Sign convention of :class:`~i2c_ros.policy.Policy` (method section 2, "Controller"): the
 feedback gain ``K`` enters as ``u = k + K x``, i.e. it is the *negative* of the usual LQR

@@ -1,4 +1,4 @@
-"""``i2c-ros bench``: solver speed against the authors' code (method page section 9).
+"""``i2c-ros bench``: solver speed against the authors' code (method section 9).
 
 Medians of ms per EM iteration (pendulum and cartpole, cubature and linearisation), the
 warm-started replanning cycle of each shipped config, the time of one command, and the

@@ -1,4 +1,4 @@
-"""``i2c-ros table1``: reproduce the paper's Table 1 (method page section 8) on every core."""
+"""``i2c-ros table1``: reproduce the paper's Table 1 (method section 8) on every core."""
 from __future__ import annotations
 
 import argparse

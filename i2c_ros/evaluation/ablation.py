@@ -1,6 +1,8 @@
-"""Ablations of issue 16 over input-prior draws: ``python -m i2c_ros.evaluation.ablation``.
+"""Ablations of the expert-mode changes over input-prior draws.
 
-For one task, a set of solver options and draws (task seeds), the protocol of method page
+Run as ``python -m i2c_ros.evaluation.ablation``.
+
+For one task, a set of solver options and draws (task seeds), the protocol of method
 section 8 (100 rollouts, rollout seed 0, the protocol noise) with the (CE, E) solution
 executed both ways: the linear controller and the expert controller with the solver's
 run-time gate. Prints one line per draw and the median over the draws (docs/results/claim.md

@@ -1,6 +1,6 @@
-"""Table 1 over input-prior draws: every cell as the median over draws 0..N-1 (issue 16).
+"""Table 1 over input-prior draws: every cell as the median over draws 0..N-1.
 
-The tasks draw the mean of the initial input prior at random (method page section 7) and
+The tasks draw the mean of the initial input prior at random (method section 7) and
 the task seed selects the draw (:mod:`i2c_ros.evaluation.prior_draws`). One draw's cell
 carries that initialisation spread on top of the rollout noise, so each cell of
 :func:`run_draws` is the protocol (method section 8: 100 rollouts, rollout seed 0, the

@@ -1,6 +1,6 @@
 """How much a protocol figure depends on the random draw of the initial input prior.
 
-The tasks draw the mean of the initial input prior at random (method page section 7:
+The tasks draw the mean of the initial input prior at random (method section 7:
 ``mu_u ~ 1e-2 randn`` for the pendulum, ``1e-3 randn`` for the cartpole); the ``seed``
 of the task factories selects the draw. EM from different draws ends in different
 nearby local optima, so one draw's rollout percentiles (method section 8) carry an

@@ -1,4 +1,4 @@
-"""The evaluation protocol of the paper's Table 1 (method page section 8).
+"""The evaluation protocol of the paper's Table 1 (method section 8).
 
 Per task and column: optimise the controller, then run ``rollouts`` (100) rollouts of the
 resulting policy on the stochastic plant from the fixed ``x0`` with the protocol's plant
@@ -26,7 +26,7 @@ covariance is far narrower than the plant noise, so the expert gate is mostly "o
 and falls back to open loop; the extra column shows what the gate costs.
 
 Nothing here is tuned to the results: noise, ``x0``, seeds and iteration counts are the
-method page's.
+docs/method.md's.
 """
 from __future__ import annotations
 
@@ -72,7 +72,7 @@ PAPER: dict[str, dict[str, tuple[float, float]]] = {
 """The paper's Table 1: (10th, 90th) cost percentiles in units of 1e3."""
 
 FLOOR = {'pendulum': 12.59, 'cartpole': 76.08}
-"""Deterministic optimum of ``J`` under the input limits, x1e3 (method page section 9)."""
+"""Deterministic optimum of ``J`` under the input limits, x1e3 (method section 9)."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Rollouts of a policy on the stochastic plant (method page section 8).
+"""Rollouts of a policy on the stochastic plant (method section 8).
 
 All rollouts advance together as one batch: ``x_{t+1} = f(x_t, clip(u_t)) + eta_t``,
 ``eta_t ~ N(0, Sigma_eta)`` from a seeded generator, starting at the fixed ``x0``; each is

@@ -1,6 +1,6 @@
 """The paper's Table 1 on every core: all columns on both tasks, files and target checks.
 
-Runs the protocol of :mod:`i2c_ros.evaluation.protocol` (method page section 8) for every
+Runs the protocol of :mod:`i2c_ros.evaluation.protocol` (method section 8) for every
 ``(task, optimisation)`` in a :class:`concurrent.futures.ProcessPoolExecutor` with
 ``os.cpu_count()`` workers, most expensive first, with a progress bar on stderr, and
 writes

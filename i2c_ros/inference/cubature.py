@@ -1,4 +1,4 @@
-"""Spherical cubature points (method page section 3; the paper's choice).
+"""Spherical cubature points (method section 3; the paper's choice).
 
 ``2n`` points ``m +- sqrt(n) L e_i`` with ``L = chol(S)`` and equal weights ``1/(2n)``.
 """

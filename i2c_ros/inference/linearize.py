@@ -1,4 +1,4 @@
-"""First-order Taylor linearisation (method page section 3).
+"""First-order Taylor linearisation (method section 3).
 
 The Jacobian at the mean comes from central differences over ``2n + 1`` points
 (``m + eps_i e_i``, ``m - eps_i e_i``, then ``m``): exact up to rounding for linear

@@ -1,4 +1,4 @@
-"""The approximate-inference rules behind one interface (method page section 3).
+"""The approximate-inference rules behind one interface (method section 3).
 
 Every rule returns the moments ``(mean, cov, cross-cov with the input)`` of ``y = h(s)``
 for ``s ~ N(m, S)`` from ``h`` evaluated at a rule-specific point set, so the solver

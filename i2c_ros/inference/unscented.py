@@ -1,4 +1,4 @@
-"""Unscented transform points (method page section 3).
+"""Unscented transform points (method section 3).
 
 ``2n + 1`` points: ``m +- sqrt(n + lambda) L e_i`` and ``m`` (stored last), with
 ``lambda = a^2 (n + kappa) - n``, mean weights ``lambda / (n + lambda)`` for the centre and

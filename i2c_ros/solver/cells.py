@@ -1,4 +1,4 @@
-"""The per-cell steps of the E-step's message passing (method page section 2).
+"""The per-cell steps of the E-step's message passing (method section 2).
 
 For cell ``t`` with incoming state message ``N(m_x, S_x)``: the joint prior of the mode
 (:func:`joint_prior`, step 1), the cost as a Kalman measurement update

@@ -1,6 +1,6 @@
 """Names and codes shared by the solver's modules, and its error type (a leaf module).
 
-Controller modes and expert gates of the joint prior (method page sections 2 and 4),
+Controller modes and expert gates of the joint prior (method sections 2 and 4),
 the terminal treatments of the E-step (section 2, step 4; section 6), the covariance-control
 schedules (section 6) and the status codes that compiled kernels return. Importing this
 module imports nothing of the solver, so the E-step, covariance control, the EM loop and

@@ -1,6 +1,6 @@
 """The policy read out of the posterior: ``p(u | x)`` of every cell (method section 2).
 
-"Controller" of the method page: ``K_t = Sp_ux Sp_x^-1``, ``k_t = mp_u - K_t mp_x``,
+"Controller" of docs/method.md: ``K_t = Sp_ux Sp_x^-1``, ``k_t = mp_u - K_t mp_x``,
 ``Sigma_t = Sp_u - K_t Sp_ux'``, and ``Sp_x^-1`` for the expert gate (section 4).
 """
 from __future__ import annotations

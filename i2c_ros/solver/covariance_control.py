@@ -1,4 +1,4 @@
-"""Covariance control: the terminal posterior set by the target (method page section 6).
+"""Covariance control: the terminal posterior set by the target (method section 6).
 
 The paper (section IV-C) fuses the target with the tempered forward prediction,
 ``p(x_H) ∝ N(x; mu*, Sigma*) N(x; m_+, S_+)^beta`` (:mod:`.terminal`, annealing

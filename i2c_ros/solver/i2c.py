@@ -56,7 +56,7 @@ def _sqrt_factor(W: np.ndarray) -> np.ndarray:
 
 
 class I2C:
-    """Input inference for control (method page sections 2-6).
+    """Input inference for control (method sections 2-6).
 
     Options: ``inference`` in ``linearize|cubature|unscented``; ``mode`` in
     ``open_loop|feedback|expert``; ``certainty_equivalent`` (CE: the planner's model

@@ -1,6 +1,6 @@
 """The state distribution a policy induces on the plant: the region of the expert gate.
 
-The expert controller of the paper (section IV-A; method page section 4) applies the local
+The expert controller of the paper (section IV-A; method section 4) applies the local
 linear law ``u = k_t + K_t x`` where "the local controller applies", ``p(x_t = x)``, read
 as the ``p``-confidence region of a Gaussian over ``x_t``. The paper takes the posterior's
 state marginal ``N(mp_x, Sp_x)``. Under certainty equivalence that posterior holds no

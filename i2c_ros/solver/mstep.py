@@ -1,4 +1,4 @@
-"""The M-step for alpha and the expected cost under the posterior (method page section 5).
+"""The M-step for alpha and the expected cost under the posterior (method section 5).
 
 ``E[e e'] = (m_z - z*)(m_z - z*)' + S_z`` with the moments of ``g`` under each cell's
 posterior joint (and of ``phi_T`` under the terminal posterior)::

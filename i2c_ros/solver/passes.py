@@ -1,6 +1,6 @@
 """The grouped arguments of the compiled E-step: named tuples that numba passes as values.
 
-A pass over a horizon ``H`` (method page section 2) is described by the model
+A pass over a horizon ``H`` (method section 2) is described by the model
 (:class:`Model`, the functions of :mod:`i2c_ros.tasks.model` and their parameters), the
 inference and prior settings (:class:`Settings`, sections 2-4), the cost factors
 (:class:`Cost`, section 1, scaled by ``sqrt(alpha)``), the terminal treatment

@@ -1,6 +1,6 @@
 """The E-step around a task's numpy functions: the path for tasks without a compiled model.
 
-The same per-cell kernels as the compiled pass (:mod:`i2c_ros.solver.estep`, method page
+The same per-cell kernels as the compiled pass (:mod:`i2c_ros.solver.estep`, method
 section 2), driven from a Python loop that evaluates the user's batched ``dynamics``,
 ``phi`` and ``phi_T`` at each point set; a test checks that both paths agree to 1e-9.
 """

@@ -1,6 +1,6 @@
 """Optimisation schedules of a cold expert-mode solve (docs/results/claim.md).
 
-The paper's expert mode (section IV-A; method page section 2, step 1) is meant to "match
+The paper's expert mode (section IV-A; method section 2, step 1) is meant to "match
 the open-loop optima but with the closed-loop variance reduction". Started from the
 uninformative first iteration, the expert mode can settle in another basin than the
 open-loop mode (the cartpole from input-prior draw 0: 84.3e3 against 76.1e3). Two

@@ -1,4 +1,4 @@
-"""Tasks: the problems i2c solves (method page section 7).
+"""Tasks: the problems i2c solves (method section 7).
 
 Built-ins (:mod:`.pendulum`, :mod:`.cartpole`, :mod:`.linear`), the compiled-model
 contract (:mod:`.model`), validation (:mod:`.validation`) and tasks by name or import path

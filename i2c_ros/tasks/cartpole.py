@@ -1,4 +1,4 @@
-"""Cartpole swing-up (method page section 7).
+"""Cartpole swing-up (method section 7).
 
 Written once, as the compiled functions of the :mod:`~i2c_ros.tasks.model` contract;
 the task's numpy functions are derived from them. The sine and cosine of the pole angle
@@ -64,7 +64,7 @@ def cartpole_model(dt: float = 0.004) -> CompiledModel:
 
 def cartpole(horizon: int = 500, process_noise: float = 1e-6, seed: int = 0,
              dt: float = 0.004) -> Task:
-    """Cartpole swing-up with the numbers of method page section 7.
+    """Cartpole swing-up with the numbers of method section 7.
 
     The default plant noise is the evaluation protocol's ``1e-6 I`` (method section 8).
     """

@@ -138,7 +138,7 @@ def linear_quadratic(A: object, B: object, Q: object, R: object, Qf: object, hor
 
 
 def linear_covariance(horizon: int = 50, alpha0: float = 1e-2) -> Task:
-    """The unstable linear covariance-control system of method page section 7.
+    """The unstable linear covariance-control system of method section 7.
 
     Minimum-energy cost (``R = 1`` on ``u`` only), input prior ``N(0, 100)``, target
     terminal distribution ``N((-5, -5), diag(2, 2))``.

@@ -1,4 +1,4 @@
-"""The compiled-model contract: the functions the compiled E-step calls (method page section 7).
+"""The compiled-model contract: the functions the compiled E-step calls (method section 7).
 
 A :class:`CompiledModel` is a task's dynamics and features as numba functions plus a
 parameter vector. The E-step receives them as first-class functions of fixed signatures,

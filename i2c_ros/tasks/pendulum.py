@@ -1,4 +1,4 @@
-"""Pendulum swing-up (method page section 7).
+"""Pendulum swing-up (method section 7).
 
 The model is written once, as the compiled functions of the
 :mod:`~i2c_ros.tasks.model` contract; the task's numpy functions are derived from them.
@@ -62,7 +62,7 @@ def pendulum_model(dt: float = 0.05) -> CompiledModel:
 
 def pendulum(horizon: int = 100, process_noise: float = 1e-3, R: float = 2.0,
              seed: int = 0, dt: float = 0.05) -> Task:
-    """Pendulum swing-up with the numbers of method page section 7.
+    """Pendulum swing-up with the numbers of method section 7.
 
     The default plant noise is the evaluation protocol's ``1e-3 I`` (method section 8).
     """

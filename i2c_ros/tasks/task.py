@@ -1,6 +1,6 @@
 """The Task: dynamics, features, weights, limits, noise, initial state and horizon.
 
-A task is plain data plus vectorised functions (method page sections 1 and 7). Every
+A task is plain data plus vectorised functions (method sections 1 and 7). Every
 function takes arrays with a leading batch axis: states ``(B, nx)``, inputs ``(B, nu)``.
 Input limits are applied by clipping ``u`` inside :attr:`Task.dynamics` (method section 7).
 A task may carry a :class:`~i2c_ros.tasks.model.CompiledModel` (every built-in does) for

@@ -1,6 +1,6 @@
 """Checks of a task before any solve: every field's shape and value, and its functions run once.
 
-A task is the problem of method page section 1 (cost on features ``[phi(x); u]`` with
+A task is the problem of method section 1 (cost on features ``[phi(x); u]`` with
 ``blkdiag(Q, R)`` and a terminal ``Qf``) with the plant of section 7. A user's task is
 checked field by field, then its dynamics and features are evaluated once on a small
 batch about ``x0`` (and at the input limits) and checked for shape and finiteness, so

@@ -70,7 +70,7 @@ def test_ilqr_and_tpfc_agree_on_pendulum_swing_up(pendulum_pair):
     cb, xb, _ = deterministic_cost(task, b.policy)
     assert ca == pytest.approx(cb, rel=1e-2)
     assert upright_cosine(task, xa) > 0.99 and upright_cosine(task, xb) > 0.99
-    # both reach the method page's floor, 12.59e3 (section 9)
+    # both reach the method's (docs/method.md) floor, 12.59e3 (section 9)
     assert ca == pytest.approx(12.59e3, rel=5e-3)
 
 

@@ -1,4 +1,4 @@
-"""Covariance control (method page section 6) meets its targets in closed loop."""
+"""Covariance control (method section 6) meets its targets in closed loop."""
 import json
 import subprocess
 import sys

@@ -1,4 +1,4 @@
-"""Table 1 (method page section 8): what the protocol runs, and the files of a quick run.
+"""Table 1 (method section 8): what the protocol runs, and the files of a quick run.
 
 The quick run is made twice: over a process pool (as the CLI runs it) and in this process
 with every rollout the protocol makes recorded, so the tests can read what each column
@@ -30,7 +30,7 @@ SUMMARY_KEYS = {'p10', 'p50', 'p90', 'success_rate'}
 
 
 PROTOCOL_NOISE = {'pendulum': 1e-3, 'cartpole': 1e-6}
-"""Plant process noise of the protocol, ``Sigma_eta = v I`` (method page section 8)."""
+"""Plant process noise of the protocol, ``Sigma_eta = v I`` (method section 8)."""
 EXPERT = ('i2c_S_E', 'i2c_CE_E')
 
 

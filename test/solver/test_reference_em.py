@@ -1,4 +1,4 @@
-"""The solver against an independent dense numpy EM written from the method page.
+"""The solver against an independent dense numpy EM written from docs/method.md.
 
 The oracle below shares no code with :mod:`i2c_ros.solver`: per-cell numpy linear
 algebra, the spherical cubature of section 3, the E-step of section 2 (FF, FB, expert
