@@ -1,0 +1,216 @@
+"""The robot's step and features as CasADi expressions, for C code (method sections 3 and 7).
+
+The ``pin`` wheel has no CasADi bindings, so Pinocchio's articulated-body algorithm
+(Featherstone's ABA, in Pinocchio's conventions: spatial motion ``[v; w]``, force
+``[f; n]``, body-frame recursion, base acceleration ``-g``) is written here once on
+CasADi ``SX`` over the model Pinocchio parsed (:class:`~.description.Robot`); the tests
+check it against ``pinocchio.aba`` and ``pinocchio.computeABADerivatives`` to 1e-9.
+The bodies' inertial parameters, damping, friction, gravity, ``dt`` and the input
+limits are symbols (the parameter vector ``p`` of :mod:`i2c_ros.tasks.model`), so a
+simulator with a mass or damping mismatch runs the same machine code.
+
+Step (semi-implicit Euler, inputs clipped inside, method section 7)::
+
+    tau = B clip(u, u_min, u_max) - damping v - friction tanh(v / eps)
+    v'  = v + dt ABA(q, v, tau),   q' = q + dt v'
+
+Features ``phi(x) = [q; v; p_frame(q)]`` (the frame's position in the base frame, when a
+frame is given); the task's weights pick the joint-space goal, the end-effector goal and
+the regularisation (method section 1).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from i2c_ros.tasks.robots.description import Robot
+
+Array = np.ndarray
+INERTIA_PARAMS = 10
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each quantity lives in the parameter vector ``p``."""
+
+    nj: int
+    nu: int
+
+    @property
+    def u_min(self) -> slice:
+        """Lower input limits."""
+        return slice(5, 5 + self.nu)
+
+    @property
+    def u_max(self) -> slice:
+        """Upper input limits."""
+        return slice(5 + self.nu, 5 + 2 * self.nu)
+
+    @property
+    def damping(self) -> slice:
+        """Viscous joint damping (N m s / rad)."""
+        start = 5 + 2 * self.nu
+        return slice(start, start + self.nj)
+
+    @property
+    def friction(self) -> slice:
+        """Coulomb joint friction (N m), smoothed by ``tanh(v / eps)``."""
+        start = 5 + 2 * self.nu + self.nj
+        return slice(start, start + self.nj)
+
+    @property
+    def inertia(self) -> slice:
+        """Dynamic parameters of every body, ``INERTIA_PARAMS`` each."""
+        start = 5 + 2 * self.nu + 2 * self.nj
+        return slice(start, start + INERTIA_PARAMS * self.nj)
+
+    @property
+    def size(self) -> int:
+        """Length of ``p``."""
+        return 5 + 2 * self.nu + 2 * self.nj + INERTIA_PARAMS * self.nj
+
+    def pack(self, dt: float, gravity: Array, friction_eps: float, u_min: Array, u_max: Array,
+             damping: Array, friction: Array, inertia: Array) -> Array:
+        """``p = [dt, g (3), eps, u_min, u_max, damping, friction, inertia]``."""
+        p = np.empty(self.size)
+        p[0], p[1:4], p[4] = dt, gravity, friction_eps
+        p[self.u_min], p[self.u_max] = u_min, u_max
+        p[self.damping], p[self.friction] = damping, friction
+        p[self.inertia] = np.asarray(inertia, dtype=float).ravel()
+        return p
+
+
+def _skew(a: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(0, -a[2], a[1]), ca.horzcat(a[2], 0, -a[0]),
+                      ca.horzcat(-a[1], a[0], 0))
+
+
+def _rotation(axis: Sequence[float], angle: ca.SX) -> ca.SX:
+    """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
+    a = ca.DM(list(axis))
+    c, s = ca.cos(angle), ca.sin(angle)
+    return c * ca.DM.eye(3) + s * _skew(a) + (1 - c) * ca.mtimes(a, a.T)
+
+
+def _motion_from_parent(R: ca.SX, t: ca.SX) -> ca.SX:
+    """The 6x6 map of a parent's spatial motion into the child frame (``liMi.actInv``)."""
+    RT = R.T
+    return ca.vertcat(ca.horzcat(RT, -ca.mtimes(RT, _skew(t))),
+                      ca.horzcat(ca.SX.zeros(3, 3), RT))
+
+
+def _cross_motion(m: ca.SX) -> ca.SX:
+    """``m x`` on motions: ``[[w^, v^], [0, w^]]`` for ``m = [v; w]``."""
+    v, w = m[:3], m[3:]
+    return ca.vertcat(ca.horzcat(_skew(w), _skew(v)), ca.horzcat(ca.SX.zeros(3, 3), _skew(w)))
+
+
+def _spatial_inertia(pi: ca.SX) -> ca.SX:
+    """The 6x6 inertia of dynamic parameters ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``."""
+    m, h = pi[0], pi[1:4]
+    inertia = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]), ca.horzcat(pi[5], pi[6], pi[8]),
+                         ca.horzcat(pi[7], pi[8], pi[9]))
+    return ca.vertcat(ca.horzcat(m * ca.SX.eye(3), -_skew(h)), ca.horzcat(_skew(h), inertia))
+
+
+def _joint(robot: Robot, i: int, q: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(R, t, S)`` of joint ``i`` at position ``q``: placement times the joint's motion."""
+    Rp, tp = ca.DM(robot.rotations[i]), ca.DM(robot.translations[i])
+    axis = ca.DM(list(robot.axes[i]))
+    if robot.kinds[i] == 'prismatic':
+        return Rp, tp + ca.mtimes(Rp, axis * q), ca.vertcat(axis, ca.DM.zeros(3))
+    return ca.mtimes(Rp, _rotation(robot.axes[i], q)), tp, ca.vertcat(ca.DM.zeros(3), axis)
+
+
+def aba(robot: Robot, q: ca.SX, v: ca.SX, tau: ca.SX, gravity: ca.SX, inertia: ca.SX
+        ) -> ca.SX:
+    """Joint accelerations of the articulated-body algorithm (module docstring)."""
+    n = robot.nj
+    X, S, vel, c, Y, pA = [], [], [], [], [], []
+    for i in range(n):
+        R, t, Si = _joint(robot, i, q[i])
+        Xi = _motion_from_parent(R, t)
+        vi = Si * v[i] if robot.parents[i] < 0 else ca.mtimes(Xi, vel[robot.parents[i]]) \
+            + Si * v[i]
+        Ii = _spatial_inertia(inertia[INERTIA_PARAMS * i: INERTIA_PARAMS * (i + 1)])
+        X.append(Xi)
+        S.append(Si)
+        vel.append(vi)
+        c.append(ca.mtimes(_cross_motion(vi), Si * v[i]))
+        Y.append(Ii)
+        pA.append(-ca.mtimes(_cross_motion(vi).T, ca.mtimes(Ii, vi)))
+    U, D, u = [None] * n, [None] * n, [None] * n
+    for i in range(n - 1, -1, -1):
+        U[i] = ca.mtimes(Y[i], S[i])
+        D[i] = ca.mtimes(S[i].T, U[i])
+        u[i] = tau[i] - ca.mtimes(S[i].T, pA[i])
+        parent = robot.parents[i]
+        if parent >= 0:
+            Ia = Y[i] - ca.mtimes(U[i], U[i].T) / D[i]
+            pa = pA[i] + ca.mtimes(Ia, c[i]) + U[i] * u[i] / D[i]
+            Y[parent] = Y[parent] + ca.mtimes([X[i].T, Ia, X[i]])
+            pA[parent] = pA[parent] + ca.mtimes(X[i].T, pa)
+    base = ca.vertcat(-gravity, ca.SX.zeros(3))
+    acc: list[ca.SX] = []
+    qdd = []
+    for i in range(n):
+        parent = robot.parents[i]
+        ai = ca.mtimes(X[i], base if parent < 0 else acc[parent]) + c[i]
+        qddi = (u[i] - ca.mtimes(U[i].T, ai)) / D[i]
+        acc.append(ai + S[i] * qddi)
+        qdd.append(qddi)
+    return ca.vertcat(*qdd)
+
+
+def frame_position(robot: Robot, q: ca.SX, joint: int, t_f: Array) -> ca.SX:
+    """Position in the base frame of the point ``t_f`` of joint ``joint``'s frame."""
+    chain = []
+    j = joint
+    while j >= 0:
+        chain.append(j)
+        j = robot.parents[j]
+    R_o, t_o = ca.DM.eye(3), ca.DM.zeros(3)
+    for i in reversed(chain):
+        R, t, _ = _joint(robot, i, q[i])
+        t_o = t_o + ca.mtimes(R_o, t)
+        R_o = ca.mtimes(R_o, R)
+    return t_o + ca.mtimes(R_o, ca.DM(t_f))
+
+
+@dataclass(frozen=True)
+class Expressions:
+    """Symbols and expressions of the step ``f(x, u, p)`` and the features ``phi(x, p)``."""
+
+    x: ca.SX
+    u: ca.SX
+    p: ca.SX
+    step: ca.SX
+    features: ca.SX
+
+
+def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None
+                ) -> Expressions:
+    """The step and features of ``robot`` (module docstring).
+
+    ``actuated``: the joint index of each input; ``point``: ``(joint, position in the
+    joint's frame)`` of the end-effector point, or ``None`` for joint-space features only.
+    """
+    n, nu = robot.nj, len(actuated)
+    layout = Layout(n, nu)
+    x, u, p = ca.SX.sym('x', 2 * n), ca.SX.sym('u', nu), ca.SX.sym('p', layout.size)
+    q, v = x[:n], x[n:]
+    uc = ca.fmin(ca.fmax(u, p[layout.u_min]), p[layout.u_max])
+    tau = ca.SX.zeros(n)
+    for k, j in enumerate(actuated):
+        tau[j] = uc[k]
+    tau = tau - p[layout.damping] * v - p[layout.friction] * ca.tanh(v / p[4])
+    qdd = aba(robot, q, v, tau, p[1:4], p[layout.inertia])
+    v_next = v + p[0] * qdd
+    step = ca.vertcat(q + p[0] * v_next, v_next)
+    parts = [q, v]
+    if point is not None:
+        parts.append(frame_position(robot, q, *point))
+    return Expressions(x, u, p, step, ca.vertcat(*parts))

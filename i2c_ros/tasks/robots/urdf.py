@@ -1,0 +1,188 @@
+"""Tasks from URDF: any fixed-base robot Pinocchio reads, planned by i2c (method sections 1, 7).
+
+:func:`urdf_task` builds a :class:`~i2c_ros.tasks.Task` from a URDF file, the URDF text
+(``robot_description``) or an example-robot-data name. State ``x = [q; v]`` over the
+URDF's joints in Pinocchio's order (:attr:`Task.joint_names`, the order the nodes map
+``JointState`` in); inputs are the torques (forces) of the actuated joints, limited to
+the URDF's effort limits or the given ones; the step is semi-implicit Euler on the
+articulated-body forward dynamics with the URDF's damping and friction (:mod:`.symbolic`).
+
+Cost (method section 1) on the features ``phi = [q; v; p]`` (``p`` the end-effector
+point, when a ``frame`` is given) and the torques::
+
+    J = sum_t  w_q |q - q*|^2 + w_v |v|^2 + w_p |p - p*|^2 + sum_i w_u (u_i - u*_i)^2 / u_max_i^2
+        + terminal: the same state terms times ``terminal_scale``
+
+``p*`` is ``target_position``; ``q*`` is ``target_q``, else the inverse kinematics of
+``p*`` from ``q0`` (a posture the reach settles in); ``u*`` is the static gravity torque
+at ``q*`` (so holding a pose under gravity costs nothing), clipped to the limits.
+
+The model runs as C code generated from it (:mod:`.native`, the compiled E-step) or,
+with ``compiled=False``, through Pinocchio's Python API (:mod:`.pinocchio_path`).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from i2c_ros.tasks.model import CompiledModel, batch_dynamics, batch_features
+from i2c_ros.tasks.robots.description import Robot, load_robot, pinocchio
+from i2c_ros.tasks.robots.native import build_library, c_source, contract_functions
+from i2c_ros.tasks.robots.pinocchio_path import PinocchioModel
+from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout, expressions
+from i2c_ros.tasks.task import Task
+from i2c_ros.tasks.validation import TaskError
+
+Array = np.ndarray
+Vector = float | Sequence[float] | None
+_LIBRARIES: dict[tuple[str, bool], tuple[object, object, object]] = {}
+
+
+def _vector(name: str, value: Vector, n: int, default: Array) -> Array:
+    if value is None:
+        return np.asarray(default, dtype=float)
+    out = np.asarray(value, dtype=float)
+    if out.ndim == 0:
+        out = np.full(n, float(out))
+    if out.shape != (n,) or not np.all(np.isfinite(out)):
+        raise TaskError(f'{name} must be a number or {n} finite numbers, got {value!r}')
+    return out
+
+
+def _actuated(robot: Robot, actuated: Sequence[str] | None) -> list[int]:
+    if actuated is None:
+        return list(range(robot.nj))
+    unknown = [a for a in actuated if a not in robot.joint_names]
+    if unknown or not actuated:
+        raise TaskError(f'{robot.source}: actuated joints {list(actuated)!r} must name '
+                        f'joints of {list(robot.joint_names)}')
+    return [robot.joint_names.index(a) for a in actuated]
+
+
+def _limits(robot: Robot, joints: list[int], u_max: Vector) -> Array:
+    limits = _vector('u_max', u_max, len(joints), robot.effort[joints])
+    missing = [robot.joint_names[j] for j, m in zip(joints, limits) if not m > 0.0]
+    if missing:
+        raise TaskError(f'{robot.source}: joints {missing} have no effort limit in the URDF; '
+                        'give u_max')
+    return limits
+
+
+def _inverse_kinematics(robot: Robot, point: tuple[int, Array], target: Array, q0: Array
+                        ) -> Array:
+    """A posture reaching ``target`` (damped least squares from ``q0``), within limits."""
+    model = PinocchioModel(robot, list(range(robot.nj)), point,
+                           Layout(robot.nj, robot.nj).pack(
+                               0.01, robot.gravity, 1.0, -np.ones(robot.nj), np.ones(robot.nj),
+                               robot.damping, robot.friction, robot.inertia), tangent=False)
+    n, q = robot.nj, q0.copy()
+    for _ in range(200):
+        x = np.concatenate([q, np.zeros(n)])
+        error = target - model.phi_one(x)[2 * n:]
+        if np.linalg.norm(error) < 1e-10:
+            break
+        J = model.phi_jacobian(x)[2 * n:, :n]
+        q = np.clip(q + J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), error),
+                    robot.lower, robot.upper)
+    return q
+
+
+def _gravity(robot: Robot, q: Array) -> Array:
+    pin = pinocchio()
+    data = robot.model.createData()
+    return np.asarray(pin.computeGeneralizedGravity(robot.model, data, robot.pinocchio_q(q)))
+
+
+def compiled_model(robot: Robot, actuated: list[int], point: tuple[int, Array] | None,
+                   params: Array, tangent: bool = True) -> CompiledModel:
+    """The robot's :class:`CompiledModel` (:mod:`.native`), its library loaded once."""
+    source = c_source(expressions(robot, actuated, point))
+    key = (source, tangent)
+    if key not in _LIBRARIES:
+        _LIBRARIES[key] = contract_functions(build_library(source), tangent)
+    dynamics, features, _ = _LIBRARIES[key]
+    return CompiledModel(dynamics, features, features, params)
+
+
+def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '',
+              frame_offset: Sequence[float] = (0.0, 0.0, 0.0),
+              target_position: Sequence[float] | None = None,
+              target_q: Sequence[float] | None = None, q0: Sequence[float] | None = None,
+              actuated: Sequence[str] | None = None, u_max: Vector = None,
+              damping: Vector = None, friction: Vector = None, friction_eps: float = 0.01,
+              mass_scale: float = 1.0, damping_scale: float = 1.0, dt: float = 0.01,
+              horizon: int = 100, position_weight: float = 0.0, joint_weight: float = 0.0,
+              velocity_weight: float = 1.0, torque_weight: float = 1.0,
+              terminal_scale: float = 10.0, process_noise: float = 1e-6,
+              x0_cov: float = 1e-6, input_prior_std: float = 0.5, alpha0: float = 1.0,
+              compiled: bool = True, tangent: bool = True, upright_index: int | None = None,
+              seed: int = 0) -> Task:
+    """A task for the robot ``robot`` (file, URDF text or name) or ``urdf`` (text).
+
+    See the module docstring for the cost. ``mass_scale`` and ``damping_scale`` scale
+    every body's inertial parameters and the joint damping (model mismatch for a
+    simulator: the planner keeps the nominal robot); ``input_prior_std`` is the input
+    prior's standard deviation as a fraction of ``u_max``, its mean the gravity torque
+    at ``q0``; ``tangent`` answers linearisation stencils from the exact Jacobian.
+    """
+    description = load_robot(urdf or robot)
+    n = description.nj
+    joints = _actuated(description, actuated)
+    nu = len(joints)
+    hi = _limits(description, joints, u_max)
+    q_start = _vector('q0', q0, n, np.zeros(n))
+    point = None
+    if frame:
+        joint, R, t = description.frame(frame)
+        if joint < 0:
+            raise TaskError(f'{description.source}: frame {frame!r} is fixed to the base')
+        point = (joint, t + R @ np.asarray(frame_offset, dtype=float))
+    if target_position is not None and point is None:
+        raise TaskError('target_position needs the end-effector frame (frame=...)')
+    p_goal = np.zeros(3) if target_position is None else \
+        _vector('target_position', target_position, 3, np.zeros(3))
+    if target_q is not None:
+        q_goal = _vector('target_q', target_q, n, np.zeros(n))
+    elif target_position is not None and point is not None:
+        q_goal = _inverse_kinematics(description, point, p_goal, q_start)
+    else:
+        q_goal = q_start
+    inertia = description.inertia * float(mass_scale)
+    params = Layout(n, nu).pack(
+        dt, description.gravity, friction_eps, -hi, hi,
+        _vector('damping', damping, n, description.damping) * float(damping_scale),
+        _vector('friction', friction, n, description.friction), inertia)
+    if compiled:
+        model: CompiledModel | None = compiled_model(description, joints, point, params, tangent)
+        assert model is not None
+        nphi = 2 * n + (3 if point is not None else 0)
+        f, phi = batch_dynamics(model, 2 * n), batch_features(model, nphi)
+    else:
+        plain = PinocchioModel(description, joints, point, params, tangent)
+        model, f, phi, nphi = None, plain.dynamics, plain.phi, plain.nphi
+    u_goal = np.clip(_gravity(description, q_goal)[joints], -hi, hi)
+    u_prior = np.clip(_gravity(description, q_start)[joints], -hi, hi)
+    state_w = np.concatenate([np.full(n, joint_weight), np.full(n, velocity_weight),
+                              np.full(nphi - 2 * n, position_weight)])
+    state_target = np.concatenate([q_goal, np.zeros(n), p_goal[: nphi - 2 * n]])
+    rng = np.random.default_rng(seed)
+    return Task(
+        name=name or f'urdf:{description.source}', nx=2 * n, nu=nu, dt=dt, horizon=horizon,
+        x0=np.concatenate([q_start, np.zeros(n)]), x0_cov=x0_cov * np.eye(2 * n),
+        process_noise=process_noise * np.eye(2 * n), u_min=-hi, u_max=hi,
+        dynamics=f, phi=phi, phi_T=phi,
+        z_target=np.concatenate([state_target, u_goal]), zT_target=state_target,
+        Q=np.diag(state_w), R=np.diag(torque_weight / hi ** 2),
+        Qf=terminal_scale * np.diag(state_w),
+        input_prior_mean=u_prior + 1e-3 * hi * rng.standard_normal((horizon, nu)),
+        input_prior_cov=np.diag((input_prior_std * hi) ** 2), alpha0=alpha0,
+        state_names=tuple(f'{j}_position' for j in description.joint_names)
+        + tuple(f'{j}_velocity' for j in description.joint_names),
+        joint_names=description.joint_names,
+        actuated_joints=tuple(description.joint_names[j] for j in joints),
+        angle_indices=tuple(i for i, k in enumerate(description.kinds) if k == 'continuous'),
+        upright_index=upright_index, compiled=model)
+
+
+__all__ = ['INERTIA_PARAMS', 'compiled_model', 'urdf_task']
