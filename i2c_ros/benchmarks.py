@@ -180,6 +180,81 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
             'act_us': median(act), 'runs': len(times), 'failed_replans': failures}
 
 
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to ``[-pi, pi)``."""
+    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def robot_closed_loop(task_name: str, seconds: float = 6.0, seed: int = 0,
+                      plant_args: dict[str, object] | None = None, tolerance: float = 0.01
+                      ) -> dict[str, object]:
+    """The shipped config of a robot task in closed loop without ROS (as :func:`replanning`).
+
+    The plant is the task (``plant_args`` change it, e.g. ``{'mass_scale': 1.1}`` for a
+    model mismatch) plus the simulator's process noise; the planner replans every period
+    from the state reached. Figures: the replan times; the end-effector position error
+    (``final_position_error_m``; ``reached``: within ``tolerance`` through the last second;
+    ``time_to_target_s``: from when on it stays within); ``upright``: every joint within
+    0.2 rad of zero (mod 2 pi) through the last second (the double pendulum).
+    """
+    from i2c_ros import tasks
+    from i2c_ros.receding_horizon import RecedingHorizon, SolverError
+
+    params, sim = planner_parameters(task_name)
+    task = tasks.make(params['task'])
+    plant = tasks.make(params['task'], plant_args) if plant_args else task
+    planner = RecedingHorizon(task, params)
+    warm = planner.warm_up()
+    period_s = 1.0 / float(params['replan_rate'])
+    steps = max(1, int(round(period_s / task.dt)))
+    dt_ns = int(round(task.dt * 1e9))
+    rng = np.random.default_rng(seed)
+    noise = float(sim.get('process_noise', 0.0))
+    scale = np.sqrt(noise) if noise > 0.0 else 0.0
+    x = np.asarray(task.x0, dtype=float)
+    stamp, xs, times, failures = 0, [x], [], 0
+    planner.adopt_origin(stamp)
+    total = int(round(seconds / task.dt))
+    while len(xs) <= total:
+        for _ in range(steps):
+            current = planner.plan
+            assert current is not None
+            u = current.act(x, stamp).u
+            x = plant.dynamics(x[None], u[None])[0] + scale * rng.standard_normal(task.nx)
+            stamp += dt_ns
+            xs.append(x)
+        start = time.perf_counter()
+        try:
+            planner.replan(x, stamp)
+        except SolverError:
+            failures += 1
+            continue
+        times.append(1e3 * (time.perf_counter() - start))
+    X = np.array(xs[: total + 1])
+    n = task.nx // 2
+    last = max(1, int(round(1.0 / task.dt)))
+    out: dict[str, object] = {
+        'task': task_name, 'seconds': seconds, 'replan_ms': median(times),
+        'replan_ms_p95': float(np.percentile(times, 95)), 'replan_ms_max': max(times),
+        'period_ms': 1e3 * period_s, 'replan_hz': 1e3 / median(times),
+        'warmup_ms': warm.solve_ms, 'failed_replans': failures, 'plant_args': plant_args or {},
+        'final_state': X[-1].tolist()}
+    if task.nphi >= 2 * n + 3:
+        error = np.linalg.norm(task.phi(X)[:, 2 * n:2 * n + 3] - task.zT_target[2 * n:2 * n + 3],
+                               axis=1)
+        inside = error <= tolerance
+        outside = np.nonzero(~inside)[0]
+        first = 0 if outside.size == 0 else int(outside[-1]) + 1
+        out.update(final_position_error_m=float(error[-1]),
+                   max_position_error_last_second_m=float(error[-last:].max()),
+                   reached=bool(inside[-last:].all()),
+                   time_to_target_s=float(first * task.dt) if first < len(error) else None)
+    angles = np.abs(wrap_angle(X[-last:, :n]))
+    out['upright'] = bool(np.all(angles < 0.2))
+    out['max_angle_last_second_rad'] = float(angles.max())
+    return out
+
+
 def linear_fit(xs: Sequence[float], ys: Sequence[float]) -> dict[str, float]:
     """Least-squares ``y = a + b x``: slope, intercept, ``R^2``, largest relative residual."""
     x = np.asarray(xs, dtype=float)

@@ -28,13 +28,15 @@ from typing import Any
 from i2c_ros.tasks.cartpole import cartpole
 from i2c_ros.tasks.linear import linear_covariance
 from i2c_ros.tasks.pendulum import pendulum
+from i2c_ros.tasks.robots import double_pendulum, ur5_reach, urdf_task
 from i2c_ros.tasks.task import Task
 from i2c_ros.tasks.validation import TaskError, validate_task
 
 Factory = Callable[..., Task]
 ENTRY_POINT_GROUP = 'i2c_ros.tasks'
 BUILTIN: dict[str, Factory] = {
-    'pendulum': pendulum, 'cartpole': cartpole, 'linear_covariance': linear_covariance}
+    'pendulum': pendulum, 'cartpole': cartpole, 'linear_covariance': linear_covariance,
+    'double_pendulum': double_pendulum, 'ur5_reach': ur5_reach, 'urdf': urdf_task}
 
 
 def installed() -> dict[str, metadata.EntryPoint]:

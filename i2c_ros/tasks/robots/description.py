@@ -33,7 +33,7 @@ _UNALIGNED = {'JointModelRevoluteUnaligned': 'revolute',
 def pinocchio() -> Any:
     """The ``pinocchio`` module, or :class:`TaskError` saying how to install it."""
     try:
-        import pinocchio as pin
+        import pinocchio as pin  # type: ignore[import-untyped]
     except ImportError as error:
         raise TaskError(f'URDF tasks need Pinocchio (pip install pin==4.1.0): {error}') from None
     return pin
@@ -65,6 +65,7 @@ class Robot:
     damping: Array
     friction: Array
     gravity: Array
+    velocity: Array
     lower: Array
     upper: Array
     digest: str = field(default='')
@@ -114,7 +115,10 @@ def _read_source(source: str) -> tuple[str, str]:
 def _example_robot(name: str) -> str:
     """The URDF text of an example-robot-data robot."""
     try:
-        from example_robot_data.robots_loader import ROBOTS, getModelPath
+        from example_robot_data.robots_loader import (  # type: ignore[import-untyped]
+            ROBOTS,
+            getModelPath,
+        )
     except ImportError as error:
         raise TaskError(f'robot {name!r}: robot names need example-robot-data '
                         f'(pip install example-robot-data==5.0.0 '
@@ -183,5 +187,7 @@ def load_robot(source: str) -> Robot:
         rotations=np.array(rotations), translations=np.array(translations),
         inertia=np.array(inertia), effort=np.array(model.effortLimit)[idx_v],
         damping=np.array(model.damping)[idx_v], friction=np.array(model.friction)[idx_v],
-        gravity=np.array(model.gravity.linear), lower=lower, upper=upper,
+        gravity=np.array(model.gravity.linear),
+        velocity=np.where(np.array(model.velocityLimit)[idx_v] > 0.0,
+                          np.array(model.velocityLimit)[idx_v], np.inf), lower=lower, upper=upper,
         digest=hashlib.sha256(urdf.encode()).hexdigest())

@@ -106,7 +106,8 @@ void i2c_dynamics(const double* p, const double* x, long long xs0, long long xs1
     if (k >= -1) {{
       if (!jac) {{ step_jac_eval(c, p, fc, J); jac = 1; }}
       double d = k >= 0 ? z[k] - c[k] : 0.0;
-      for (int i = 0; i < NX; ++i) out[b * os0 + i * os1] = fc[i] + (k >= 0 ? J[k * NX + i] * d : 0.0);
+      for (int i = 0; i < NX; ++i)
+        out[b * os0 + i * os1] = fc[i] + (k >= 0 ? J[k * NX + i] * d : 0.0);
       continue;
     }}
     if (!have_prev || memcmp(z, prev, sizeof z) != 0) {{
@@ -129,7 +130,8 @@ void i2c_features(const double* p, const double* x, long long xs0, long long xs1
     if (k >= -1) {{
       if (!jac) {{ phi_jac_eval(c, p, fc, J); jac = 1; }}
       double d = k >= 0 ? z[k] - c[k] : 0.0;
-      for (int i = 0; i < NPHI; ++i) out[b * os0 + i * os1] = fc[i] + (k >= 0 ? J[k * NPHI + i] * d : 0.0);
+      for (int i = 0; i < NPHI; ++i)
+        out[b * os0 + i * os1] = fc[i] + (k >= 0 ? J[k * NPHI + i] * d : 0.0);
       continue;
     }}
     if (!have_prev || memcmp(z, prev, sizeof z) != 0) {{

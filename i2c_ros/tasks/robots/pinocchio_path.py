@@ -21,6 +21,13 @@ from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout
 Array = np.ndarray
 
 
+def _soft_bound(v: Array, a: Array) -> Array:
+    """:func:`~.symbolic.soft_bound` on arrays."""
+    with np.errstate(invalid='ignore'):
+        beyond = np.sign(v) * (a + a * np.tanh((np.abs(v) - a) / a))
+    return np.asarray(np.where(np.abs(v) <= a, v, beyond))
+
+
 def _tangent_rows(z: Array) -> Array | None:
     """Per row: ``-1`` the centre (last row), ``j`` one small change in ``j``; else None."""
     B = z.shape[0]
@@ -65,7 +72,7 @@ class PinocchioModel:
         L, p = self.layout, self.p
         tau = np.zeros(self.robot.nj)
         tau[self.actuated] = np.clip(u, p[L.u_min], p[L.u_max])
-        return tau - p[L.damping] * v - p[L.friction] * np.tanh(v / p[4])
+        return np.asarray(tau - p[L.damping] * v - p[L.friction] * np.tanh(v / p[4]))
 
     def step(self, x: Array, u: Array) -> Array:
         """One step from one state and input."""
@@ -73,7 +80,7 @@ class PinocchioModel:
         q, v = x[:n], x[n:]
         a = self.pin.aba(self.model, self.data, self.robot.pinocchio_q(q), v,
                          self._torque(v, u))
-        v_next = v + dt * a
+        v_next = _soft_bound(v + dt * a, self.p[self.layout.v_max])
         return np.concatenate([q + dt * v_next, v_next])
 
     def step_jacobian(self, x: Array, u: Array) -> Array:
@@ -90,6 +97,11 @@ class PinocchioModel:
         B[self.actuated, np.arange(self.layout.nu)] = inside
         dv = dt * np.hstack([d.ddq_dq, d.ddq_dv + Minv @ dtau_dv, Minv @ B])
         dv[:, n:2 * n] += np.eye(n)
+        raw, bound = v + dt * d.ddq, p[L.v_max]
+        beyond = np.abs(raw) > bound
+        slope = np.ones(n)
+        slope[beyond] = 1.0 / np.cosh((np.abs(raw[beyond]) - bound[beyond]) / bound[beyond]) ** 2
+        dv = slope[:, None] * dv
         dq = dt * dv
         dq[:, :n] += np.eye(n)
         return np.vstack([dq, dv])

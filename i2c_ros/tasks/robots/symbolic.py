@@ -12,7 +12,13 @@ simulator with a mass or damping mismatch runs the same machine code.
 Step (semi-implicit Euler, inputs clipped inside, method section 7)::
 
     tau = B clip(u, u_min, u_max) - damping v - friction tanh(v / eps)
-    v'  = v + dt ABA(q, v, tau),   q' = q + dt v'
+    v'  = soft_bound(v + dt ABA(q, v, tau), v_max),   q' = q + dt v'
+
+``soft_bound`` is the identity up to ``v_max`` and then saturates smoothly (and strictly
+increasing) towards ``2 v_max``; default ``v_max = inf``. It stands in for the actuators'
+speed limits: without it the explicit step diverges (velocity-squared terms) at the far
+sigma points of a closed loop that spreads, as the double pendulum's does. A hard clip
+would give every sigma point beyond it the same velocity, and a singular prediction.
 
 Features ``phi(x) = [q; v; p_frame(q)]`` (the frame's position in the base frame, when a
 frame is given); the task's weights pick the joint-space goal, the end-effector goal and
@@ -22,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -29,6 +36,7 @@ import numpy as np
 from i2c_ros.tasks.robots.description import Robot
 
 Array = np.ndarray
+Sym = Any  # a CasADi SX or DM expression (the two mix freely in the algebra below)
 INERTIA_PARAMS = 10
 
 
@@ -62,53 +70,67 @@ class Layout:
         return slice(start, start + self.nj)
 
     @property
+    def v_max(self) -> slice:
+        """Velocity bounds of the step (``inf``: none)."""
+        start = 5 + 2 * self.nu + 2 * self.nj
+        return slice(start, start + self.nj)
+
+    @property
     def inertia(self) -> slice:
         """Dynamic parameters of every body, ``INERTIA_PARAMS`` each."""
-        start = 5 + 2 * self.nu + 2 * self.nj
+        start = 5 + 2 * self.nu + 3 * self.nj
         return slice(start, start + INERTIA_PARAMS * self.nj)
 
     @property
     def size(self) -> int:
         """Length of ``p``."""
-        return 5 + 2 * self.nu + 2 * self.nj + INERTIA_PARAMS * self.nj
+        return 5 + 2 * self.nu + 3 * self.nj + INERTIA_PARAMS * self.nj
 
     def pack(self, dt: float, gravity: Array, friction_eps: float, u_min: Array, u_max: Array,
-             damping: Array, friction: Array, inertia: Array) -> Array:
-        """``p = [dt, g (3), eps, u_min, u_max, damping, friction, inertia]``."""
+             damping: Array, friction: Array, inertia: Array, v_max: Array | None = None
+             ) -> Array:
+        """``p = [dt, g (3), eps, u_min, u_max, damping, friction, v_max, inertia]``."""
         p = np.empty(self.size)
         p[0], p[1:4], p[4] = dt, gravity, friction_eps
         p[self.u_min], p[self.u_max] = u_min, u_max
         p[self.damping], p[self.friction] = damping, friction
+        p[self.v_max] = np.inf if v_max is None else v_max
         p[self.inertia] = np.asarray(inertia, dtype=float).ravel()
         return p
 
 
-def _skew(a: ca.SX) -> ca.SX:
+def soft_bound(v: Sym, a: Sym) -> Sym:
+    """``v`` for ``|v| <= a``, else ``sign(v) (a + a tanh((|v| - a) / a))`` (C1, increasing)."""
+    excess = ca.fmax(ca.fabs(v) - a, 0.0)
+    return ca.if_else(ca.fabs(v) <= a, v, ca.sign(v) * (a + a * ca.tanh(excess / a)))
+
+
+def _skew(a: Sym) -> Sym:
     return ca.vertcat(ca.horzcat(0, -a[2], a[1]), ca.horzcat(a[2], 0, -a[0]),
                       ca.horzcat(-a[1], a[0], 0))
 
 
-def _rotation(axis: Sequence[float], angle: ca.SX) -> ca.SX:
+def _rotation(axis: Sequence[float], angle: Sym) -> Sym:
     """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
     a = ca.DM(list(axis))
     c, s = ca.cos(angle), ca.sin(angle)
     return c * ca.DM.eye(3) + s * _skew(a) + (1 - c) * ca.mtimes(a, a.T)
 
 
-def _motion_from_parent(R: ca.SX, t: ca.SX) -> ca.SX:
+def _motion_from_parent(R: Sym, t: Sym) -> Sym:
     """The 6x6 map of a parent's spatial motion into the child frame (``liMi.actInv``)."""
     RT = R.T
     return ca.vertcat(ca.horzcat(RT, -ca.mtimes(RT, _skew(t))),
                       ca.horzcat(ca.SX.zeros(3, 3), RT))
 
 
-def _cross_motion(m: ca.SX) -> ca.SX:
+def _cross_motion(m: Sym) -> Sym:
     """``m x`` on motions: ``[[w^, v^], [0, w^]]`` for ``m = [v; w]``."""
     v, w = m[:3], m[3:]
     return ca.vertcat(ca.horzcat(_skew(w), _skew(v)), ca.horzcat(ca.SX.zeros(3, 3), _skew(w)))
 
 
-def _spatial_inertia(pi: ca.SX) -> ca.SX:
+def _spatial_inertia(pi: Sym) -> Sym:
     """The 6x6 inertia of dynamic parameters ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``."""
     m, h = pi[0], pi[1:4]
     inertia = ca.vertcat(ca.horzcat(pi[4], pi[5], pi[7]), ca.horzcat(pi[5], pi[6], pi[8]),
@@ -116,7 +138,7 @@ def _spatial_inertia(pi: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(m * ca.SX.eye(3), -_skew(h)), ca.horzcat(_skew(h), inertia))
 
 
-def _joint(robot: Robot, i: int, q: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+def _joint(robot: Robot, i: int, q: Sym) -> tuple[Sym, Sym, Sym]:
     """``(R, t, S)`` of joint ``i`` at position ``q``: placement times the joint's motion."""
     Rp, tp = ca.DM(robot.rotations[i]), ca.DM(robot.translations[i])
     axis = ca.DM(list(robot.axes[i]))
@@ -125,11 +147,16 @@ def _joint(robot: Robot, i: int, q: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
     return ca.mtimes(Rp, _rotation(robot.axes[i], q)), tp, ca.vertcat(ca.DM.zeros(3), axis)
 
 
-def aba(robot: Robot, q: ca.SX, v: ca.SX, tau: ca.SX, gravity: ca.SX, inertia: ca.SX
-        ) -> ca.SX:
+def aba(robot: Robot, q: Sym, v: Sym, tau: Sym, gravity: Sym, inertia: Sym
+        ) -> Sym:
     """Joint accelerations of the articulated-body algorithm (module docstring)."""
     n = robot.nj
-    X, S, vel, c, Y, pA = [], [], [], [], [], []
+    X: list[Sym] = []
+    S: list[Sym] = []
+    vel: list[Sym] = []
+    c: list[Sym] = []
+    Y: list[Sym] = []
+    pA: list[Sym] = []
     for i in range(n):
         R, t, Si = _joint(robot, i, q[i])
         Xi = _motion_from_parent(R, t)
@@ -142,7 +169,9 @@ def aba(robot: Robot, q: ca.SX, v: ca.SX, tau: ca.SX, gravity: ca.SX, inertia: c
         c.append(ca.mtimes(_cross_motion(vi), Si * v[i]))
         Y.append(Ii)
         pA.append(-ca.mtimes(_cross_motion(vi).T, ca.mtimes(Ii, vi)))
-    U, D, u = [None] * n, [None] * n, [None] * n
+    U: list[Sym] = [None] * n
+    D: list[Sym] = [None] * n
+    u: list[Sym] = [None] * n
     for i in range(n - 1, -1, -1):
         U[i] = ca.mtimes(Y[i], S[i])
         D[i] = ca.mtimes(S[i].T, U[i])
@@ -154,7 +183,7 @@ def aba(robot: Robot, q: ca.SX, v: ca.SX, tau: ca.SX, gravity: ca.SX, inertia: c
             Y[parent] = Y[parent] + ca.mtimes([X[i].T, Ia, X[i]])
             pA[parent] = pA[parent] + ca.mtimes(X[i].T, pa)
     base = ca.vertcat(-gravity, ca.SX.zeros(3))
-    acc: list[ca.SX] = []
+    acc: list[Sym] = []
     qdd = []
     for i in range(n):
         parent = robot.parents[i]
@@ -165,14 +194,15 @@ def aba(robot: Robot, q: ca.SX, v: ca.SX, tau: ca.SX, gravity: ca.SX, inertia: c
     return ca.vertcat(*qdd)
 
 
-def frame_position(robot: Robot, q: ca.SX, joint: int, t_f: Array) -> ca.SX:
+def frame_position(robot: Robot, q: Sym, joint: int, t_f: Array) -> Sym:
     """Position in the base frame of the point ``t_f`` of joint ``joint``'s frame."""
     chain = []
     j = joint
     while j >= 0:
         chain.append(j)
         j = robot.parents[j]
-    R_o, t_o = ca.DM.eye(3), ca.DM.zeros(3)
+    R_o: Sym = ca.DM.eye(3)
+    t_o: Sym = ca.DM.zeros(3)
     for i in reversed(chain):
         R, t, _ = _joint(robot, i, q[i])
         t_o = t_o + ca.mtimes(R_o, t)
@@ -184,11 +214,11 @@ def frame_position(robot: Robot, q: ca.SX, joint: int, t_f: Array) -> ca.SX:
 class Expressions:
     """Symbols and expressions of the step ``f(x, u, p)`` and the features ``phi(x, p)``."""
 
-    x: ca.SX
-    u: ca.SX
-    p: ca.SX
-    step: ca.SX
-    features: ca.SX
+    x: Sym
+    u: Sym
+    p: Sym
+    step: Sym
+    features: Sym
 
 
 def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None
@@ -208,7 +238,7 @@ def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] 
         tau[j] = uc[k]
     tau = tau - p[layout.damping] * v - p[layout.friction] * ca.tanh(v / p[4])
     qdd = aba(robot, q, v, tau, p[1:4], p[layout.inertia])
-    v_next = v + p[0] * qdd
+    v_next = soft_bound(v + p[0] * qdd, p[layout.v_max])
     step = ca.vertcat(q + p[0] * v_next, v_next)
     parts = [q, v]
     if point is not None:

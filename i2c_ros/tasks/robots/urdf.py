@@ -39,14 +39,17 @@ Vector = float | Sequence[float] | None
 _LIBRARIES: dict[tuple[str, bool], tuple[object, object, object]] = {}
 
 
-def _vector(name: str, value: Vector, n: int, default: Array) -> Array:
+def _vector(name: str, value: Vector, n: int, default: Array, infinite: bool = False
+            ) -> Array:
     if value is None:
         return np.asarray(default, dtype=float)
     out = np.asarray(value, dtype=float)
     if out.ndim == 0:
         out = np.full(n, float(out))
-    if out.shape != (n,) or not np.all(np.isfinite(out)):
-        raise TaskError(f'{name} must be a number or {n} finite numbers, got {value!r}')
+    ok = (out > 0.0) if infinite else np.isfinite(out)
+    if out.shape != (n,) or not np.all(ok):
+        kind = 'positive' if infinite else 'finite'
+        raise TaskError(f'{name} must be a number or {n} {kind} numbers, got {value!r}')
     return out
 
 
@@ -110,6 +113,7 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               target_position: Sequence[float] | None = None,
               target_q: Sequence[float] | None = None, q0: Sequence[float] | None = None,
               actuated: Sequence[str] | None = None, u_max: Vector = None,
+              v_max: Vector = None,
               damping: Vector = None, friction: Vector = None, friction_eps: float = 0.01,
               mass_scale: float = 1.0, damping_scale: float = 1.0, dt: float = 0.01,
               horizon: int = 100, position_weight: float = 0.0, joint_weight: float = 0.0,
@@ -124,7 +128,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     every body's inertial parameters and the joint damping (model mismatch for a
     simulator: the planner keeps the nominal robot); ``input_prior_std`` is the input
     prior's standard deviation as a fraction of ``u_max``, its mean the gravity torque
-    at ``q0``; ``tangent`` answers linearisation stencils from the exact Jacobian.
+    at ``q0``; ``v_max`` bounds the step's velocities (default: the URDF's velocity
+    limits where it has them); ``tangent`` answers linearisation stencils from the exact Jacobian.
     """
     description = load_robot(urdf or robot)
     n = description.nj
@@ -152,7 +157,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     params = Layout(n, nu).pack(
         dt, description.gravity, friction_eps, -hi, hi,
         _vector('damping', damping, n, description.damping) * float(damping_scale),
-        _vector('friction', friction, n, description.friction), inertia)
+        _vector('friction', friction, n, description.friction), inertia,
+        _vector('v_max', v_max, n, description.velocity, infinite=True))
     if compiled:
         model: CompiledModel | None = compiled_model(description, joints, point, params, tangent)
         assert model is not None

@@ -1,0 +1,22 @@
+# planner_node for the UR5 reach (URDF: example-robot-data's ur5, through Pinocchio): the
+# tool0 frame to a Cartesian target, held under gravity; 20 Hz replanning with
+# linearisation (Pinocchio-exact Jacobians), commands at 50 Hz (1 / dt).
+# The replan schedule is stated here; every other parameter keeps its default
+# (i2c_ros/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
+planner_node:
+  ros__parameters:
+    task: ur5_reach
+    horizon: 50
+    inference: linearize
+    replan_rate: 20.0
+    replan_trigger: timer
+    iterations_per_replan: 3
+    warmup_iterations: 100
+
+simulator_node:
+  ros__parameters:
+    task: ur5_reach
+    process_noise: 1.0e-6
+    seed: 0
+    real_time: true
+    command_timeout: 0.5

@@ -1,0 +1,51 @@
+"""The two shipped robot tasks, from example-robot-data's URDFs (method sections 1, 7).
+
+- :func:`double_pendulum`: the double pendulum hanging at rest (``q = [pi, 0]``) swung
+  up to the upright (``q = 0``, the tip at the top) and held there, with torque limits
+  ``[0.5, 0.3]`` N m, below the static gravity torques of the links held level (0.75
+  and 0.33 N m), so it has to swing. Cost on the tip's position (and velocities).
+  ``dt = 0.03`` s, ``H = 100``.
+- :func:`ur5_reach`: the UR5's ``tool0`` frame from a bent pose to a Cartesian target
+  0.2-0.3 m away, and held there under gravity, within the URDF's effort limits.
+  ``dt = 0.02`` s, ``H = 50`` (a 1 s look-ahead for replanning).
+
+Both take every :func:`~.urdf.urdf_task` argument (``urdf`` for a ``robot_description``
+of the same robot, ``mass_scale`` and ``damping_scale`` for a mismatched plant).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from i2c_ros.tasks.robots.urdf import urdf_task
+from i2c_ros.tasks.task import Task
+
+DOUBLE_PENDULUM_TIP = (0.0, 0.0, 0.2)  # link2's far end, in its frame (the COM is at 0.1)
+DOUBLE_PENDULUM_UP = (0.0290872, 0.0, 0.335)  # that point upright (q = 0), base frame
+UR5_Q0 = (0.0, -1.2, 1.6, -1.9, -1.5708, 0.0)
+UR5_TARGET = (0.45, 0.25, 0.45)
+
+
+def double_pendulum(**changes: Any) -> Task:
+    """Double-pendulum swing-up (module docstring); ``changes`` override the defaults."""
+    args: dict[str, Any] = dict(
+        robot='double_pendulum', name='double_pendulum', frame='link2',
+        frame_offset=DOUBLE_PENDULUM_TIP, q0=(np.pi, 0.0), target_q=(0.0, 0.0),
+        target_position=DOUBLE_PENDULUM_UP, u_max=(0.5, 0.3), v_max=30.0, dt=0.03, horizon=100,
+        position_weight=1e3, joint_weight=0.0, velocity_weight=0.1, torque_weight=1.0,
+        terminal_scale=10.0, process_noise=1e-5, x0_cov=1e-5, input_prior_std=0.5,
+        alpha0=0.1, upright_index=0)
+    args.update(changes)
+    return urdf_task(**args)
+
+
+def ur5_reach(**changes: Any) -> Task:
+    """UR5 reach and hold (module docstring); ``changes`` override the defaults."""
+    args: dict[str, Any] = dict(
+        robot='ur5', name='ur5_reach', frame='tool0', q0=UR5_Q0,
+        target_position=UR5_TARGET, dt=0.02, horizon=50, position_weight=1e4,
+        joint_weight=1.0, velocity_weight=1.0, torque_weight=1.0, terminal_scale=10.0,
+        process_noise=1e-6, x0_cov=1e-6, input_prior_std=0.2, alpha0=0.1)
+    args.update(changes)
+    return urdf_task(**args)
