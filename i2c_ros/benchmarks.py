@@ -12,6 +12,8 @@ Figures, each the median over ``runs`` repetitions:
   from a rollout of the current plan on the noisy plant, so that every replan is a real
   warm start with a shift;
 - the time to compute one command (``Plan.act``), in microseconds;
+- the URDF robots (:func:`robots`): the double pendulum and the UR5 reach, ms per
+  iteration and their replanning cycles;
 - scaling: ms per iteration against the horizon (pendulum, with a straight-line fit) and
   against the state dimension (linear-quadratic tasks, ``nu = nx / 2``).
 """
@@ -33,6 +35,8 @@ if TYPE_CHECKING:
     from i2c_ros.tasks import Task
 
 AUTHORS_MS_PER_ITER = {'pendulum': 46.0, 'cartpole': 254.0}
+ROBOT_FIGURES = (('double_pendulum', 'cubature', 100), ('ur5_reach', 'linearize', 100),
+                 ('ur5_reach', 'cubature', 100))
 HORIZONS = (50, 100, 200, 500, 1000, 2000)
 STATE_DIMS = (2, 4, 8, 16, 32)
 QUICK_HORIZONS = (50, 100, 200)
@@ -329,6 +333,37 @@ def user_task(runs: int, iterations: int, examples: Path = EXAMPLES_DIR) -> dict
             'user_task_numpy_ms_per_iter': median(plain)}
 
 
+def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
+    """The URDF robot tasks (Pinocchio models as C code, issue 12), as the built-ins.
+
+    ``<task>_<inference>_ms_per_iter`` at ``H = 100`` (mode expert, its default schedule,
+    as the pendulum's key), the same with the expert-only schedule (one EM pass per
+    iteration: ``..._em_ms_per_iter``), and the replanning cycle of each shipped config.
+    Skipped, with the reason, without Pinocchio.
+    """
+    from i2c_ros import tasks
+    from i2c_ros.solver.i2c import I2C
+
+    try:
+        import pinocchio  # type: ignore[import-untyped]  # noqa: F401
+    except ImportError as error:
+        return {'skipped': f'no pinocchio ({error})'}
+    out: dict[str, object] = {}
+    for name, inference, H in ROBOT_FIGURES:
+        task = tasks.make(name, horizon=H)
+        out[f'{name}_{inference}_ms_per_iter'] = median(
+            ms_per_iteration(task, inference, runs, iterations))
+        solver = I2C(task, inference=inference, mode='expert', schedule='expert')
+        solver.solve(iterations=1)
+        out[f'{name}_{inference}_em_ms_per_iter'] = median(
+            [solver.solve(iterations=iterations).ms_per_iteration for _ in range(runs)])
+    for name in ('double_pendulum', 'ur5_reach'):
+        cycle = replanning(name, runs, act_calls)
+        out[f'{name}_replan_ms'] = cycle['replan_ms']
+        out[f'{name}_replanning'] = cycle
+    return out
+
+
 def run(settings: Settings, progress: Callable[[str], None] | None = None
         ) -> dict[str, object]:
     """All benchmarks; a flat dict of the headline figures plus details."""
@@ -360,6 +395,10 @@ def run(settings: Settings, progress: Callable[[str], None] | None = None
         result[f'{name}_act_us'] = replans[name]['act_us']
     result['act_us'] = max(result['pendulum_act_us'], result['cartpole_act_us'])
     result['replanning'] = replans
+    say('robots (URDF)')
+    robot = robots(settings.runs, settings.iterations, settings.act_calls)
+    result['robots'] = robot
+    result.update({k: v for k, v in robot.items() if k.endswith(('_ms_per_iter', '_replan_ms'))})
     say('horizon curve')
     result['horizon_curve'] = horizon_curve(settings.horizons, settings.curve_runs,
                                             settings.iterations)
@@ -407,6 +446,20 @@ def format_report(r: dict) -> str:
                      f"{p['period_ms']:10.1f} {p['act_us']:8.1f}")
         if p['failed_replans']:
             lines.append(f"  ({p['failed_replans']} replans failed and restarted cold)")
+    rb = r.get('robots', {})
+    if 'skipped' in rb:
+        lines.append(f"robots: skipped ({rb['skipped']})")
+    elif rb:
+        lines += ['', f"{'robot':16s} {'inference':10s} {'H':>4s} {'ms/iter':>9s} "
+                  f"{'EM pass ms':>10s}"]
+        for name, inference, H in ROBOT_FIGURES:
+            lines.append(f"{name:16s} {inference:10s} {H:4d} "
+                         f"{rb[f'{name}_{inference}_ms_per_iter']:9.3f} "
+                         f"{rb[f'{name}_{inference}_em_ms_per_iter']:10.3f}")
+        for name in ('double_pendulum', 'ur5_reach'):
+            p = rb[f'{name}_replanning']
+            lines.append(f"{name} replanning: {p['replan_ms']:.2f} ms median, "
+                         f"{p['replan_ms_max']:.2f} max, period {p['period_ms']:.1f} ms")
     hc = r['horizon_curve']
     lines += ['', f"ms per iteration against the horizon ({hc['task']}, {hc['inference']})",
               f"{'H':>6s} {'ms/iter':>9s} {'us/step':>8s}"]
