@@ -91,7 +91,7 @@ class PinocchioModel:
         self.pin.computeABADerivatives(self.model, self.data, self.robot.pinocchio_q(q), v, tau)
         d = self.data
         Minv = np.triu(d.Minv) + np.triu(d.Minv, 1).T
-        dtau_dv = -np.diag(p[L.damping] + p[L.friction] / p[4] / np.cosh(v / p[4]) ** 2)
+        dtau_dv = -np.diag(p[L.damping] + p[L.friction] / p[4] * (1.0 - np.tanh(v / p[4]) ** 2))
         B = np.zeros((n, self.layout.nu))
         inside = (u > p[L.u_min]) & (u < p[L.u_max])
         B[self.actuated, np.arange(self.layout.nu)] = inside
