@@ -353,7 +353,14 @@ class I2C:
             task = self.task
             m, S = induced_states(task.dynamics, task.clip, policy.K, policy.k, x0, S0,
                                   task.process_noise)
-            policy = policy.with_gate(m, S + policy.Sx, self.gate_per_trajectory)
+            if not (np.all(np.isfinite(m)) and np.all(np.isfinite(S))):
+                raise SolverError('the induced state distribution of the expert gate is not '
+                                  'finite (the dynamics gave NaN or inf along the plan)')
+            try:
+                policy = policy.with_gate(m, S + policy.Sx, self.gate_per_trajectory)
+            except np.linalg.LinAlgError:
+                raise SolverError('the induced state covariance of the expert gate is '
+                                  'singular') from None
         elif self.gate_per_trajectory:
             policy = replace(policy, per_trajectory=True)
         return policy.gated(True, self.p)

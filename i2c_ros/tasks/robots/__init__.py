@@ -1,4 +1,4 @@
-"""Robots from URDF through Pinocchio (method page sections 1, 3 and 7).
+"""Robots from URDF through Pinocchio (method sections 1, 3 and 7).
 
 :func:`urdf_task` plans for any fixed-base robot Pinocchio reads: a URDF file, the URDF
 text of ``robot_description`` or an example-robot-data name (:mod:`.description`). The
