@@ -23,7 +23,7 @@ from i2c_ros.solver import covariance_control as cc
 from i2c_ros.solver.constants import SolverError, status_message
 from i2c_ros.solver.controller import conditionals
 from i2c_ros.solver.em import em_compiled
-from i2c_ros.solver.induced import induced_states
+from i2c_ros.solver.induced import induced_compiled, induced_states
 from i2c_ros.solver.mstep import alpha_update, expected_cost
 from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
 from i2c_ros.solver.plain import forward_backward_plain
@@ -350,9 +350,7 @@ class I2C:
         the probability for the whole trajectory (union bound).
         """
         if self.execution_gate == 'induced':
-            task = self.task
-            m, S = induced_states(task.dynamics, task.clip, policy.K, policy.k, x0, S0,
-                                  task.process_noise)
+            m, S = self._induced(policy, x0, S0)
             if not (np.all(np.isfinite(m)) and np.all(np.isfinite(S))):
                 raise SolverError('the induced state distribution of the expert gate is not '
                                   'finite (the dynamics gave NaN or inf along the plan)')
@@ -377,6 +375,29 @@ class I2C:
 
         return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, cost.W,
                              self._zstar, cost.Qf, self._zTstar, nx, g, task.phi_T)
+
+    def _induced(self, policy: Policy, x0: np.ndarray, S0: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The closed-loop state distribution of ``policy`` on the plant (:mod:`.induced`).
+
+        Compiled where the task has a compiled model.
+        """
+        task = self.task
+        noise = np.ascontiguousarray(task.process_noise, dtype=float)
+        model = task.compiled
+        if model is None:
+            return induced_states(task.dynamics, task.clip, policy.K, policy.k, x0, S0, noise)
+        H, nx = policy.horizon, task.nx
+        means, covs = np.empty((H, nx)), np.empty((H, nx, nx))
+        ok = induced_compiled(model.dynamics, model.params, np.ascontiguousarray(policy.K),
+                              np.ascontiguousarray(policy.k), np.ascontiguousarray(x0),
+                              np.ascontiguousarray(S0), noise,
+                              np.asarray(task.u_min, float), np.asarray(task.u_max, float),
+                              means, covs)
+        if not ok:
+            raise SolverError('the induced state covariance of the expert gate lost '
+                              'positive definiteness')
+        return means, covs
 
     def solution(self, out: Pass, x0: np.ndarray, S0: np.ndarray, alpha: float,
                  alphas: np.ndarray, costs: np.ndarray, total_iterations: int,

@@ -26,9 +26,14 @@ distribution leaves the gate at some step is at most ``H (1 - p_step) = 1 - p``.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
+
+from i2c_ros.jit import entry
+from i2c_ros.linalg import cholesky
+from i2c_ros.tasks.model import DYNAMICS_TYPE
 
 Array = np.ndarray
 
@@ -67,3 +72,61 @@ def induced_states(dynamics: Callable[[Array, Array], Array], clip: Callable[[Ar
         C = d.T @ d / y.shape[0] + noise
         C = 0.5 * (C + C.T)
     return means, covs
+
+
+@entry(DYNAMICS_TYPE)
+def induced_compiled(dynamics: Callable[[Array, Array, Array, Array], None], params: Array,
+                     K: Array, k: Array, x0: Array, x0_cov: Array, noise: Array,
+                     u_min: Array, u_max: Array, means: Array, covs: Array) -> bool:
+    """:func:`induced_states` through a compiled model's dynamics, into ``means, covs``.
+
+    The same cubature and moments, without a Python call per step (a replan of the
+    cartpole propagates 500 steps). False if a covariance loses positive definiteness.
+    """
+    H, nu, nx = K.shape
+    npt = 2 * nx
+    pts = np.empty((npt, nx))
+    u = np.empty((npt, nu))
+    y = np.empty((npt, nx))
+    low = np.empty((nx, nx))
+    a = np.empty((nx, nx))
+    m = x0.copy()
+    C = x0_cov.copy()
+    scale = math.sqrt(nx)
+    for t in range(H):
+        means[t] = m
+        covs[t] = C
+        trace = 0.0
+        for i in range(nx):
+            trace += C[i, i]
+        for i in range(nx):
+            for j in range(nx):
+                a[i, j] = C[i, j]
+            a[i, i] += 1e-12 * max(1.0, trace)
+        if not cholesky(a, low):
+            return False
+        for p in range(nx):
+            for i in range(nx):
+                pts[p, i] = m[i] + scale * low[i, p]
+                pts[nx + p, i] = m[i] - scale * low[i, p]
+        for b in range(npt):
+            for i in range(nu):
+                s = k[t, i]
+                for j in range(nx):
+                    s += K[t, i, j] * pts[b, j]
+                u[b, i] = min(max(s, u_min[i]), u_max[i])
+        dynamics(params, pts, u, y)
+        for i in range(nx):
+            s = 0.0
+            for b in range(npt):
+                s += y[b, i]
+            m[i] = s / npt
+        for i in range(nx):
+            for j in range(i, nx):
+                s = 0.0
+                for b in range(npt):
+                    s += (y[b, i] - m[i]) * (y[b, j] - m[j])
+                v = s / npt + 0.5 * (noise[i, j] + noise[j, i])
+                C[i, j] = v
+                C[j, i] = v
+    return True

@@ -92,3 +92,17 @@ def test_bad_schedule_options_are_refused():
                {'open_loop_iterations': 0}, {'tempered_prior_scale': 0.5}):
         with pytest.raises(ValueError):
             I2C(task, **kw)
+
+
+@pytest.mark.parametrize('name', ['pendulum', 'cartpole'])
+def test_compiled_induced_states_equal_the_numpy_propagation(name):
+    """The planner's compiled propagation of the gate equals the numpy reference."""
+    task = tasks.make(name, horizon=60)
+    solver = I2C(task, schedule='expert')
+    policy = solver.solve(iterations=5).policy
+    m1, S1 = induced_states(task.dynamics, task.clip, policy.K, policy.k, task.x0,
+                            task.x0_cov, task.process_noise)
+    m2, S2 = solver._induced(policy, task.x0, task.x0_cov)
+    np.testing.assert_allclose(m2, m1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(S2, S1, rtol=1e-10, atol=1e-18)
+    assert np.all(np.linalg.eigvalsh(S2[1:]) > 0)
