@@ -100,11 +100,16 @@ def machine_info() -> dict[str, object]:
 
 
 def ms_per_iteration(task: Task, inference: str, runs: int, iterations: int,
-                     mode: str = 'expert') -> list[float]:
-    """``Solution.ms_per_iteration`` of ``runs`` cold solves of ``iterations`` iterations."""
+                     mode: str = 'expert', schedule: str = 'expert') -> list[float]:
+    """``Solution.ms_per_iteration`` of ``runs`` cold solves of ``iterations`` iterations.
+
+    ``schedule='expert'``: one EM pass per iteration, the figure comparable with the
+    authors' per-iteration time; the default cold-start schedule (``best``) runs three
+    candidates and is timed separately (``cold_solve_ms``).
+    """
     from i2c_ros.solver.i2c import I2C
 
-    solver = I2C(task, inference=inference, mode=mode)
+    solver = I2C(task, inference=inference, mode=mode, schedule=schedule)
     solver.solve(iterations=1)
     return [solver.solve(iterations=iterations).ms_per_iteration for _ in range(runs)]
 
@@ -336,13 +341,12 @@ def user_task(runs: int, iterations: int, examples: Path = EXAMPLES_DIR) -> dict
 def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
     """The URDF robot tasks (Pinocchio models as C code, issue 12), as the built-ins.
 
-    ``<task>_<inference>_ms_per_iter`` at ``H = 100`` (mode expert, its default schedule,
-    as the pendulum's key), the same with the expert-only schedule (one EM pass per
-    iteration: ``..._em_ms_per_iter``), and the replanning cycle of each shipped config.
+    ``<task>_<inference>_ms_per_iter`` at ``H = 100`` (mode expert, one EM pass per
+    iteration, as the pendulum's key), ``..._best_ms_per_iter`` with the default cold-start
+    schedule (three candidates), and the replanning cycle of each shipped config.
     Skipped, with the reason, without Pinocchio.
     """
     from i2c_ros import tasks
-    from i2c_ros.solver.i2c import I2C
 
     try:
         import pinocchio  # type: ignore[import-untyped]  # noqa: F401
@@ -353,10 +357,8 @@ def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
         task = tasks.make(name, horizon=H)
         out[f'{name}_{inference}_ms_per_iter'] = median(
             ms_per_iteration(task, inference, runs, iterations))
-        solver = I2C(task, inference=inference, mode='expert', schedule='expert')
-        solver.solve(iterations=1)
-        out[f'{name}_{inference}_em_ms_per_iter'] = median(
-            [solver.solve(iterations=iterations).ms_per_iteration for _ in range(runs)])
+        out[f'{name}_{inference}_best_ms_per_iter'] = median(
+            ms_per_iteration(task, inference, runs, iterations, schedule='best'))
     for name in ('double_pendulum', 'ur5_reach'):
         cycle = replanning(name, runs, act_calls)
         out[f'{name}_replan_ms'] = cycle['replan_ms']
@@ -378,6 +380,9 @@ def run(settings: Settings, progress: Callable[[str], None] | None = None
                                       settings.iterations)
             result[f'{name}_{inference}_ms_per_iter'] = median(values)
             result[f'{name}_{inference}_ms_per_iter_min'] = min(values)
+        result[f'{name}_cubature_best_ms_per_iter'] = median(ms_per_iteration(
+            tasks.make(name), 'cubature', max(1, settings.runs // 4), settings.iterations,
+            schedule='best'))
         authors = AUTHORS_MS_PER_ITER[name]
         result[f'{name}_cubature_speedup_vs_authors'] = \
             authors / result[f'{name}_cubature_ms_per_iter']
@@ -451,11 +456,11 @@ def format_report(r: dict) -> str:
         lines.append(f"robots: skipped ({rb['skipped']})")
     elif rb:
         lines += ['', f"{'robot':16s} {'inference':10s} {'H':>4s} {'ms/iter':>9s} "
-                  f"{'EM pass ms':>10s}"]
+                  f"{'best schedule':>14s}"]
         for name, inference, H in ROBOT_FIGURES:
             lines.append(f"{name:16s} {inference:10s} {H:4d} "
                          f"{rb[f'{name}_{inference}_ms_per_iter']:9.3f} "
-                         f"{rb[f'{name}_{inference}_em_ms_per_iter']:10.3f}")
+                         f"{rb[f'{name}_{inference}_best_ms_per_iter']:14.3f}")
         for name in ('double_pendulum', 'ur5_reach'):
             p = rb[f'{name}_replanning']
             lines.append(f"{name} replanning: {p['replan_ms']:.2f} ms median, "
