@@ -231,9 +231,13 @@ def replay_planner(path: str | os.PathLike[str], rate: float = 1.0,
     if names.TASK not in params and isinstance(recorded_task, str):
         params[names.TASK] = recorded_task
     params = _coerce(params)
-    if not task_name and isinstance(recorded_task, str) and recorded_task in tasks.BUILTIN:
+    task_args = params.get('task_args', '')
+    if not task_name and isinstance(recorded_task, str) and recorded_task:
         task_name = recorded_task
-    task = tasks.make(task_name) if task_name else None
+    elif task_name and task_name != recorded_task:
+        task_args = ''
+    task = tasks.make(task_name, task_args if isinstance(task_args, str) else None) \
+        if task_name else None
     if planner_command is None:
         if importlib.util.find_spec(PLANNER_MODULE) is None:
             raise ValueError(f'the planner node {PLANNER_MODULE} is not installed')

@@ -12,7 +12,6 @@ import json
 import shlex
 import sys
 
-from i2c_ros import tasks
 from i2c_ros.commands import CommandError
 
 HELP = 'republish a recorded bag on ROS topics, or feed its states to a fresh planner'
@@ -38,9 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--domain-id', type=int, metavar='ID',
                         help='with --planner: the private ROS domain id (default: a free '
                              'one from 100-230, locked while the replay runs)')
-    parser.add_argument('--task', metavar='NAME', choices=sorted(tasks.BUILTIN),
-                        help='with --planner: the task (default: recorded parameter or '
-                             'joint names)')
+    parser.add_argument('--task', metavar='TASK',
+                        help='with --planner: the task, a built-in, a plugin or '
+                             'package.module:factory (default: the recorded task, else from '
+                             'the joint names)')
     parser.add_argument('--startup-timeout', type=float, default=60.0, metavar='SECONDS',
                         help='with --planner: how long to wait for the planner (default 60)')
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
