@@ -90,6 +90,10 @@ def test_colcon_build_and_run(tmp_path: Path, lock_domain) -> None:
             env={**run_env, 'ROS_DOMAIN_ID': str(domain)}, cwd=tmp_path, stdout=out,
             stderr=subprocess.STDOUT)
     try:
+        deadline = time.monotonic() + 120.0  # a fresh install compiles the task's model once
+        while 'simulating pendulum' not in log.read_text(errors='replace') \
+                and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
         time.sleep(2.0)
         assert proc.poll() is None, log.read_text()
         proc.send_signal(signal.SIGINT)
