@@ -1,0 +1,47 @@
+"""The compiled per-step arithmetic of plant-side execution (:mod:`i2c_ros.execution`).
+
+One step of the time-varying linear-Gaussian policy with the expert gate, written out as
+a controller in another language would (method section 2, "Controller"; section 4): with
+``d = x - gate_mean_t``, inside when ``d' gate_inv_t d <= threshold`` (always without
+the gate), then ``u = k_t + K_t x`` inside and ``u = mu_t`` outside, clipped to
+``[u_min, u_max]`` (a NaN stays NaN, for the caller to see). It allocates nothing
+(:func:`i2c_ros.jit.leaf`): the caller owns ``u``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from i2c_ros.jit import leaf
+
+
+@leaf
+def policy_step(K: np.ndarray, k: np.ndarray, mu: np.ndarray, gate_mean: np.ndarray,
+                gate_inv: np.ndarray, threshold: float, expert: bool, t: int, x: np.ndarray,
+                u_min: np.ndarray, u_max: np.ndarray, u: np.ndarray) -> bool:
+    """Write the command of step ``t`` for state ``x`` into ``u``; whether the gate was inside.
+
+    Method sections 2 and 4. ``K (H, nu, nx)``, ``k``, ``mu (H, nu)``, ``gate_mean (H,
+    nx)``, ``gate_inv (H, nx, nx)`` (read only with ``expert``).
+    """
+    nu, nx = K.shape[1], K.shape[2]
+    inside = True
+    if expert:
+        dist = 0.0
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += gate_inv[t, i, j] * (x[j] - gate_mean[t, j])
+            dist += (x[i] - gate_mean[t, i]) * acc
+        inside = dist <= threshold
+    for i in range(nu):
+        if inside:
+            acc = k[t, i]
+            for j in range(nx):
+                acc += K[t, i, j] * x[j]
+        else:
+            acc = mu[t, i]
+        u[i] = acc if acc != acc else min(max(acc, u_min[i]), u_max[i])  # NaN stays
+    return inside
+
+
+__all__ = ['policy_step']
