@@ -89,3 +89,44 @@ __all__ = ['ALPHA', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
            'REJECTED_COMMANDS', 'REJECTED_STATES', 'REPLANS', 'SIMULATOR_NODE',
            'SIMULATOR_PARAMETERS', 'SIMULATOR_STATUS', 'SIMULATOR_SUMMARY', 'SOLVE_MS',
            'STATE_AGE_MS', 'STATE_TOPIC', 'STEP_PERIOD', 'TASK', 'TASK_DT']
+
+# ---------------------------------------------------------------------------- the policy (appended)
+
+POLICY_TOPIC = 'policy'
+"""``std_msgs/Float64MultiArray``: the planner's policy after every replan (``docs/policy.md``,
+:mod:`i2c_ros.policy_message`)."""
+
+CONTROL_SOURCE = 'control_source'
+"""Simulator parameter: what drives the plant, :data:`CONTROL_SOURCES`."""
+
+CONTROL_SOURCE_COMMAND = 'command'
+"""``control_source``: hold the latest ``command`` (each state answered by the planner)."""
+
+CONTROL_SOURCE_POLICY = 'policy'
+"""``control_source``: execute the latest ``policy`` at every plant step
+(:mod:`i2c_ros.execution`)."""
+
+CONTROL_SOURCES = (CONTROL_SOURCE_COMMAND, CONTROL_SOURCE_POLICY)
+"""The choices of :data:`CONTROL_SOURCE`."""
+
+POLICY_TIMEOUT = 'policy_timeout'
+"""Simulator parameter (s): a policy older than this (from its start stamp) gives zero effort."""
+
+POLICY_FUTURE_TOLERANCE = 'policy_future_tolerance'
+"""Simulator parameter (s): how far ahead of the plant's clock a policy may start."""
+
+POLICY_STEPS = 'policy_steps'
+"""Planner parameter: steps of the plan sent in each ``policy`` message (0: the horizon)."""
+
+# Keys of the simulator status in ``control_source: policy``: policies refused, plant steps
+# at zero effort for want of a valid policy, the fraction inside the gate, the execution
+# cost per step.
+REJECTED_POLICIES = 'rejected_policies'
+POLICY_STALE_STEPS = 'policy_stale_steps'
+POLICY_GATE_INSIDE = 'policy_gate_inside'
+POLICY_STEP_US = 'policy_step_us'
+
+__all__ += ['CONTROL_SOURCE', 'CONTROL_SOURCES', 'CONTROL_SOURCE_COMMAND',
+            'CONTROL_SOURCE_POLICY', 'POLICY_FUTURE_TOLERANCE', 'POLICY_GATE_INSIDE',
+            'POLICY_STALE_STEPS', 'POLICY_STEPS', 'POLICY_STEP_US', 'POLICY_TIMEOUT',
+            'POLICY_TOPIC', 'REJECTED_POLICIES']

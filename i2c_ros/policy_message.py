@@ -242,6 +242,7 @@ def encode(source: PolicyMessage | Plan, steps: int = 0) -> Encoded:
 
 
 def _integer(value: float, name: str, low: int, high: int) -> int:
+    value = float(value)
     if not (math.isfinite(value) and value == int(value) and low <= value <= high):
         raise PolicyMessageError(f'header field {name} is {value!r}; it must be an integer '
                                  f'in [{low}, {high}]')
@@ -249,6 +250,7 @@ def _integer(value: float, name: str, low: int, high: int) -> int:
 
 
 def _flag(value: float, name: str) -> bool:
+    value = float(value)
     if value not in (0.0, 1.0):
         raise PolicyMessageError(f'header field {name} is {value!r}; it must be 0 or 1')
     return value == 1.0
@@ -284,12 +286,14 @@ def decode_msg(msg: Any) -> PolicyMessage:
 
 
 def _decode(dim: Sequence[Any], data_offset: int, data: Any) -> PolicyMessage:
+    if data is None:
+        raise PolicyMessageError('policy message has no data')
     flat = np.array(data, dtype=np.float64).reshape(-1)
     if flat.size < HEADER:
         raise PolicyMessageError(f'policy message has {flat.size} values, fewer than its '
                                  f'{HEADER}-value header')
     head = flat[:HEADER]
-    version = head[0]
+    version = float(head[0])
     if version != VERSION:
         raise PolicyMessageError(f'policy format version {version!r}; this decoder reads '
                                  f'{VERSION}')
@@ -313,9 +317,13 @@ def _decode(dim: Sequence[Any], data_offset: int, data: Any) -> PolicyMessage:
     expected = (Dimension(STEP_LABEL, H, H * width),
                 Dimension(row_schema(nx, nu, expert), width, width))
     got = tuple(Dimension(str(d.label), int(d.size), int(d.stride)) for d in dim)
-    if got != expected:
-        raise PolicyMessageError(f'layout {[tuple(d) for d in got]} does not match the '
-                                 f'header (expected {[tuple(d) for d in expected]})')
+    if len(got) != len(expected):
+        raise PolicyMessageError(f'layout has {len(got)} dimensions; the policy format has '
+                                 f'{len(expected)} (step, row)')
+    for i, (a, b) in enumerate(zip(got, expected)):
+        if a != b:
+            raise PolicyMessageError(f'layout dim[{i}] is {tuple(a)}; the header needs '
+                                     f'{tuple(b)}')
     if flat.size != offset + H * width:
         raise PolicyMessageError(f'policy message has {flat.size} values; its layout needs '
                                  f'{offset + H * width}')
