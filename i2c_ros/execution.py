@@ -65,9 +65,11 @@ class Executor:
     """Holds the latest policy message and computes the plant's command at every step.
 
     ``nx``, ``nu``: the plant's dimensions (a policy of others is refused).
-    ``policy_timeout`` (s, > 0; ``0`` or ``inf`` for none): a policy older than this
-    (``now - start``) gives zero effort, as does one past its last step.
+    ``policy_timeout`` (s, >= 0; ``0`` or ``inf``: none, the steps alone): a policy older
+    than this (``now - start``) gives zero effort, as does one past its last step.
     ``future_tolerance`` (s, >= 0): how far a policy's start may lie ahead of ``now``.
+    :meth:`update` may run in another thread than :meth:`command`; :meth:`command` has one
+    caller (the plant's step), since it writes into the executor's buffers.
     """
 
     def __init__(self, nx: int, nu: int, policy_timeout: float = 0.5,
@@ -152,9 +154,11 @@ class Executor:
             gm, gi = (policy.gate_mean, policy.gate_inv) if policy.expert else self._no_gate
             assert gm is not None and gi is not None
             self._held = _Held(policy, policy.origin_ns, policy.dt_ns, policy.steps,
-                               policy.span_ns, policy.K,
-                               policy.k, policy.mu, gm, gi, policy.threshold, policy.expert,
-                               policy.u_min, policy.u_max, policy.Sigma, policy.Su)
+                               policy.span_ns, _kernel_array(policy.K),
+                               _kernel_array(policy.k), _kernel_array(policy.mu),
+                               _kernel_array(gm), _kernel_array(gi), float(policy.threshold),
+                               bool(policy.expert), _kernel_array(policy.u_min),
+                               _kernel_array(policy.u_max), policy.Sigma, policy.Su)
         return reason
 
     def clear(self) -> None:
@@ -204,6 +208,17 @@ class _Held(NamedTuple):
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.flags.writeable = False
     return a
+
+
+def _kernel_array(a: np.ndarray) -> np.ndarray:
+    """``a`` as the kernel's one argument type: read-only C-contiguous float64.
+
+    Copied only when it is not (a decoded message's arrays are), so that the kernel is
+    never compiled a second time for another array type during a run.
+    """
+    if a.dtype == np.float64 and a.flags.c_contiguous and not a.flags.writeable:
+        return a
+    return _readonly(np.array(a, dtype=np.float64, order='C'))
 
 
 def step_cost_us(executor: Executor, x: np.ndarray, now_ns: int, repeats: int = 20000

@@ -7,6 +7,7 @@ import pytest
 
 from i2c_ros import I2C, tasks
 from i2c_ros.execution import NO_POLICY, NON_FINITE, OK, STALE, Executor, step_cost_us
+from i2c_ros.execution_kernel import policy_step
 from i2c_ros.policy_message import PolicyMessage, decode, encode
 from i2c_ros.receding_horizon import Plan, RecedingHorizon
 
@@ -135,13 +136,18 @@ def test_a_policy_from_the_future_is_refused_and_the_held_one_stays(solutions):
     now = ORIGIN + plan.dt_ns
     before = ex.command(x, now).u.copy()
     future = replace(PolicyMessage.from_plan(plan), origin_ns=now + 20_000_001,
-                     k=np.zeros_like(held.k))
+                     k=np.full_like(held.k, 0.25), K=np.zeros_like(held.K))
     reason = ex.update(future, now)
     assert reason is not None and 'in the future' in reason
     assert ex.policy is held and np.array_equal(ex.command(x, now).u, before)
     near = replace(future, origin_ns=now + 20_000_000)
     assert ex.update(near, now) is None and ex.policy is near
-    assert ex.command(x, now).step == 0
+    x0 = held.gate_mean[0]  # the centre of step 0's gate: inside
+    old = plan.act(x0, ORIGIN)
+    c = ex.command(x0, now)
+    assert c.step == 0 and c.inside and old.inside
+    assert c.u[0] == 0.25 and old.u[0] != 0.25  # the new policy's law: u = 0.25
+    assert len(policy_step.signatures) == 1  # writable arrays were frozen, not recompiled
 
 
 def test_an_older_stale_or_foreign_policy_is_refused(solutions):
