@@ -31,6 +31,13 @@ PLAN_TOPIC = 'plan'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 """``diagnostic_msgs/DiagnosticArray`` of both nodes (absolute, as ``diagnostic_updater``)."""
 
+MARKERS_TOPIC = 'plan_markers'
+"""``visualization_msgs/MarkerArray``: the plan's visual points and covariance ellipses."""
+
+CLOCK_TOPIC = '/clock'
+"""``rosgraph_msgs/Clock`` from the simulator with ``publish_clock`` (absolute, as ROS reads
+it for ``use_sim_time``)."""
+
 # ---------------------------------------------------------------------------- metadata records
 
 PLANNER_PARAMETERS = 'i2c_ros.planner_parameters'
@@ -46,7 +53,8 @@ TASK_DT = 'task_dt'
 """Key of :data:`SIMULATOR_PARAMETERS`: the task's step ``dt`` in seconds."""
 
 STEP_PERIOD = 'step_period'
-"""Key of :data:`SIMULATOR_PARAMETERS`: wall seconds between two simulator steps."""
+"""Key of :data:`SIMULATOR_PARAMETERS`: stamp seconds between two simulator steps (wall
+seconds, ``dt / time_scale``; on the simulator's own ``/clock``, ``dt``)."""
 
 TASK = 'task'
 """Key of both parameter records and of the planner status: the task's name."""
@@ -82,10 +90,10 @@ PLANNER_KEYS = (TASK, SOLVE_MS, ITERATIONS, ALPHA, EXPECTED_COST, GATE_INSIDE, *
 # Keys of the simulator status.
 REJECTED_COMMANDS = 'rejected_commands'
 
-__all__ = ['ALPHA', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
+__all__ = ['ALPHA', 'CLOCK_TOPIC', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
            'COMMAND_TOPIC', 'COVARIANCE_TOPIC', 'DIAGNOSTICS_TOPIC', 'EXPECTED_COST',
-           'GATE_INSIDE', 'ITERATIONS', 'OVERRUNS', 'PLANNER_COUNTERS', 'PLANNER_KEYS',
-           'PLANNER_NODE', 'PLANNER_PARAMETERS', 'PLANNER_STATUS', 'PLAN_TOPIC',
+           'GATE_INSIDE', 'ITERATIONS', 'MARKERS_TOPIC', 'OVERRUNS', 'PLANNER_COUNTERS',
+           'PLANNER_KEYS', 'PLANNER_NODE', 'PLANNER_PARAMETERS', 'PLANNER_STATUS', 'PLAN_TOPIC',
            'REJECTED_COMMANDS', 'REJECTED_STATES', 'REPLANS', 'SIMULATOR_NODE',
            'SIMULATOR_PARAMETERS', 'SIMULATOR_STATUS', 'SIMULATOR_SUMMARY', 'SOLVE_MS',
            'STATE_AGE_MS', 'STATE_TOPIC', 'STEP_PERIOD', 'TASK', 'TASK_DT']

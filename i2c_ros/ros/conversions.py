@@ -1,7 +1,9 @@
 """Arrays to ROS messages, in the wire layout that :mod:`i2c_ros.layout` reads back.
 
 State (``sensor_msgs/JointState``): positions then velocities of the task's joints.
-Commands are ``JointState`` with ``effort`` on the task's actuated joints; command
+Commands are ``JointState`` with ``effort`` on the task's actuated joints, a
+``Float64MultiArray`` of the efforts or a ``JointTrajectory`` (:func:`command_message`,
+one of :data:`~i2c_ros.layout.COMMAND_FORMATS`); command
 covariance is a row-major ``std_msgs/Float64MultiArray`` with labelled dimensions; a plan
 is a ``trajectory_msgs/JointTrajectory``; a status is a ``diagnostic_msgs/DiagnosticArray``.
 The layout itself is described in :mod:`i2c_ros.layout`; this module needs the ROS message
@@ -38,13 +40,57 @@ def state_to_msg(task: Task, x: np.ndarray, stamp_ns: int) -> JointState:
     return msg
 
 
-def command_to_msg(task: Task, u: np.ndarray, stamp_ns: int) -> JointState:
-    """A command ``JointState``: ``effort`` = ``u`` on the actuated joints."""
+def command_to_msg(task: Task, u: np.ndarray, stamp_ns: int,
+                   names: Sequence[str] | None = None) -> JointState:
+    """A command ``JointState``: ``effort`` = ``u`` on the actuated joints (``names``)."""
     msg = JointState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.name = list(task.actuated_joints)
+    msg.name = list(task.actuated_joints if names is None else names)
     msg.effort = [float(v) for v in u]
     return msg
+
+
+def command_to_array(u: np.ndarray) -> Float64MultiArray:
+    """The efforts ``u`` as a ``Float64MultiArray``.
+
+    No layout: a plain vector, as ``effort_controllers/JointGroupEffortController`` reads it.
+    """
+    msg = Float64MultiArray()
+    msg.data = [float(v) for v in u]
+    return msg
+
+
+def command_to_trajectory(names: Sequence[str], efforts: Sequence[np.ndarray], stamp_ns: int,
+                          dt: float, positions: Sequence[np.ndarray] | None = None,
+                          velocities: Sequence[np.ndarray] | None = None) -> JointTrajectory:
+    """A command ``JointTrajectory`` of the joints ``names``.
+
+    Point ``k`` is at ``k dt`` with ``efforts[k]`` and, when given, the expected
+    ``positions[k]`` and ``velocities[k]``.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.joint_names = list(names)
+    dt_ns = int(round(dt * 1e9))
+    points = []
+    for k, effort in enumerate(efforts):
+        p = JointTrajectoryPoint()
+        p.effort = [float(v) for v in effort]
+        if positions is not None:
+            p.positions = [float(v) for v in positions[k]]
+        if velocities is not None:
+            p.velocities = [float(v) for v in velocities[k]]
+        ns = k * dt_ns
+        p.time_from_start = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        points.append(p)
+    msg.points = points
+    return msg
+
+
+COMMAND_TYPES: dict[str, type] = {'joint_state': JointState,
+                                  'float64_array': Float64MultiArray,
+                                  'joint_trajectory': JointTrajectory}
+"""The message class of each command format (:data:`~i2c_ros.layout.COMMAND_FORMATS`)."""
 
 
 def covariance_to_msg(cov: np.ndarray) -> Float64MultiArray:

@@ -2,9 +2,11 @@
 
 The solver and planner options (method page sections 2-6) come from
 :data:`~i2c_ros.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
-node's own parameters (:data:`NODE`: the task, the replan timer, the published plan and
-the state timeouts) are declared here the same way, as :class:`~i2c_ros.options.Option`
-records. :func:`declare` declares them with ``ParameterDescriptor`` (ranges as
+node's own parameters (:data:`NODE`: the task, the replan timer, the published plan, the
+state timeouts, the lifecycle start, the command format and the markers) are declared here
+the same way, as :class:`~i2c_ros.options.Option` records; :data:`JOINT_NAMES` (a string
+array, unset: the task's joint names) is declared by :func:`declare_arrays`.
+:func:`declare` declares them with ``ParameterDescriptor`` (ranges as
 ``FloatingPointRange``/``IntegerRange``); :func:`validate` refuses bad values with a
 reason, as the parameter services report it; :func:`planner_options` turns the node's
 values into the :class:`~i2c_ros.options.PlannerOptions` of its receding-horizon planner.
@@ -15,8 +17,12 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.parameter import Parameter
 
+from i2c_ros.layout import COMMAND_FORMATS
 from i2c_ros.options import OPTIONS, Option, PlannerOptions
+
+AT_CONFIGURE = 'at the next configure (lifecycle cleanup, then configure)'
 
 NODE = (
     Option('task', 'pendulum', 'The task the planner controls: a built-in (pendulum, '
@@ -34,7 +40,25 @@ NODE = (
     Option('state_timeout', 0.5, 'Seconds without a state before commands go to zero effort.',
            0.01, 60.0, applies='at once'),
     Option('max_state_age', 1.0, 'States stamped more than this many seconds before the '
-           'receive time are refused.', 0.001, 60.0, applies='at once'),
+           'receive time (node clock: ROS time, sim time with use_sim_time) are refused.',
+           0.001, 60.0, applies='at once'),
+    Option('autostart', True, 'Configure and activate at start-up (as a plain node); false: '
+           'stay unconfigured until a lifecycle manager calls ~/change_state.',
+           read_only=True),
+    Option('command_format', 'joint_state', 'Message of the command topic: joint_state '
+           '(sensor_msgs/JointState effort), float64_array (std_msgs/Float64MultiArray in '
+           'the actuated-joint order, as effort_controllers/JointGroupEffortController reads '
+           'on ~/commands: remap command there) or joint_trajectory '
+           '(trajectory_msgs/JointTrajectory: the command, then the plan ahead, with '
+           'efforts, positions and velocities).', choices=COMMAND_FORMATS,
+           applies=AT_CONFIGURE),
+    Option('command_points', 1, 'Points of a joint_trajectory command: the command now, '
+           'then the plan one dt apart.', 1, 1000, applies=AT_CONFIGURE),
+    Option('inactive_output', 'zero', 'What deactivate sends once on command before the '
+           'commands stop: zero (zero effort) or hold (the last command again, which a '
+           'controller keeps).', choices=('zero', 'hold'), applies='at once'),
+    Option('frame_id', 'world', 'Frame of plan_markers (and of the plan header).',
+           applies='at the next replan'),
 )
 """The node's own parameters: not options of the solver or the planner."""
 
@@ -45,6 +69,24 @@ node's tasks have no covariance target)."""
 PLANNER = NODE[:2] + tuple(o for o in OPTIONS.values() if o.name not in OFFLINE_ONLY) \
     + NODE[2:]
 BY_NAME = {s.name: s for s in PLANNER}
+
+JOINT_NAMES = 'joint_names'
+"""String array: the wire names of the task's joints, in the task's order, as a robot's
+``/joint_states`` names them (the commands name the actuated joints the same way); unset:
+the task's joint names."""
+
+JOINT_NAMES_HELP = ("Names of the task's joints in the state JointState (a robot's "
+                    '/joint_states may hold other joints, in any order) and in the commands, '
+                    "in the task's joint order; unset: the task's names. Applies "
+                    + AT_CONFIGURE + '.')
+
+
+def declare_arrays(node: Any) -> dict[str, Any]:
+    """Declare :data:`JOINT_NAMES` on ``node``; returns its value (``None`` when unset)."""
+    param = node.declare_parameter(JOINT_NAMES, Parameter.Type.STRING_ARRAY,
+                                   ParameterDescriptor(name=JOINT_NAMES,
+                                                       description=JOINT_NAMES_HELP))
+    return {JOINT_NAMES: None if param.value is None else list(param.value)}
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
@@ -86,6 +128,11 @@ def declare(node: Any, specs: Iterable[Option] = PLANNER,
 def validate(changes: Mapping[str, object]) -> str | None:
     """The first reason a set of changes is refused, or ``None``."""
     for name, value in changes.items():
+        if name == JOINT_NAMES and isinstance(value, (list, tuple)) and (
+                not all(isinstance(v, str) and v for v in value)
+                or len(set(value)) != len(value)):
+            return f'{JOINT_NAMES} must be distinct non-empty names, got {list(value)}'
+
         spec = BY_NAME.get(name)
         if spec is None:
             continue

@@ -1,12 +1,21 @@
-"""``planner_node``: timer-driven receding-horizon i2c with the expert controller.
+"""``planner_node``: a managed (lifecycle) node running receding-horizon i2c.
 
-Subscribes ``state`` (``sensor_msgs/JointState``); answers each state at once with
-``command`` (``JointState`` effort, stamped with the state's stamp) and
-``command_covariance``; replans on a timer in its own callback group (the compiled E-step
-releases the GIL) and publishes ``plan`` and ``/diagnostics`` after each replan.
-Parameters: :mod:`i2c_ros.ros.parameters` (generated from :mod:`i2c_ros.options`). Bad
-states are refused with a throttled warning and a counter; no non-finite command is ever
-published.
+Lifecycle (``~/change_state``, ``~/get_state``, ... as nav2's lifecycle manager drives
+them): *configure* loads the task, builds the planner, compiles and solves cold, and
+creates the control side (:mod:`i2c_ros.ros.control`: ``state`` in, ``command`` and
+``command_covariance`` out, on its own node and executor thread) and the planning side's
+publishers; *activate* starts the replan timer and the watchdog, and states get commands;
+*deactivate* stops both and sends the safe output once (``inactive_output``: zero effort
+or the last command again); *cleanup* destroys what configure made; *shutdown* (from any
+state) does the same and ends the process. ``autostart`` (default true) configures and
+activates at start-up, as a plain node would.
+
+After each replan the planning side publishes ``plan`` (``JointTrajectory`` of the
+posterior means), ``plan_markers`` (``MarkerArray``, only while someone subscribes) and
+``/diagnostics``. Timers, state ages, timeouts and stamps are in ROS time (sim time under
+``use_sim_time``). Parameters: :mod:`i2c_ros.ros.parameters` (generated from
+:mod:`i2c_ros.options`); QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused
+with a throttled warning and a counter; no non-finite command is ever published.
 """
 from __future__ import annotations
 
@@ -16,96 +25,206 @@ import sys
 import threading
 import time
 from collections import deque
+from typing import Any
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.logging import get_logger
-from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
-from i2c_ros import tasks
-from i2c_ros.layout import MessageError, stamp_to_ns, state_from_msg
+from i2c_ros import names, tasks
 from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult, SolverError
 from i2c_ros.ros import parameters
-from i2c_ros.ros.conversions import (
-    command_to_msg,
-    covariance_to_msg,
-    diagnostics_to_msg,
-    plan_to_msg,
-)
-from i2c_ros.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, PLAN_QOS, STATE_QOS
+from i2c_ros.ros.control import ControlSide
+from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg
+from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
+from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS
 
 THROTTLE_S = 2.0
 STATE_POLLS = 4
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+COUNTERS = ('states', 'commands', 'rejected_states', 'replans', 'overruns', 'solver_failures',
+            'timeouts', 'non_finite_commands')
 
 
-class PlannerNode(Node):
-    """The i2c planner: commands on the state callback, replans on a timer.
+class PlannerNode(LifecycleNode):
+    """The i2c planner: commands on the state callback, replans on a timer (module docstring).
 
-    The state-to-command path lives on a second node, ``<name>_control``, spun by its own
-    single-threaded executor in its own thread: its wait set holds one subscription, so a
-    state is not held up behind the planning side's timers, services and replans (the
-    compiled E-step releases the GIL). Parameters, ``plan`` and ``/diagnostics`` stay on
-    ``planner_node``.
+    ``control_executor`` spins the control side's node (added at configure, removed at
+    cleanup). Parameters are declared at construction; everything else is made at
+    configure.
     """
 
-    def __init__(self) -> None:
-        super().__init__('planner_node')
-        values = parameters.declare(self)
-        self.task = tasks.make(values['task'], values['task_args'])
-        self.planner = RecedingHorizon(self.task, parameters.planner_options(values))
-        self._values = values
+    def __init__(self, control_executor: Executor, **node_options: Any) -> None:
+        super().__init__(names.PLANNER_NODE, **node_options)
+        self._values = parameters.declare(self)
+        parameters.declare_arrays(self)
+        self._control_executor = control_executor
         self._pending: dict[str, object] = {}
         self._pending_lock = threading.Lock()
         self.add_on_set_parameters_callback(self._on_parameters)
-        self.counters = {'states': 0, 'commands': 0, 'rejected_states': 0, 'replans': 0,
-                         'overruns': 0, 'solver_failures': 0, 'timeouts': 0,
-                         'non_finite_commands': 0}
-        self._latency_ms: deque[float] = deque(maxlen=2000)
-        self._callback_ms: deque[float] = deque(maxlen=2000)
-        self._last_stamp = -1
-        self._last_state_time = time.monotonic()
-        self._newest: tuple[np.ndarray, int] | None = None
-        self._planned_stamp = -1
-        self._timed_out = False
-        self._last_inside = True
+        self.counters = dict.fromkeys(COUNTERS, 0)
         self._last_warn: dict[str, float] = {}
-        self._last_result: ReplanResult | None = None
-        self._status = ('OK', 'warming up')
-        self._plan_points: dict = {}
+        self._planning = MutuallyExclusiveCallbackGroup()
+        self.task: tasks.Task | None = None
+        self.planner: RecedingHorizon | None = None
+        self.control: ControlSide | None = None
+        self._points: PointFunction | None = None
+        self._run_publishers: list[Publisher] = []
+        self._run_timers: list[Timer] = []
+        self._timer: Timer | None = None
+        self.configure_error = ''
+        self.finalized = threading.Event()
+        self._reset_run()
 
-        warm = self.planner.warm_up()
+    def _reset_run(self) -> None:
+        self._planned_stamp = -1
+        self._last_result: ReplanResult | None = None
+        self._status = ('OK', 'unconfigured')
+        self._plan_points: dict = {}
+        self._last_replan_ns = -(2 ** 62)
+
+    @property
+    def autostart(self) -> bool:
+        """Whether to configure and activate at start-up."""
+        return bool(self._values['autostart'])
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load the task, compile and solve cold; create the control side and publishers."""
+        try:
+            self._configure()
+        except Exception as error:  # noqa: BLE001 - a failed configure is reported, not raised
+            self.configure_error = str(error) if isinstance(error, (ValueError, SolverError)) \
+                else f'{type(error).__name__}: {error}'
+            self._release()
+            if not self.autostart:
+                self.get_logger().error(f'configure failed: {self.configure_error}')
+            return FAILURE
+        return SUCCESS
+
+    def _configure(self) -> None:
+        for spec in parameters.PLANNER:
+            self._values[spec.name] = self.get_parameter(spec.name).value
+        try:
+            joints = self.get_parameter(parameters.JOINT_NAMES).value
+        except ParameterUninitializedException:
+            joints = None
+        task = tasks.make(self._values['task'], self._values['task_args'])
+        if joints is not None and len(joints) != len(task.joint_names):
+            raise ValueError(f'joint_names {list(joints)} must name the '
+                             f'{len(task.joint_names)} joints of {task.name} '
+                             f'{list(task.joint_names)}, in order')
+        planner = RecedingHorizon(task, parameters.planner_options(self._values))
+        warm = planner.warm_up()
+        self.task, self.planner = task, planner
         self.get_logger().info(
             f'warm-up: {warm.iterations} iterations in {warm.solve_ms:.0f} ms '
-            f'(task {self.task.name}, horizon {self.planner.task.horizon})')
-
-        self._planning = MutuallyExclusiveCallbackGroup()
-        self.control = Node(f'{self.get_name()}_control', namespace=self.get_namespace(),
-                            start_parameter_services=False, enable_rosout=False)
-        self.pub_command = self.control.create_publisher(JointState, 'command', COMMAND_QOS)
-        self.pub_cov = self.control.create_publisher(Float64MultiArray, 'command_covariance',
-                                                     COMMAND_QOS)
-        self.control.create_subscription(JointState, 'state', self._on_state,  # type: ignore[arg-type]
-                                         STATE_QOS,
-                                         callback_group=MutuallyExclusiveCallbackGroup())
-        self.pub_plan = self.create_publisher(JointTrajectory, 'plan', PLAN_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self._watchdog = self.create_timer(0.05, self._check_timeout,
-                                           callback_group=self._planning)
-        self._timer: Timer | None = None
-        self._last_replan_start = 0.0
-        self._make_timer()
+            f'(task {task.name}, horizon {planner.task.horizon})')
+        self.pub_plan = self.create_publisher(JointTrajectory, names.PLAN_TOPIC, PLAN_QOS,
+                                              qos_overriding_options=OVERRIDES)
+        self.pub_markers = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, MARKERS_QOS,
+                                                 qos_overriding_options=OVERRIDES)
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS_TOPIC,
+                                              DIAGNOSTICS_QOS)
+        self._run_publishers = [self.pub_plan, self.pub_markers, self.pub_diag]
+        self.control = ControlSide(self, task, planner, self._values,
+                                   None if joints is None else list(joints), self.counters,
+                                   self._warn)
+        self._control_executor.add_node(self.control.node)
+        self._points = visual_points(planner.task)
+        self._reset_run()
+        self._status = ('OK', 'configured: inactive')
         gc.collect()
         gc.freeze()
+        self.get_logger().info('configured')
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start the replan timer and the watchdog; states get commands from now on."""
+        control, planner = self.control, self.planner
+        assert control is not None and planner is not None
+        if self._last_result is not None:  # a reactivation: no command from the old plan
+            planner.reset()
+            control.stale_plan = planner.plan
+        control.newest = None
+        control.last_state_ns = self.get_clock().now().nanoseconds
+        control.active = True
+        self._run_timers = [self.create_timer(0.05, self._check_timeout,
+                                          callback_group=self._planning)]
+        self._make_timer()
+        self._status = ('OK', 'active: warming up')
         self.get_logger().info('ready')
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop replanning and commanding; send the safe output once."""
+        if self.control is not None:
+            self.control.active = False
+            self.control.publish_safe(str(self.get_parameter('inactive_output').value))
+        self._destroy_timers()
+        self._status = ('OK', 'inactive')
+        self.publish_diagnostics()
+        self.get_logger().info(
+            f"deactivated: sent {self.get_parameter('inactive_output').value} output")
+        return SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Destroy the control side, the publishers and the planner."""
+        self._release()
+        self._status = ('OK', 'unconfigured')
+        self.get_logger().info('cleaned up')
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: as deactivate (when active) and cleanup; then the process ends."""
+        if self.control is not None and self.control.active:
+            self.on_deactivate(state)
+        self._release()
+        self.finalized.set()
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition raised: release everything and go back to unconfigured."""
+        self.get_logger().error('a lifecycle transition failed; cleaning up')
+        self._release()
+        return SUCCESS
+
+    def _destroy_timers(self) -> None:
+        for timer in [*self._run_timers, self._timer]:
+            if timer is not None:
+                timer.cancel()
+                self.destroy_timer(timer)
+        self._run_timers, self._timer = [], None
+
+    def _release(self) -> None:
+        self._destroy_timers()
+        if self.control is not None:
+            self._control_executor.remove_node(self.control.node)
+            self.control.destroy()
+            self.control = None
+        for pub in self._run_publishers:
+            self.destroy_publisher(pub)
+        self._run_publishers = []
+        self.task = self.planner = None
+        gc.unfreeze()
+
+    # ------------------------------------------------------------------ timers
 
     def _make_timer(self) -> None:
         if self._timer is not None:
@@ -122,10 +241,12 @@ class PlannerNode(Node):
 
     def _replan_on_state(self) -> None:
         """State-triggered mode: replan on a new state, at most at ``replan_rate``."""
-        period = 1.0 / float(self._values['replan_rate'])
-        newest = self._newest
+        period_ns = 1e9 / float(self._values['replan_rate'])
+        control = self.control
+        newest = None if control is None else control.newest
         fresh = newest is not None and newest[1] != self._planned_stamp
-        if fresh and time.monotonic() - self._last_replan_start >= 0.9 * period:
+        now = self.get_clock().now().nanoseconds
+        if fresh and now - self._last_replan_ns >= 0.9 * period_ns:
             self._replan()
 
     def _warn(self, key: str, text: str) -> None:
@@ -143,91 +264,55 @@ class PlannerNode(Node):
             self._pending.update({k: v for k, v in changes.items() if k in parameters.BY_NAME})
         return SetParametersResult(successful=True, reason='applies at the next replan')
 
-    def _on_state(self, msg: JointState, info: dict) -> None:
-        started_ns = time.time_ns()
-        received_ns = int(info['received_timestamp'])
-        try:
-            x = state_from_msg(self.task, msg)
-        except MessageError as err:
-            return self._reject(str(err))
-        stamp = stamp_to_ns(msg.header.stamp)
-        if stamp <= self._last_stamp:
-            return self._reject('state stamped before the previous one')
-        age = (received_ns - stamp) * 1e-9
-        if age > float(self._values['max_state_age']):
-            return self._reject(f'state is {age:.3f} s old')
-        self._last_stamp = stamp
-        self._last_state_time = time.monotonic()
-        self._timed_out = False
-        self.counters['states'] += 1
-        self.planner.adopt_origin(stamp)
-        plan = self.planner.plan
-        if plan is None:
-            return
-        action = plan.act(x, stamp)
-        u, cov = action.u, action.cov
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(cov))):
-            self.counters['non_finite_commands'] += 1
-            self._warn('nonfinite', 'policy gave a non-finite command; sending zero effort')
-            u, cov = np.zeros(self.task.nu), np.zeros((self.task.nu, self.task.nu))
-        self.pub_command.publish(command_to_msg(self.task, u, stamp))
-        self.pub_cov.publish(covariance_to_msg(cov))
-        done_ns = time.time_ns()
-        self._latency_ms.append((done_ns - received_ns) * 1e-6)
-        self._callback_ms.append((done_ns - started_ns) * 1e-6)
-        self.counters['commands'] += 1
-        self._last_inside = action.inside
-        self._newest = (x, stamp)
-
-    def _reject(self, reason: str) -> None:
-        self.counters['rejected_states'] += 1
-        self._warn('reject', f'refused a state: {reason} '
-                   f"({self.counters['rejected_states']} refused so far)")
-
     def _check_timeout(self) -> None:
-        idle = time.monotonic() - self._last_state_time
-        if idle <= float(self._values['state_timeout']) or self._last_stamp < 0:
+        control, task, planner = self.control, self.task, self.planner
+        if control is None or task is None or planner is None or control.last_stamp < 0:
             return
-        if not self._timed_out:
-            self._timed_out = True
+        now = self.get_clock().now().nanoseconds
+        idle = (now - control.last_state_ns) * 1e-9
+        if idle <= float(self._values['state_timeout']):
+            return
+        if not control.timed_out:
+            control.timed_out = True
             self.counters['timeouts'] += 1
-            self.planner.reset()
-            self._newest = None
+            planner.reset()
+            control.newest = None
             self._status = ('WARN', f'no state for {idle:.2f} s: zero effort')
             self.publish_diagnostics()
         self._warn('timeout', f'no state for {idle:.2f} s; commanding zero effort')
-        zero = np.zeros(self.task.nu)
-        now = self.get_clock().now().nanoseconds
-        self.pub_command.publish(command_to_msg(self.task, zero, now))
-        self.pub_cov.publish(covariance_to_msg(np.zeros((self.task.nu, self.task.nu))))
+        control.publish(np.zeros(task.nu), np.zeros((task.nu, task.nu)), now, None, None)
 
-    def _apply_pending(self) -> None:
+    def _apply_pending(self, planner: RecedingHorizon) -> None:
         with self._pending_lock:
             changes, self._pending = self._pending, {}
         if not changes:
             return
         self._values.update(changes)
-        self.planner.configure(parameters.planner_options(self._values))
+        planner.configure(parameters.planner_options(self._values))
         if 'replan_rate' in changes or 'replan_trigger' in changes:
             self._make_timer()
         self.get_logger().info(f'applied parameters {sorted(changes)}')
 
     def _replan(self) -> None:
-        self._last_replan_start = time.monotonic()
-        self._apply_pending()
-        newest = self._newest
+        control, planner = self.control, self.planner
+        if control is None or planner is None or not control.active:
+            return
+        self._last_replan_ns = self.get_clock().now().nanoseconds
+        self._apply_pending(planner)
+        newest = control.newest
         if newest is None or newest[1] == self._planned_stamp:
             return
         self._planned_stamp = newest[1]
         x, stamp = newest
         try:
-            result = self.planner.replan(x, stamp)
+            result = planner.replan(x, stamp)
         except SolverError as err:
             self.counters['solver_failures'] += 1
             self._status = ('ERROR', f'solver failed ({err}); kept the last good policy')
             self.get_logger().error(self._status[1])
             self.publish_diagnostics()
             return
+        control.stale_plan = None
         self.counters['replans'] += 1
         period_ms = 1e3 / float(self._values['replan_rate'])
         if result.solve_ms > period_ms:
@@ -235,25 +320,32 @@ class PlannerNode(Node):
         self._last_result = result
         self._status = ('OK', 'cold start' if result.cold else 'replanned')
         sol = result.plan.solution
-        self.pub_plan.publish(plan_to_msg(self.planner.task, sol.state_mean, sol.input_mean,
+        self.pub_plan.publish(plan_to_msg(planner.task, sol.state_mean, sol.input_mean,
                                           stamp, max_points=int(self._values['plan_points']),
                                           reuse=self._plan_points))
+        if self._points is not None and self.pub_markers.get_subscription_count() > 0:
+            self.pub_markers.publish(plan_markers(self._points, sol.state_mean, sol.state_cov,
+                                                  stamp, str(self._values['frame_id'])))
         self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
         """One ``DiagnosticStatus`` named ``i2c_planner`` with the planner's figures."""
-        r = self._last_result
-        lat50, lat99 = _percentiles(self._latency_ms, (50, 99))
-        (callback99,) = _percentiles(self._callback_ms, (99,))
-        newest = self._newest
+        control, r = self.control, self._last_result
+        if control is None or self.task is None:
+            return
+        lat50, lat99 = _percentiles(control.latency_ms, (50, 99))
+        (callback99,) = _percentiles(control.callback_ms, (99,))
+        newest = control.newest
         now = self.get_clock().now().nanoseconds
         values = {
             'task': self.task.name,
+            'lifecycle_state': 'active' if control.active else 'inactive',
+            'command_format': control.format,
             'solve_ms': r.solve_ms if r else float('nan'),
             'iterations': r.iterations if r else 0,
             'alpha': r.plan.solution.alpha if r else float('nan'),
             'expected_cost': r.plan.solution.expected_cost if r else float('nan'),
-            'gate_inside': bool(self._last_inside),
+            'gate_inside': bool(control.last_inside),
             'cold_start': bool(r.cold) if r else True,
             'shift': r.shift if r else 0,
             'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
@@ -263,7 +355,8 @@ class PlannerNode(Node):
             **self.counters,
         }
         level, message = self._status
-        self.pub_diag.publish(diagnostics_to_msg('i2c_planner', self.get_name(), level,
+        self.pub_diag.publish(diagnostics_to_msg(names.PLANNER_STATUS,
+                                                 self.get_fully_qualified_name(), level,
                                                  message, values, now))
 
 
@@ -279,7 +372,11 @@ def _percentiles(samples: deque, q: tuple[float, ...]) -> list[float]:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the planner until SIGINT or SIGTERM, then finish in-flight callbacks and exit 0."""
+    """Run the planner until SIGINT, SIGTERM or the lifecycle shutdown; then exit 0.
+
+    With ``autostart`` a failed configure (a bad task, say) ends the process with one
+    FATAL line and exit code 1.
+    """
     sys.setswitchinterval(1e-4)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -288,30 +385,32 @@ def main(args: list[str] | None = None) -> int:
     planning = MultiThreadedExecutor(num_threads=2)
     control = SingleThreadedExecutor()
     node = None
-    control_thread = None
+    control_thread = threading.Thread(target=_spin, args=(control, stop), daemon=True,
+                                      name='control')
     try:
-        try:
-            node = PlannerNode()
-        except ValueError as error:
-            get_logger('planner_node').fatal(f'cannot start: {error}')
-            return 1
+        node = PlannerNode(control)
         planning.add_node(node)
-        control.add_node(node.control)
-        control_thread = threading.Thread(target=_spin, args=(control, stop), daemon=True,
-                                          name='control')
         control_thread.start()
-        while not stop.is_set() and rclpy.ok():
+        if node.autostart:
+            if node.trigger_configure() != SUCCESS:
+                get_logger(names.PLANNER_NODE).fatal(f'cannot start: {node.configure_error}')
+                return 1
+            node.trigger_activate()
+        else:
+            node.get_logger().info('unconfigured: waiting for ~/change_state')
+        while not stop.is_set() and rclpy.ok() and not node.finalized.is_set():
             planning.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
     finally:
         stop.set()
-        if control_thread is not None:
+        if control_thread.is_alive():
             control_thread.join(timeout=5.0)
+        if node is not None and not node.finalized.is_set():
+            node.on_shutdown(LifecycleState('process exit', 0))
         control.shutdown(timeout_sec=None)
         planning.shutdown(timeout_sec=None)
         if node is not None:
-            node.control.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -1,13 +1,27 @@
 """QoS profiles of the i2c_ros topics, shared by the simulator, the planner, recording and replay.
 
-All topics are reliable and volatile, so that every publisher is compatible with every
-subscriber (a best-effort subscriber also matches a reliable publisher; the reverse does
-not hold). The recorder keeps a deeper queue than control subscribers so that bursts are
-not dropped while a chunk is being compressed.
+Publishers are reliable and volatile, so that every subscriber matches them (a
+best-effort subscriber also matches a reliable publisher; the reverse does not hold). The
+planner's state subscription is best effort (:data:`STATE_SUBSCRIPTION_QOS`, the
+sensor-data profile's reliability): it answers a robot's best-effort ``/joint_states`` as
+well as the simulator's reliable ``state``, and a late state is worth nothing anyway. The
+recorder keeps a deeper queue than control subscribers so that bursts are not dropped while
+a chunk is being compressed.
+
+Every topic's history, depth and reliability can be overridden by the standard parameters
+``qos_overrides.<topic>.<publisher|subscription>.<policy>`` (read-only, read at start-up;
+``<topic>`` fully qualified): rclpy's ``QoSOverridingOptions`` on a node's own entities,
+and :func:`declare_overrides` for the entities of the planner's control node, whose
+parameters live on ``planner_node``.
 """
 from __future__ import annotations
 
+import copy
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 
 def reliable(depth: int) -> QoSProfile:
@@ -27,6 +41,12 @@ def best_effort(depth: int) -> QoSProfile:
 STATE_QOS = reliable(10)
 """``state`` (``sensor_msgs/JointState``), published by the simulator every step."""
 
+STATE_SUBSCRIPTION_QOS = best_effort(5)
+"""The planner's ``state`` subscription: best effort, so sensor-data publishers match."""
+
+CLOCK_QOS = best_effort(1)
+"""``/clock`` (``rosgraph_msgs/Clock``), as rclpy's ``TimeSource`` subscribes to it."""
+
 COMMAND_QOS = reliable(10)
 """``command`` (``JointState`` effort) and ``command_covariance`` from the planner."""
 
@@ -36,8 +56,49 @@ PLAN_QOS = reliable(5)
 DIAGNOSTICS_QOS = reliable(10)
 """``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``), as ``diagnostic_updater`` uses."""
 
+MARKERS_QOS = reliable(2)
+"""``plan_markers`` (``visualization_msgs/MarkerArray``), once per re-plan when watched."""
+
 RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 
-__all__ = ['COMMAND_QOS', 'DIAGNOSTICS_QOS', 'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS',
-           'best_effort', 'reliable']
+OVERRIDES = QoSOverridingOptions.with_default_policies()
+"""History, depth and reliability of an entity, overridable by parameters."""
+
+_POLICIES = {'history': HistoryPolicy, 'reliability': ReliabilityPolicy}
+
+
+def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> QoSProfile:
+    """``qos`` with the overrides ``qos_overrides.<topic>.<entity>.<policy>`` of ``node``.
+
+    Declares the three parameters of :data:`OVERRIDES` (read-only, default the value in
+    ``qos``) on ``node`` as rclpy does for its own entities, for an entity of another node
+    (``entity``: ``publisher`` or ``subscription``; ``topic`` fully qualified). A parameter
+    declared before (a second configure) is read again. Raises ``ValueError`` for a value
+    that names no policy.
+    """
+    result = copy.copy(qos)
+    defaults: dict[str, object] = {'history': qos.history.name.lower(), 'depth': qos.depth,
+                                   'reliability': qos.reliability.name.lower()}
+    for policy, default in defaults.items():
+        name = f'qos_overrides.{topic}.{entity}.{policy}'
+        if node.has_parameter(name):
+            value = node.get_parameter(name).value
+        else:
+            value = node.declare_parameter(name, default, ParameterDescriptor(
+                description=f'{policy} for {entity} `{topic}`', read_only=True)).value
+        if policy == 'depth':
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f'{name} must be an integer >= 1, got {value!r}')
+            result.depth = value
+            continue
+        try:
+            setattr(result, policy, _POLICIES[policy][str(value).upper()])
+        except KeyError:
+            raise ValueError(f'{name}: no {policy} policy {value!r}') from None
+    return result
+
+
+__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'MARKERS_QOS', 'OVERRIDES',
+           'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS', 'best_effort',
+           'declare_overrides', 'reliable']

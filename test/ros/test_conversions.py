@@ -20,7 +20,7 @@ def test_state_round_trip_in_any_joint_order():
 @pytest.mark.parametrize(('edit', 'reason'), [
     (lambda m: setattr(m, 'position', [np.nan, 1.0]), 'non-finite'),
     (lambda m: setattr(m, 'velocity', [0.0]), 'must match'),
-    (lambda m: setattr(m, 'name', ['cart', 'elbow']), 'unknown joint'),
+    (lambda m: setattr(m, 'name', ['cart', 'elbow']), r"lacks joints \['pole'\]"),
     (lambda m: (setattr(m, 'name', ['cart']), setattr(m, 'position', [0.0]),
                 setattr(m, 'velocity', [0.0])), 'lacks joints'),
 ])
@@ -71,3 +71,63 @@ def test_diagnostics_values_are_strings():
     status = msg.status[0]
     assert status.level == c.LEVELS['WARN']
     assert {kv.key: kv.value for kv in status.values} == {'a': 'true', 'b': '1.5'}
+
+
+def test_a_robot_joint_state_with_other_joints_in_any_order_and_renamed_joints():
+    msg = c.state_to_msg(CARTPOLE, np.zeros(4), 0)
+    msg.name = ['wrist', 'pole', 'elbow', 'cart']
+    msg.position, msg.velocity = [9.0, 3.0, 8.0, 0.1], [7.0, 0.5, 6.0, -0.2]
+    np.testing.assert_array_equal(layout.state_from_msg(CARTPOLE, msg), [0.1, 3.0, -0.2, 0.5])
+    msg.name = ['wrist', 'hinge', 'elbow', 'slider']
+    joints = ['slider', 'hinge']
+    np.testing.assert_array_equal(layout.state_from_msg(CARTPOLE, msg, joints),
+                                  [0.1, 3.0, -0.2, 0.5])
+    assert layout.command_joints(CARTPOLE, joints) == ['slider']
+    with pytest.raises(layout.MessageError, match="lacks joints"):
+        layout.state_from_msg(CARTPOLE, msg)
+
+
+def test_every_command_format_reads_back():
+    u = np.array([1.25])
+    array = c.command_to_array(u)
+    assert list(array.data) == [1.25] and not array.layout.dim
+    assert layout.command_from_msg(CARTPOLE, array)[0] == 1.25
+    traj = c.command_to_trajectory(['cart'], [u, u + 1], 5, 0.5, [[0.1], [0.2]], [[0.0], [1.0]])
+    assert [p.time_from_start.nanosec for p in traj.points] == [0, 500_000_000]
+    assert layout.command_from_msg(CARTPOLE, traj)[0] == 1.25
+    renamed = c.command_to_msg(CARTPOLE, u, 7, ['slider'])
+    assert layout.command_from_msg(CARTPOLE, renamed, ['slider', 'hinge'])[0] == 1.25
+    with pytest.raises(layout.MessageError, match='expected'):
+        layout.command_from_msg(CARTPOLE, renamed)
+    traj.points = []
+    with pytest.raises(layout.MessageError, match='no points'):
+        layout.command_from_msg(CARTPOLE, traj)
+    with pytest.raises(layout.MessageError, match='2 efforts'):
+        layout.command_from_msg(CARTPOLE, c.command_to_array(np.ones(2)))
+
+
+def test_plan_markers_paths_and_ellipsoids():
+    from visualization_msgs.msg import Marker
+
+    from i2c_ros.ros import markers
+
+    pendulum = tasks.pendulum()
+    points = markers.visual_points(pendulum)
+    means = np.stack([np.linspace(np.pi, 0.0, 41), np.zeros(41)], axis=1)
+    covs = np.tile(np.diag([0.01, 0.1]), (41, 1, 1))
+    msg = markers.plan_markers(points, means, covs, 10, 'world')
+    kinds = [m.type for m in msg.markers[1:]]
+    assert msg.markers[0].action == Marker.DELETEALL
+    assert kinds.count(Marker.LINE_STRIP) == 1 and kinds.count(Marker.SPHERE) == 15  # every 3rd step and the last
+    path = msg.markers[1]
+    assert path.header.frame_id == 'world' and len(path.points) == 41
+    assert path.points[0].z == pytest.approx(-1.0) and path.points[-1].z == pytest.approx(1.0)
+    sphere = msg.markers[2]  # at the bottom: sd of the tip 0.1 m along x, none along y, z
+    assert sorted([sphere.scale.x, sphere.scale.y, sphere.scale.z]) == pytest.approx(
+        [markers.MIN_SCALE, markers.MIN_SCALE, 0.4], abs=1e-6)
+    q = sphere.pose.orientation
+    assert q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2 == pytest.approx(1.0)
+    cart = markers.visual_points(CARTPOLE)(np.array([[1.0, 0.0, 0.0, 0.0]]))
+    assert cart.shape == (1, 2, 3) and cart[0, 1, 2] > 0.5
+    bad = markers.plan_markers(points, means * np.nan, covs, 10, 'world')
+    assert len(bad.markers) == 1

@@ -1,0 +1,207 @@
+"""The planner's state-to-command path: its own node, spun by its own executor thread.
+
+:class:`ControlSide` owns ``<planner>_control`` (a plain node in the planner's namespace,
+without parameter services or ``rosout``): the ``state`` subscription, ``command`` (in the
+configured :data:`~i2c_ros.layout.COMMAND_FORMATS`) and ``command_covariance``. Each state
+is read by joint name (:func:`~i2c_ros.layout.state_from_msg`), checked (finite, newer
+than the previous one, not older than ``max_state_age`` on the node clock) and answered at
+once from the current plan; a bad one is refused with a throttled warning and a counter.
+Its wait set holds one subscription, so a state is not held up behind the planning side's
+timers, services and replans (README, "Design"). Time is the planning node's clock (ROS
+time: sim time under ``use_sim_time``), read here without a ``/clock`` subscription of
+its own.
+
+Only while :attr:`active` does a state get a command; :meth:`publish_safe` sends the
+lifecycle's safe output (zero effort or the last command again).
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from i2c_ros import names
+from i2c_ros.layout import MessageError, command_joints, stamp_to_ns, state_from_msg
+from i2c_ros.receding_horizon import Plan, RecedingHorizon
+from i2c_ros.ros.conversions import (
+    COMMAND_TYPES,
+    command_to_array,
+    command_to_msg,
+    command_to_trajectory,
+    covariance_to_msg,
+)
+from i2c_ros.ros.qos import COMMAND_QOS, STATE_SUBSCRIPTION_QOS, declare_overrides
+from i2c_ros.tasks import Task
+
+Warn = Callable[[str, str], None]
+
+
+class ControlSide:
+    """The control node of a configured planner (module docstring).
+
+    ``owner``: the planning node (its name, namespace, clock; the QoS override parameters
+    are declared on it). ``values``: the node's parameter values (read live for
+    ``max_state_age``). ``counters``: the planner's counters, updated here.
+    """
+
+    def __init__(self, owner: Node, task: Task, planner: RecedingHorizon,
+                 values: Mapping[str, Any], joints: list[str] | None,
+                 counters: dict[str, int], warn: Warn) -> None:
+        self.task, self.planner, self.values = task, planner, values
+        self.counters, self._warn = counters, warn
+        self.clock: Clock = owner.get_clock()
+        self.format = str(values['command_format'])
+        self.points = int(values['command_points'])
+        self.joints = joints
+        self.command_names = command_joints(task, joints)
+        n = len(task.joint_names)
+        self._actuated_index = [task.joint_names.index(j) for j in task.actuated_joints
+                                if j in task.joint_names]
+        if len(self._actuated_index) != task.nu:
+            self._actuated_index = []
+        self._n = n
+        self.node = Node(f'{owner.get_name()}_control', namespace=owner.get_namespace(),
+                         context=owner.context, start_parameter_services=False,
+                         enable_rosout=False)
+        topics = {t: self.node.resolve_topic_name(t) for t in
+                  (names.STATE_TOPIC, names.COMMAND_TOPIC, names.COVARIANCE_TOPIC)}
+        state_qos = declare_overrides(owner, 'subscription', topics[names.STATE_TOPIC],
+                                      STATE_SUBSCRIPTION_QOS)
+        command_qos = declare_overrides(owner, 'publisher', topics[names.COMMAND_TOPIC],
+                                        COMMAND_QOS)
+        cov_qos = declare_overrides(owner, 'publisher', topics[names.COVARIANCE_TOPIC],
+                                    COMMAND_QOS)
+        self.pub_command = self.node.create_publisher(COMMAND_TYPES[self.format],
+                                                      names.COMMAND_TOPIC, command_qos)
+        self.pub_cov = self.node.create_publisher(Float64MultiArray, names.COVARIANCE_TOPIC,
+                                                  cov_qos)
+        on_state: Any = self._on_state  # rclpy calls a two-argument callback with the info
+        self.node.create_subscription(JointState, names.STATE_TOPIC, on_state, state_qos,
+                                      callback_group=MutuallyExclusiveCallbackGroup())
+        self.active = False
+        self.stale_plan: Plan | None = None
+        self.latency_ms: deque[float] = deque(maxlen=2000)
+        self.callback_ms: deque[float] = deque(maxlen=2000)
+        self.last_stamp = -1
+        self.last_state_ns = self.clock.now().nanoseconds
+        self.newest: tuple[np.ndarray, int] | None = None
+        self.timed_out = False
+        self.last_inside = True
+        self._last_u = np.zeros(task.nu)
+        self._last_x: np.ndarray | None = None
+        self._lock = threading.Lock()
+
+    # ------------------------------------------------------------------ states
+
+    def _on_state(self, msg: JointState, info: dict) -> None:
+        started_ns = time.time_ns()
+        received_ns = int(info['received_timestamp'])
+        try:
+            x = state_from_msg(self.task, msg, self.joints)
+        except MessageError as err:
+            return self.reject(str(err))
+        stamp = stamp_to_ns(msg.header.stamp)
+        if stamp <= self.last_stamp:
+            return self.reject('state stamped before the previous one')
+        now = self.clock.now().nanoseconds
+        age = (now - stamp) * 1e-9
+        if age > float(self.values['max_state_age']):
+            return self.reject(f'state is {age:.3f} s old')
+        self.last_stamp = stamp
+        self.last_state_ns = now
+        self.timed_out = False
+        self.counters['states'] += 1
+        self.newest = (x, stamp)
+        if not self.active:
+            return
+        self.planner.adopt_origin(stamp)
+        plan = self.planner.plan
+        if plan is None or plan is self.stale_plan:
+            return
+        action = plan.act(x, stamp)
+        u, cov = action.u, action.cov
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(cov))):
+            self.counters['non_finite_commands'] += 1
+            self._warn('nonfinite', 'policy gave a non-finite command; sending zero effort')
+            u, cov = np.zeros(self.task.nu), np.zeros((self.task.nu, self.task.nu))
+        self.publish(u, cov, stamp, x, plan)
+        done_ns = time.time_ns()
+        self.latency_ms.append((done_ns - received_ns) * 1e-6)
+        self.callback_ms.append((done_ns - started_ns) * 1e-6)
+        self.counters['commands'] += 1
+        self.last_inside = action.inside
+
+    def reject(self, reason: str) -> None:
+        """Count a refused state and warn (throttled) with the reason."""
+        self.counters['rejected_states'] += 1
+        self._warn('reject', f'refused a state: {reason} '
+                   f"({self.counters['rejected_states']} refused so far)")
+
+    # ------------------------------------------------------------------ commands
+
+    def _joint_values(self, x: np.ndarray | None) -> tuple[Any, Any]:
+        """Positions and velocities of the actuated joints in ``x`` (``None``: unknown)."""
+        if x is None or not self._actuated_index:
+            return None, None
+        i = np.asarray(self._actuated_index)
+        return x[i], x[self._n + i]
+
+    def publish(self, u: np.ndarray, cov: np.ndarray, stamp: int, x: np.ndarray | None,
+                plan: Plan | None) -> None:
+        """Publish the command ``u`` (and ``cov``) for the state ``x`` stamped ``stamp``."""
+        with self._lock:
+            self._last_u, self._last_x = u, x
+        if self.format == 'joint_state':
+            self.pub_command.publish(command_to_msg(self.task, u, stamp, self.command_names))
+        elif self.format == 'float64_array':
+            self.pub_command.publish(command_to_array(u))
+        else:
+            efforts, positions, velocities = [u], [], []
+            pos, vel = self._joint_values(x)
+            positions.append(pos)
+            velocities.append(vel)
+            if plan is not None and self.points > 1:
+                sol, first = plan.solution, plan.index(stamp)
+                for k in range(1, self.points):
+                    t = first + k
+                    if t >= sol.input_mean.shape[0]:
+                        break
+                    efforts.append(self.task.clip(sol.input_mean[t]))
+                    pos, vel = self._joint_values(sol.state_mean[t])
+                    positions.append(pos)
+                    velocities.append(vel)
+            known = positions[0] is not None
+            self.pub_command.publish(command_to_trajectory(
+                self.command_names, efforts, stamp, self.task.dt,
+                positions if known else None, velocities if known else None))
+        self.pub_cov.publish(covariance_to_msg(cov))
+
+    def publish_safe(self, mode: str) -> None:
+        """The safe output: zero effort (``zero``) or the last command again (``hold``).
+
+        A ``joint_trajectory`` command holds the last state's positions at zero velocity.
+        """
+        nu = self.task.nu
+        with self._lock:
+            u = self._last_u if mode == 'hold' else np.zeros(nu)
+            x = None if self._last_x is None else self._last_x.copy()
+        if x is not None:
+            x[self._n:] = 0.0
+        self.publish(u, np.zeros((nu, nu)), self.clock.now().nanoseconds, x, None)
+
+    def destroy(self) -> None:
+        """Destroy the control node (its subscription and publishers)."""
+        self.active = False
+        self.node.destroy_node()
+
+
+__all__ = ['ControlSide']
