@@ -1,12 +1,12 @@
 """A node's own bag: its topics as raw bytes and its metadata records, into one MCAP file.
 
 :class:`NodeRecorder` wraps :class:`i2c_ros.bag.writer.McapRecorder` for a running node:
-it opens a new file (never overwriting one: ``run.mcap`` exists, ``run-1.mcap`` is
-used), registers each topic with the QoS its publishers offer, records raw subscriptions
-(the CDR bytes, nothing decoded; log time from the node clock, publish time from the
-message's header or the publisher's source time) and fetches another node's parameters
-through its parameter services into a metadata record. The simulator records its run
-with it (:mod:`i2c_ros.ros.simulator_node`).
+it opens a new file (never overwriting one: ``run.mcap`` exists, ``run-1.mcap`` is used),
+registers each topic with the QoS its publishers offer, records raw subscriptions (the CDR
+bytes, nothing decoded; log time from the node clock or a given time source, publish time
+from the message's header or the publisher's source time) and fetches another node's
+parameters through its parameter services into a metadata record. The simulator records
+its run with it (:mod:`i2c_ros.ros.simulator_node`).
 """
 from __future__ import annotations
 
@@ -51,8 +51,10 @@ def unused_path(path_text: str) -> Path:
 class NodeRecorder:
     """Record topics of ``node`` into a new MCAP file at ``path_text`` (module docstring)."""
 
-    def __init__(self, node: Node, path_text: str) -> None:
+    def __init__(self, node: Node, path_text: str,
+                 now: Callable[[], int] | None = None) -> None:
         self._node = node
+        self._now = now or (lambda: node.get_clock().now().nanoseconds)
         self.bag = McapRecorder(unused_path(path_text))
 
     @property
@@ -77,7 +79,7 @@ class NodeRecorder:
         if self.bag.closed:
             return
         self.add_topic(topic, msg_type)
-        self.bag.write(topic, data, self._node.get_clock().now().nanoseconds,
+        self.bag.write(topic, data, self._now(),
                        info.get('source_timestamp') or None,
                        info.get('publication_sequence_number') or 0)
 
@@ -103,13 +105,15 @@ class NodeRecorder:
             self.bag.add_metadata(name, record)
 
     def fetch_parameters(self, node_name: str, record_name: str) -> bool:
-        """Record every parameter of ``/<node_name>`` (JSON texts) as ``record_name``.
+        """Record every parameter of ``<node_name>`` (JSON texts) as ``record_name``.
+
+        ``node_name`` is resolved in this node's namespace (``/robot1/planner_node``).
 
         Asks its parameter services without blocking; returns ``False`` (nothing recorded)
         when the services are not there.
         """
-        lister = self._node.create_client(ListParameters, f'/{node_name}/list_parameters')
-        getter = self._node.create_client(GetParameters, f'/{node_name}/get_parameters')
+        lister = self._node.create_client(ListParameters, f'{node_name}/list_parameters')
+        getter = self._node.create_client(GetParameters, f'{node_name}/get_parameters')
         if not (lister.service_is_ready() and getter.service_is_ready()):
             return False
 

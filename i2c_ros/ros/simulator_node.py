@@ -1,19 +1,21 @@
 """The plant simulator node ``simulator_node`` and its recorder (method page section 7).
 
-Each step, on a steady wall timer of period ``dt`` (the task's; ``dt / time_scale`` with
-``real_time:=false``), the node advances the plant of the task (``pendulum`` or
-``cartpole``) with the held input and the plant noise::
+Each step, on a steady wall timer of period ``dt / time_scale`` (``dt`` the task's), the
+node advances the plant of the task with the held input and the plant noise::
 
     x <- f(x, u_held) + eta,   eta ~ N(0, process_noise * I)
 
 (``f`` clips ``u`` to the limits, method section 7) and publishes ``state``
-(``sensor_msgs/JointState`` stamped with the node clock, layout of
-:mod:`i2c_ros.layout`). Plant time follows the wall clock: a late timer tick makes
-up the steps it missed (at most ``MAX_CATCH_UP``, with the held input, counted in
-``catch_up_steps``) and publishes the state reached, so that a loaded machine slows the
-state rate, not the plant.
+(``sensor_msgs/JointState`` stamped with the node clock, layout of :mod:`i2c_ros.layout`).
+With ``publish_clock`` it publishes ``/clock`` first and its time is the plant's
+(:mod:`i2c_ros.ros.simulator_parameters`). Plant time follows the wall clock: a late timer
+tick makes up the steps it missed (at most ``MAX_CATCH_UP``, with the held input, counted
+in ``catch_up_steps``) and publishes the state reached, so that a loaded machine slows the
+state rate, not the plant; on its own ``/clock`` a late tick is one step, and the plant
+time (everyone's ROS time) runs slower instead.
 
-``command`` (``JointState`` effort on the actuated joints) is held until the next one;
+``command`` (in ``command_format``: ``JointState`` effort on the actuated joints, a
+``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
 are saturated to the input limits; bad ones (undecodable, wrong size, unknown joints,
 non-finite) are counted in ``rejected_commands``, logged with a throttled warning and
@@ -29,6 +31,10 @@ to use it). Metadata records (names in :mod:`i2c_ros.names`):
 ``i2c_ros.simulator_summary`` (counters, at close). The node's own status goes to
 ``/diagnostics`` as the status ``simulator`` every ``diagnostics_period`` seconds, and so
 into the bag.
+
+Topics are relative (``/diagnostics`` and ``/clock`` aside), so the node runs under a
+namespace; the QoS of ``state``, ``command`` and ``/clock`` can be overridden by the
+``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters.
 
 Run it with ``simulator_node --ros-args -p task:=cartpole``; SIGINT and SIGTERM stop it
 cleanly (bag finalised, exit code 0).
@@ -48,12 +54,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -62,15 +63,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import names, tasks
 from i2c_ros.layout import MessageError, command_from_msg
-from i2c_ros.ros.conversions import diagnostics_to_msg, state_to_msg
+from i2c_ros.ros import simulator_parameters
+from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder, json_value
-from i2c_ros.ros.qos import DIAGNOSTICS_QOS, RECORDER_QOS, STATE_QOS
+from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 
 NODE_NAME = names.SIMULATOR_NODE
@@ -83,16 +86,6 @@ RECORDED_TOPICS: dict[str, type] = {
     names.DIAGNOSTICS_TOPIC: DiagnosticArray,
 }
 """Topics recorded as received, besides ``state`` (as published) and ``command``."""
-
-
-def default_bag_path(task: str, now: float | None = None) -> str:
-    """Return ``bags/<task>-<UTC time YYYYmmddTHHMMSSZ>.mcap``."""
-    stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime(time.time() if now is None else now))
-    return f'bags/{task}-{stamp}.mcap'
-
-
-def _float_range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
 
 
 class SimulatorNode(Node):
@@ -111,14 +104,18 @@ class SimulatorNode(Node):
         self._lock = threading.Lock()
         self._declare_parameters()
 
-        self._state_pub = self.create_publisher(JointState, names.STATE_TOPIC, STATE_QOS)
+        self._state_pub = self.create_publisher(JointState, names.STATE_TOPIC, STATE_QOS,
+                                                qos_overriding_options=OVERRIDES)
+        self._clock_pub = (self.create_publisher(ClockMsg, names.CLOCK_TOPIC, CLOCK_QOS,
+                                                 qos_overriding_options=OVERRIDES)
+                           if self._publish_clock else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS_TOPIC,
                                                DIAGNOSTICS_QOS)
         self._state_topic = self._state_pub.topic_name
 
         self._recorder: NodeRecorder | None = None
         if self._bag_path:
-            self._recorder = NodeRecorder(self, self._bag_path)
+            self._recorder = NodeRecorder(self, self._bag_path, now=self.now_ns)
             self._bag_path = str(self._recorder.path)
             self._recorder.add_topic(self._state_topic, JointState, [STATE_QOS])
             self._record_parameters()
@@ -127,8 +124,9 @@ class SimulatorNode(Node):
         # rclpy calls a two-argument callback with (message, info); its annotation names
         # only the one-argument form.
         on_command: Any = self._on_command
-        self.create_subscription(JointState, names.COMMAND_TOPIC, on_command, RECORDER_QOS,
-                                 raw=True)
+        self._command_type = COMMAND_TYPES[self._command_format]
+        self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
+                                 RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
         if self._recorder is not None:
             self._recorder.subscribe(RECORDED_TOPICS, RECORDER_QOS)
 
@@ -143,78 +141,29 @@ class SimulatorNode(Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
             f'simulating {self._task.name} (dt {self._task.dt} s, step every '
-            f'{self._period:.4g} s, process noise {self._process_noise:g}); recording to '
+            f'{self._period:.4g} s, process noise {self._process_noise:g}'
+            f"{', publishing /clock' if self._publish_clock else ''}); recording to "
             f'{self._bag_path or "nothing"}')
 
     # ------------------------------------------------------------------ parameters
 
-    def _parameter(self, name: str, default: Any, descriptor: ParameterDescriptor) -> Any:
-        """Declare one parameter and return its value (from overrides or the default)."""
-        return self.declare_parameter(name, default, descriptor).value
-
     def _declare_parameters(self) -> None:
-        name = self._parameter('task', 'pendulum', ParameterDescriptor(
-            description='Task whose plant is simulated: a built-in (pendulum, cartpole), a '
-                        'task plugin installed under the i2c_ros.tasks entry points, or '
-                        'package.module:factory (method page section 7).',
-            read_only=True))
-        task_args = self._parameter('task_args', '', ParameterDescriptor(
-            description="Keyword arguments of the task factory as YAML or JSON text "
-                        "(e.g. '{horizon: 80}'); empty for none.", read_only=True))
-        protocol = tasks.make(name, task_args)
-        self._task_noise = np.asarray(protocol.process_noise, dtype=float)
-        noise = self._parameter(
-            'process_noise', float(protocol.process_noise[0, 0]), ParameterDescriptor(
-                description='Variance scale of the plant noise eta ~ N(0, process_noise I); '
-                            "default the task's (the evaluation protocol's for the "
-                            "built-ins, method section 8; a task's non-isotropic noise is "
-                            'kept while this stays at its default).',
-                floating_point_range=_float_range(0.0, 1.0)))
-        self._seed: int = self._parameter('seed', 0, ParameterDescriptor(
-            description='Seed of the plant noise generator.',
-            integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)],
-            read_only=True))
-        real_time = self._parameter('real_time', True, ParameterDescriptor(
-            description='Step every dt of wall time; false: every dt / time_scale.',
-            read_only=True))
-        time_scale = self._parameter('time_scale', 1.0, ParameterDescriptor(
-            description='Rate multiplier used when real_time is false.',
-            floating_point_range=_float_range(0.01, 100.0), read_only=True))
-        self._command_timeout: float = self._parameter('command_timeout', 0.5,
-                                                       ParameterDescriptor(
-            description='Seconds after the last valid command at which the input drops to '
-                        'zero; 0 holds the last command forever.',
-            floating_point_range=_float_range(0.0, 3600.0)))
-        self._bag_path = self._parameter('bag_path', default_bag_path(protocol.name),
-                                                ParameterDescriptor(
-            description="MCAP file to record to; '' disables recording.",
-            read_only=True))
-        initial = self._parameter('initial_state', [float(v) for v in protocol.x0],
-                                         ParameterDescriptor(
-            description='Initial plant state (task state order); default the task x0.',
-            read_only=True))
-        self._wait_for_planner: bool = self._parameter('wait_for_planner', False,
-                                                        ParameterDescriptor(
-            description='Hold the plant at its initial state until a planner is matched '
-            '(a subscriber on state and a publisher on command), so that DDS discovery '
-            'does not eat the start of a run.', read_only=True))
-        self._diagnostics_period: float = self._parameter('diagnostics_period', 1.0,
-                                                          ParameterDescriptor(
-            description='Seconds between simulator statuses on /diagnostics.',
-            floating_point_range=_float_range(0.05, 60.0), read_only=True))
-
-        x0 = np.asarray(list(initial), dtype=float)
-        if x0.shape != (protocol.nx,) or not np.all(np.isfinite(x0)):
-            raise ValueError(f'parameter initial_state must hold {protocol.nx} finite values '
-                             f'for {name}, not {list(initial)}')
-        self._task: tasks.Task = protocol
-        self._set_process_noise(float(noise))
-        self._period: float = protocol.dt if real_time else protocol.dt / time_scale
-        if real_time and time_scale != 1.0:
-            self.get_logger().warning('time_scale is used only with real_time:=false')
+        p = simulator_parameters.declare(self)
+        self._task: tasks.Task = p.task
+        self._task_noise = p.task_noise
+        self._seed = p.seed
+        self._command_timeout = p.command_timeout
+        self._bag_path = p.bag_path
+        self._wait_for_planner = p.wait_for_planner
+        self._diagnostics_period = p.diagnostics_period
+        self._publish_clock = p.publish_clock
+        self._command_format = p.command_format
+        self._set_process_noise(p.process_noise)
+        self._period: float = p.task.dt / p.time_scale
+        self._dt_ns = int(round(p.task.dt * 1e9))
         self._rng = np.random.default_rng(self._seed)
-        self._x = x0
-        self._zero = np.zeros(protocol.nu)
+        self._x = p.x0
+        self._zero = np.zeros(p.task.nu)
         self._u_held = self._zero
         self._last_command_ns: int | None = None
         self._timed_out = False
@@ -227,6 +176,12 @@ class SimulatorNode(Node):
         self._nonfinite = 0
         self._rate_mark = (time.monotonic(), 0)
         self._step_rate = 0.0
+
+    def now_ns(self) -> int:
+        """The node's time in ns: the plant time with ``publish_clock``, else the node clock."""
+        if self._publish_clock:
+            return self._steps * self._dt_ns
+        return self.get_clock().now().nanoseconds
 
     def _set_process_noise(self, value: float) -> None:
         """Plant noise ``value I``; the task's own matrix while ``value`` is its default."""
@@ -268,12 +223,14 @@ class SimulatorNode(Node):
         record.update({
             'node': json.dumps(self.get_fully_qualified_name()),
             names.TASK_DT: json.dumps(self._task.dt),
-            names.STEP_PERIOD: json.dumps(self._period),
+            names.STEP_PERIOD: json.dumps(self._task.dt if self._publish_clock
+                                          else self._period),
+            'command_format': json.dumps(self._command_format),
             'joint_names': json.dumps(list(self._task.joint_names)),
             'actuated_joints': json.dumps(list(self._task.actuated_joints)),
             'u_min': json.dumps(self._task.u_min.tolist()),
             'u_max': json.dumps(self._task.u_max.tolist()),
-            'time_ns': json.dumps(self.get_clock().now().nanoseconds),
+            'time_ns': json.dumps(self.now_ns()),
         })
         return record
 
@@ -285,10 +242,10 @@ class SimulatorNode(Node):
 
     def _on_command(self, data: bytes, info: dict[str, Any]) -> None:
         if self._recorder is not None:
-            self._recorder.record(self._command_topic, JointState, data, info)
-        now_ns = self.get_clock().now().nanoseconds
+            self._recorder.record(self._command_topic, self._command_type, data, info)
+        now_ns = self.now_ns()
         try:
-            u = command_from_msg(self._task, deserialize_message(data, JointState))
+            u = command_from_msg(self._task, deserialize_message(data, self._command_type))
         except MessageError as err:
             self._reject(str(err))
             return
@@ -328,7 +285,8 @@ class SimulatorNode(Node):
     def _fetch_planner_parameters(self) -> None:
         """Record the planner's parameters (``i2c_ros.planner_parameters``) for replay.
 
-        Asks ``/planner_node`` through its parameter services, without blocking the step.
+        Asks ``planner_node`` (in this node's namespace) through its parameter services,
+        without blocking the step.
         """
         if self._recorder is not None and not self._recorder.fetch_parameters(
                 names.PLANNER_NODE, names.PLANNER_PARAMETERS):
@@ -338,20 +296,26 @@ class SimulatorNode(Node):
         return (self._state_pub.get_subscription_count() > 0
                 and self.count_publishers(self._command_topic) > 0)
 
+    def _publish_clock_now(self) -> None:
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=ns_to_stamp(self.now_ns())))
+
     def _step(self) -> None:
         if self._wait_for_planner:
+            self._publish_clock_now()
             if not self._planner_matched():
                 return
             self._wait_for_planner = False
             self.get_logger().info('planner matched; stepping')
             self._fetch_planner_parameters()
-        now_ns = self.get_clock().now().nanoseconds
         tick = time.monotonic_ns()
         if self._first_tick_ns is None:
             self._first_tick_ns = tick - int(self._period * 1e9)
         due = int((tick - self._first_tick_ns) / (self._period * 1e9)) - self._steps
+        if self._publish_clock:
+            due = 1  # on its own clock a late tick slows the plant time, not the plant
         with self._lock:
-            u = self._input(now_ns)
+            u = self._input(self.now_ns())
             x = self._x
             for _ in range(min(max(due, 1), MAX_CATCH_UP)):
                 x = self._task.dynamics(x[None, :], u[None, :])[0]
@@ -370,6 +334,8 @@ class SimulatorNode(Node):
             self._x = x
             self._states_published += 1
             sequence = self._states_published
+        now_ns = self.now_ns()
+        self._publish_clock_now()
         msg = state_to_msg(self._task, x, now_ns)
         self._state_pub.publish(msg)
         if self._recorder is not None:
@@ -378,7 +344,7 @@ class SimulatorNode(Node):
 
     def counters(self) -> dict[str, Any]:
         """Return the simulator's counters and current input and state."""
-        now_ns = self.get_clock().now().nanoseconds
+        now_ns = self.now_ns()
         with self._lock:
             age = (None if self._last_command_ns is None
                    else (now_ns - self._last_command_ns) / 1e9)
@@ -426,7 +392,7 @@ class SimulatorNode(Node):
         values['diagnostics_published'] = self._diagnostics_sent
         self._diag_pub.publish(diagnostics_to_msg(
             names.SIMULATOR_STATUS, f'i2c_ros/{self._task.name}', level, text, values,
-            self.get_clock().now().nanoseconds))
+            self.now_ns()))
         if self._recorder is not None:
             self._recorder.flush_if_due()
 
