@@ -25,6 +25,8 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -39,6 +41,7 @@ from rclpy.executors import (
     MultiThreadedExecutor,
     SingleThreadedExecutor,
 )
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.logging import get_logger
 from rclpy.publisher import Publisher
@@ -58,8 +61,34 @@ from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS
 THROTTLE_S = 2.0
 STATE_POLLS = 4
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+RCLError = _rclpy.RCLError
 COUNTERS = ('states', 'commands', 'rejected_states', 'replans', 'overruns', 'solver_failures',
             'timeouts', 'non_finite_commands')
+
+
+class Deferred:
+    """Work for the thread that spins an executor, run between two of its spins.
+
+    rclpy 7.1 cannot destroy an entity while another thread builds a wait set holding it
+    (``InvalidHandle``); a lifecycle transition runs in a worker thread of the planning
+    executor, so cleanup hands the destruction to the spinning threads.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._work: list[Callable[[], object]] = []
+
+    def add(self, work: Callable[[], object]) -> None:
+        """Queue ``work``."""
+        with self._lock:
+            self._work.append(work)
+
+    def run(self) -> None:
+        """Run the queued work, oldest first."""
+        with self._lock:
+            work, self._work = self._work, []
+        for item in work:
+            item()
 
 
 class PlannerNode(LifecycleNode):
@@ -75,6 +104,8 @@ class PlannerNode(LifecycleNode):
         self._values = parameters.declare(self)
         parameters.declare_arrays(self)
         self._control_executor = control_executor
+        self.deferred_planning = Deferred()
+        self.deferred_control = Deferred()
         self._pending: dict[str, object] = {}
         self._pending_lock = threading.Lock()
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -91,6 +122,9 @@ class PlannerNode(LifecycleNode):
         self.configure_error = ''
         self.finalized = threading.Event()
         self._reset_run()
+        service = self._service_change_state
+        service.callback = partial(_refuse_invalid_transitions, service.callback,
+                                   self.get_logger())
 
     def _reset_run(self) -> None:
         self._planned_stamp = -1
@@ -206,22 +240,31 @@ class PlannerNode(LifecycleNode):
         return SUCCESS
 
     def _destroy_timers(self) -> None:
-        for timer in [*self._run_timers, self._timer]:
-            if timer is not None:
-                timer.cancel()
-                self.destroy_timer(timer)
+        timers = [t for t in (*self._run_timers, self._timer) if t is not None]
         self._run_timers, self._timer = [], None
+        for timer in timers:
+            timer.cancel()
+        self.deferred_planning.add(lambda: [self.destroy_timer(t) for t in timers])
 
     def _release(self) -> None:
+        """Stop and drop what configure made.
+
+        The entities are destroyed by the thread that spins their executor, between two
+        spins (:class:`Deferred`).
+        """
         self._destroy_timers()
-        if self.control is not None:
-            self._control_executor.remove_node(self.control.node)
-            self.control.destroy()
-            self.control = None
-        for pub in self._run_publishers:
-            self.destroy_publisher(pub)
-        self._run_publishers = []
+        control, publishers = self.control, self._run_publishers
+        self.control, self._run_publishers = None, []
         self.task = self.planner = None
+        if control is not None:
+            control.active = False
+            executor = self._control_executor
+
+            def drop_control() -> None:
+                executor.remove_node(control.node)
+                control.destroy()
+            self.deferred_control.add(drop_control)
+        self.deferred_planning.add(lambda: [self.destroy_publisher(p) for p in publishers])
         gc.unfreeze()
 
     # ------------------------------------------------------------------ timers
@@ -360,6 +403,21 @@ class PlannerNode(LifecycleNode):
                                                  message, values, now))
 
 
+def _refuse_invalid_transitions(change_state: Callable[[Any, Any], Any], logger: Any,
+                                request: Any, response: Any) -> Any:
+    """``~/change_state``, answering ``success: false`` to a transition the state lacks.
+
+    rclpy 7.1 raises inside the service there, and the caller never hears back.
+    """
+    try:
+        return change_state(request, response)
+    except RCLError as error:
+        logger.warning(f'transition {request.transition.id} {request.transition.label!r} '
+                       f'refused: {error}')
+        response.success = False
+        return response
+
+
 def _percentiles(samples: deque, q: tuple[float, ...]) -> list[float]:
     """Percentiles ``q`` of ``samples`` in one pass (NaN when there are none).
 
@@ -385,10 +443,11 @@ def main(args: list[str] | None = None) -> int:
     planning = MultiThreadedExecutor(num_threads=2)
     control = SingleThreadedExecutor()
     node = None
-    control_thread = threading.Thread(target=_spin, args=(control, stop), daemon=True,
-                                      name='control')
+    control_thread: threading.Thread | None = None
     try:
         node = PlannerNode(control)
+        control_thread = threading.Thread(target=_spin, daemon=True, name='control',
+                                          args=(control, stop, node.deferred_control))
         planning.add_node(node)
         control_thread.start()
         if node.autostart:
@@ -400,14 +459,18 @@ def main(args: list[str] | None = None) -> int:
             node.get_logger().info('unconfigured: waiting for ~/change_state')
         while not stop.is_set() and rclpy.ok() and not node.finalized.is_set():
             planning.spin_once(timeout_sec=0.1)
+            node.deferred_planning.run()
     except ExternalShutdownException:
         pass
     finally:
         stop.set()
-        if control_thread.is_alive():
+        if control_thread is not None and control_thread.is_alive():
             control_thread.join(timeout=5.0)
-        if node is not None and not node.finalized.is_set():
-            node.on_shutdown(LifecycleState('process exit', 0))
+        if node is not None:
+            if not node.finalized.is_set():
+                node.on_shutdown(LifecycleState('process exit', 0))
+            node.deferred_control.run()
+            node.deferred_planning.run()
         control.shutdown(timeout_sec=None)
         planning.shutdown(timeout_sec=None)
         if node is not None:
@@ -416,11 +479,12 @@ def main(args: list[str] | None = None) -> int:
     return 0
 
 
-def _spin(executor: SingleThreadedExecutor, stop: threading.Event) -> None:
-    """Spin the control executor until ``stop`` is set."""
+def _spin(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Deferred) -> None:
+    """Spin the control executor until ``stop`` is set, running ``deferred`` in between."""
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            deferred.run()
     except ExternalShutdownException:
         pass
 

@@ -21,6 +21,7 @@ import pytest
 from i2c_ros.processes import ChildProcesses
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # interface_helpers
 
 
 class RosHarness:

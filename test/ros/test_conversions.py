@@ -118,7 +118,7 @@ def test_plan_markers_paths_and_ellipsoids():
     msg = markers.plan_markers(points, means, covs, 10, 'world')
     kinds = [m.type for m in msg.markers[1:]]
     assert msg.markers[0].action == Marker.DELETEALL
-    assert kinds.count(Marker.LINE_STRIP) == 1 and kinds.count(Marker.SPHERE) == 15  # every 3rd step and the last
+    assert kinds.count(Marker.LINE_STRIP) == 1 and kinds.count(Marker.SPHERE) == 15
     path = msg.markers[1]
     assert path.header.frame_id == 'world' and len(path.points) == 41
     assert path.points[0].z == pytest.approx(-1.0) and path.points[-1].z == pytest.approx(1.0)
