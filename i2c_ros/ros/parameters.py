@@ -57,7 +57,7 @@ NODE = (
     Option('inactive_output', 'zero', 'What deactivate sends once on command before the '
            'commands stop: zero (zero effort) or hold (the last command again, which a '
            'controller keeps).', choices=('zero', 'hold'), applies='at once'),
-    Option('frame_id', 'world', 'Frame of plan_markers (and of the plan header).',
+    Option('frame_id', 'world', 'Frame of the plan_markers (the task\'s visual points).',
            applies='at the next replan'),
 )
 """The node's own parameters: not options of the solver or the planner."""
