@@ -25,7 +25,6 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -41,7 +40,6 @@ from rclpy.executors import (
     MultiThreadedExecutor,
     SingleThreadedExecutor,
 )
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.logging import get_logger
 from rclpy.publisher import Publisher
@@ -55,40 +53,15 @@ from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult, SolverError
 from i2c_ros.ros import parameters
 from i2c_ros.ros.control import ControlSide
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg
+from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS
 
 THROTTLE_S = 2.0
 STATE_POLLS = 4
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
-RCLError = _rclpy.RCLError
 COUNTERS = ('states', 'commands', 'rejected_states', 'replans', 'overruns', 'solver_failures',
             'timeouts', 'non_finite_commands')
-
-
-class Deferred:
-    """Work for the thread that spins an executor, run between two of its spins.
-
-    rclpy 7.1 cannot destroy an entity while another thread builds a wait set holding it
-    (``InvalidHandle``); a lifecycle transition runs in a worker thread of the planning
-    executor, so cleanup hands the destruction to the spinning threads.
-    """
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._work: list[Callable[[], object]] = []
-
-    def add(self, work: Callable[[], object]) -> None:
-        """Queue ``work``."""
-        with self._lock:
-            self._work.append(work)
-
-    def run(self) -> None:
-        """Run the queued work, oldest first."""
-        with self._lock:
-            work, self._work = self._work, []
-        for item in work:
-            item()
 
 
 class PlannerNode(LifecycleNode):
@@ -123,7 +96,7 @@ class PlannerNode(LifecycleNode):
         self.finalized = threading.Event()
         self._reset_run()
         service = self._service_change_state
-        service.callback = partial(_refuse_invalid_transitions, service.callback,
+        service.callback = partial(refuse_invalid_transitions, service.callback,
                                    self.get_logger())
 
     def _reset_run(self) -> None:
@@ -401,21 +374,6 @@ class PlannerNode(LifecycleNode):
         self.pub_diag.publish(diagnostics_to_msg(names.PLANNER_STATUS,
                                                  self.get_fully_qualified_name(), level,
                                                  message, values, now))
-
-
-def _refuse_invalid_transitions(change_state: Callable[[Any, Any], Any], logger: Any,
-                                request: Any, response: Any) -> Any:
-    """``~/change_state``, answering ``success: false`` to a transition the state lacks.
-
-    rclpy 7.1 raises inside the service there, and the caller never hears back.
-    """
-    try:
-        return change_state(request, response)
-    except RCLError as error:
-        logger.warning(f'transition {request.transition.id} {request.transition.label!r} '
-                       f'refused: {error}')
-        response.success = False
-        return response
 
 
 def _percentiles(samples: deque, q: tuple[float, ...]) -> list[float]:

@@ -180,7 +180,7 @@ class SimulatorNode(Node):
     def now_ns(self) -> int:
         """The node's time in ns: the plant time with ``publish_clock``, else the node clock."""
         if self._publish_clock:
-            return self._steps * self._dt_ns
+            return simulator_parameters.CLOCK_START_NS + self._steps * self._dt_ns
         return self.get_clock().now().nanoseconds
 
     def _set_process_noise(self, value: float) -> None:

@@ -2,7 +2,7 @@
 
 Time: the plant steps every ``dt / time_scale`` of wall time (``time_scale`` 4 runs four
 times faster than real time). With ``publish_clock`` the simulator publishes ``/clock``
-(``rosgraph_msgs/Clock``) with the plant time, ``steps * dt`` from 0, before each state,
+(``rosgraph_msgs/Clock``) with the plant time, ``1 s + steps * dt``, before each state,
 and stamps everything it sends and records (states, its statuses, the bag's log times,
 the command timeout) in that time: nodes with ``use_sim_time`` follow it.
 """
@@ -17,6 +17,10 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from i2c_ros import tasks
 from i2c_ros.layout import COMMAND_FORMATS
+
+CLOCK_START_NS = 1_000_000_000
+"""The plant time at step 0 on the simulator's own ``/clock``: 1 s, not 0, which ROS reads
+as "unset" (rclpy before the first ``/clock``, tf2's "latest")."""
 
 
 def default_bag_path(task: str, now: float | None = None) -> str:
@@ -77,8 +81,8 @@ def declare(node: Any) -> Settings:
                     'time (4: four times faster than real time).', read_only=True,
         floating_point_range=_float_range(0.01, 100.0)))
     publish_clock = parameter('publish_clock', False, ParameterDescriptor(
-        description='Publish /clock (rosgraph_msgs/Clock) with the plant time, steps * dt '
-                    'from 0, and stamp states, statuses and the bag in it; nodes with '
+        description='Publish /clock (rosgraph_msgs/Clock) with the plant time, 1 s + '
+                    'steps * dt, and stamp states, statuses and the bag in it; nodes with '
                     'use_sim_time follow it.', read_only=True))
     command_format = parameter('command_format', 'joint_state', ParameterDescriptor(
         description='Message of the command topic: joint_state (sensor_msgs/JointState '
@@ -116,4 +120,4 @@ def declare(node: Any) -> Settings:
                     wait_for_planner=bool(wait), diagnostics_period=float(diagnostics_period))
 
 
-__all__ = ['Settings', 'declare', 'default_bag_path']
+__all__ = ['CLOCK_START_NS', 'Settings', 'declare', 'default_bag_path']

@@ -209,12 +209,17 @@ def test_planner_runs_a_user_task_from_an_import_path(ros, processes):
     client.wait_ready(proc, processes)
     assert 'task point_mass' in processes.log(proc)
     msg = JointState()
-    msg.header.stamp = ns_to_stamp(ros.node.get_clock().now().nanoseconds)
     msg.name = ['x', 'y']
     msg.position = [0.0, 0.0]
     msg.velocity = [0.0, 0.0]
-    client.state_pub.publish(msg)
-    assert ros.spin_until(lambda: client.commands, 10.0), processes.log(proc)[-2000:]
+
+    def answered() -> bool:  # the state subscription is best effort: a first one may drop
+        msg.header.stamp = ns_to_stamp(ros.node.get_clock().now().nanoseconds)
+        client.state_pub.publish(msg)
+        ros.spin_for(0.1)
+        return bool(client.commands)
+
+    assert ros.spin_until(answered, 10.0), processes.log(proc)[-2000:]
     command = client.commands[-1]
     assert list(command.name) == ['x', 'y'] and len(command.effort) == 2
     assert np.all(np.isfinite(command.effort)) and np.all(np.abs(command.effort) <= 1.0)
