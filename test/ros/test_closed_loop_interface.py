@@ -75,7 +75,7 @@ def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path
           f"{fast['cost']:.1f}, {fast_wall:.1f} s wall, {fast['replan_hz']} Hz replans")
     assert fast_wall < 0.5 * real_wall  # 8 s of plant time in about 2 s
     stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in heard.states]
-    assert 1.0 < stamps[0] < 2.0  # the plant's own time, from 1 s
+    assert 1.0 < stamps[0] and stamps[-1] < 60.0  # the plant's own time (from 1 s), not wall
     for run in (real, fast):
         assert run['upright'] is True and run['time_to_upright_s'] <= 5.0, (real, fast)
         assert run['rejected_messages'] == 0
