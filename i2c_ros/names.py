@@ -138,3 +138,8 @@ __all__ += ['CONTROL_SOURCE', 'CONTROL_SOURCES', 'CONTROL_SOURCE_COMMAND',
             'CONTROL_SOURCE_POLICY', 'POLICY_FUTURE_TOLERANCE', 'POLICY_GATE_INSIDE',
             'POLICY_STALE_STEPS', 'POLICY_STEPS', 'POLICY_STEP_US', 'POLICY_TIMEOUT',
             'POLICY_TOPIC', 'REJECTED_POLICIES']
+
+__all__ += ['TOPIC_NAMES']
+TOPIC_NAMES = 'topic_names'
+"""Simulator parameter record: each topic's role (``state``, ``command``, ...) -> the
+resolved name it was recorded under (namespaces and remaps applied)."""

@@ -117,6 +117,7 @@ class Analyzer:
         self.task: Task | None = self._finder.get(task_name, task_args) if task_name else None
         self._task_warned = False
         self._recorded_task: str | None = None
+        self._roles: dict[str, str] = {}
         self.forced_task = task_name is not None
         self.dt_override = dt
         if dt is not None and not (dt > 0 and math.isfinite(dt)):
@@ -192,7 +193,7 @@ class Analyzer:
 
     def add(self, m: BagMessage) -> None:
         """Take one message (call in log-time order)."""
-        key = m.key
+        key = self._roles.get(m.key, m.key)
         stats = self.topics.get(m.topic)
         if stats is None:
             stats = self.topics[m.topic] = TopicStats(m.topic, m.schema_name)
@@ -218,6 +219,9 @@ class Analyzer:
         """
         self.metadata = dict(metadata)
         self._timebase_cache = None
+        recorded = simulator_parameters(metadata).get(names.TOPIC_NAMES)
+        if isinstance(recorded, dict):
+            self._roles = {str(v).lstrip('/'): str(k) for k, v in recorded.items()}
         if self.task is None:
             for record in (simulator_parameters(metadata), planner_parameters(metadata)):
                 name = record.get(names.TASK)
@@ -305,8 +309,14 @@ class Analyzer:
 
     # -- commands --------------------------------------------------------------------
     def _on_command(self, m: BagMessage) -> None:
+        """Take a command in any format: ``JointState``, ``Float64MultiArray``, trajectory.
+
+        An array carries no names nor stamp: it needs the bag's recorded task and gives no
+        latency.
+        """
         msg = m.message
-        task = self._ensure_task(msg.name, actuated=True)
+        names_ = getattr(msg, 'name', None) or getattr(msg, 'joint_names', None)
+        task = self._ensure_task(names_, actuated=True) if names_ else self.task
         if task is None:
             return
         u = command_from_msg(task, msg)
@@ -318,7 +328,8 @@ class Analyzer:
             if (math.isfinite(hi) and v >= hi - SATURATION_TOL) or (
                     math.isfinite(lo) and v <= lo + SATURATION_TOL):
                 self._sat += 1
-        stamp = stamp_to_ns(msg.header.stamp)
+        header = getattr(msg, 'header', None)
+        stamp = stamp_to_ns(header.stamp) if header is not None else 0
         if stamp > 0:
             lat = (m.log_time - stamp) / 1e6
             self._latency.add(lat)

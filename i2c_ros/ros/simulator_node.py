@@ -226,6 +226,9 @@ class SimulatorNode(Node):
             names.STEP_PERIOD: json.dumps(self._task.dt if self._publish_clock
                                           else self._period),
             'command_format': json.dumps(self._command_format),
+            names.TOPIC_NAMES: json.dumps({t: self.resolve_topic_name(t) for t in (
+                names.STATE_TOPIC, names.COMMAND_TOPIC, names.COVARIANCE_TOPIC,
+                names.PLAN_TOPIC)}),
             'joint_names': json.dumps(list(self._task.joint_names)),
             'actuated_joints': json.dumps(list(self._task.actuated_joints)),
             'u_min': json.dumps(self._task.u_min.tolist()),
