@@ -113,15 +113,53 @@ def descriptor(spec: Option) -> ParameterDescriptor:
     return d
 
 
+def declare_one(node: Any, name: str, default: Any, desc: ParameterDescriptor) -> Any:
+    """Declare one parameter; returns its value. Raises ``ValueError`` with one line.
+
+    An integer given for a double parameter (``-p replan_rate:=30``, as people type it) is
+    taken as the double; a value out of range or of the wrong type is refused with the
+    parameter's name and reason instead of rclpy's exception.
+    """
+    from rclpy.exceptions import ParameterException
+    from rclpy.parameter import Parameter as RosParameter
+
+    given = getattr(node, '_parameter_overrides', {}).get(name)
+    if isinstance(default, float) and not isinstance(default, bool) and given is not None \
+            and given.type_ == RosParameter.Type.INTEGER:
+        node._parameter_overrides[name] = RosParameter(name, RosParameter.Type.DOUBLE,
+                                                       float(given.value))
+    try:
+        return node.declare_parameter(name, default, desc).value
+    except ParameterException as error:
+        value = given.value if given is not None else default
+        ranges = list(desc.floating_point_range) + list(desc.integer_range)
+        if ranges:
+            reason = f'must be in [{ranges[0].from_value}, {ranges[0].to_value}]'
+        else:
+            reason = str(error).splitlines()[0]
+        raise ValueError(f'parameter {name}: {value!r} refused: {reason}') from None
+
+
+def init_error(error: BaseException) -> str:
+    """One line for a failure of ``rclpy.init`` (a missing ``--params-file``, say)."""
+    text = str(error).splitlines()[0] if str(error) else type(error).__name__
+    return text.split(', at /')[0]
+
+
 def declare(node: Any, specs: Iterable[Option] = PLANNER,
             overrides: Mapping[str, object] | None = None) -> dict[str, Any]:
-    """Declare ``specs`` on ``node``; returns their current values by name (typed by ROS)."""
+    """Declare ``specs`` on ``node``; returns their current values by name (typed by ROS).
+
+    Raises ``ValueError`` (one line) for a value the descriptor refuses.
+    """
     overrides = overrides or {}
     values = {}
     for spec in specs:
         default = overrides.get(spec.name, spec.default)
-        param = node.declare_parameter(spec.name, default, descriptor(spec))
-        values[spec.name] = param.value
+        values[spec.name] = declare_one(node, spec.name, default, descriptor(spec))
+        reason = spec.check(values[spec.name])
+        if reason:
+            raise ValueError(f'parameter {reason}')
     return values
 
 

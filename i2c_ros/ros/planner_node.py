@@ -397,13 +397,22 @@ def main(args: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # noqa: BLE001 - rclpy raises its own error types here
+        print(f'[FATAL] [{names.PLANNER_NODE}]: cannot start: {parameters.init_error(error)}',
+              file=sys.stderr)
+        return 1
     planning = MultiThreadedExecutor(num_threads=2)
     control = SingleThreadedExecutor()
     node = None
     control_thread: threading.Thread | None = None
     try:
-        node = PlannerNode(control)
+        try:
+            node = PlannerNode(control)
+        except ValueError as error:
+            get_logger(names.PLANNER_NODE).fatal(f'cannot start: {error}')
+            return 1
         control_thread = threading.Thread(target=_spin, daemon=True, name='control',
                                           args=(control, stop, node.deferred_control))
         planning.add_node(node)

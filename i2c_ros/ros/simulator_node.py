@@ -73,6 +73,7 @@ from i2c_ros.layout import MessageError, command_from_msg
 from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder, json_value
+from i2c_ros.ros.parameters import init_error
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 
@@ -435,7 +436,11 @@ def main(args: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # noqa: BLE001 - rclpy raises its own error types here
+        print(f'[FATAL] [{NODE_NAME}]: {init_error(error)}', file=sys.stderr)
+        return 1
     node: SimulatorNode | None = None
     executor = SingleThreadedExecutor()
     try:

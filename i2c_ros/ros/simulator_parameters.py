@@ -17,6 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from i2c_ros import tasks
 from i2c_ros.layout import COMMAND_FORMATS
+from i2c_ros.ros.parameters import declare_one
 
 CLOCK_START_NS = 1_000_000_000
 """The plant time at step 0 on the simulator's own ``/clock``: 1 s, not 0, which ROS reads
@@ -55,7 +56,7 @@ def declare(node: Any) -> Settings:
     """Declare the simulator's parameters on ``node``; raises ``ValueError`` for bad ones."""
 
     def parameter(name: str, default: Any, descriptor: ParameterDescriptor) -> Any:
-        return node.declare_parameter(name, default, descriptor).value
+        return declare_one(node, name, default, descriptor)
 
     name = parameter('task', 'pendulum', ParameterDescriptor(
         description='Task whose plant is simulated: a built-in (pendulum, cartpole), a '
