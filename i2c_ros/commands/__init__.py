@@ -1,4 +1,19 @@
 """Sub-commands of ``i2c-ros`` (see :mod:`i2c_ros.cli`)."""
+from __future__ import annotations
+
+import argparse
+
+TASK_HELP = 'a built-in (pendulum, cartpole, ...), an installed task plugin or ' \
+    'package.module:factory'
+
+
+def add_task_arguments(parser: argparse.ArgumentParser, default: str | None,
+                       default_text: str) -> None:
+    """``--task`` and ``--task-args`` (:mod:`i2c_ros.tasks.registry`), the same everywhere."""
+    parser.add_argument('--task', default=default, metavar='TASK',
+                        help=f'{TASK_HELP} (default: {default_text})')
+    parser.add_argument('--task-args', default='', metavar='YAML',
+                        help="keyword arguments of the task factory, e.g. '{horizon: 80}'")
 
 
 class CommandError(Exception):

@@ -12,7 +12,7 @@ import sys
 import time
 from typing import IO, Any
 
-from i2c_ros.commands import CommandError
+from i2c_ros.commands import CommandError, add_task_arguments
 
 HELP = 'analyse a recorded run (MCAP bag): cost, time to upright, commands, latency, solve time'
 PROGRESS_MIN_BYTES = 20 * 2 ** 20
@@ -26,11 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--plots', metavar='DIR', help='write the figures as PNG files in DIR')
     parser.add_argument('--report', metavar='PATH',
                         help='write a self-contained HTML report to PATH')
-    parser.add_argument('--task', metavar='TASK',
-                        help='the task: a built-in, a task plugin or package.module:factory '
-                        "(default: the bag's recorded task, else from the states' joints)")
-    parser.add_argument('--task-args', default='', metavar='YAML',
-                        help='keyword arguments of the task factory')
+    add_task_arguments(parser, None, "the bag's recorded task, else from the states' joints")
     parser.add_argument('--dt', type=float, metavar='SECONDS',
                         help="the task's step for the cost (default: recorded planner "
                              "parameter dt, else the task's)")

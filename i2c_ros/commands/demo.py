@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from i2c_ros import names
-from i2c_ros.commands import CommandError
+from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.processes import ChildProcesses, DomainLock, private_ros_env
 from i2c_ros.resources import config_path
 
@@ -39,11 +39,7 @@ STOP_SEQUENCE = ((signal.SIGINT, 15.0), (signal.SIGKILL, 5.0))
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``demo``."""
-    parser.add_argument('--task', default='pendulum', metavar='TASK',
-                        help='a built-in (pendulum, cartpole), an installed task plugin or '
-                        'package.module:factory (default: %(default)s)')
-    parser.add_argument('--task-args', default='', metavar='YAML',
-                        help='keyword arguments of the task factory (both nodes get them)')
+    add_task_arguments(parser, 'pendulum', 'pendulum; both nodes get it')
     parser.add_argument('--config', default=None, metavar='YAML',
                         help='parameter file of both nodes (default: the shipped '
                         'config/<task>.yaml of a built-in, none for other tasks)')

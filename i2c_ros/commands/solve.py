@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from i2c_ros.commands import add_task_arguments
 from i2c_ros.evaluation import prior_draws
 from i2c_ros.evaluation.rollouts import rollout
 from i2c_ros.options import OPTIONS, Option, SolverOptions
@@ -62,11 +63,7 @@ def _switch(parser: argparse.ArgumentParser, name: str, help: str) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``solve``; the solver's come from :mod:`i2c_ros.options`."""
-    parser.add_argument('--task', default='pendulum', metavar='TASK',
-                        help='a built-in (pendulum, cartpole), an installed task plugin or '
-                        'package.module:factory (default: %(default)s)')
-    parser.add_argument('--task-args', default=None, metavar='YAML',
-                        help="keyword arguments of the task factory, e.g. '{horizon: 80}'")
+    add_task_arguments(parser, 'pendulum', 'pendulum')
     parser.add_argument('--iterations', type=int, default=None,
                         help='EM iterations (default: 200 pendulum, 100 otherwise)')
     _add(parser, 'inference')
