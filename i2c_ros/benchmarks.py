@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult
     from i2c_ros.tasks import Task
 
 AUTHORS_MS_PER_ITER = {'pendulum': 46.0, 'cartpole': 254.0}
@@ -126,42 +127,77 @@ def planner_parameters(task: str) -> tuple[dict, dict]:
             doc.get('simulator_node', {}).get('ros__parameters', {}))
 
 
+@dataclass
+class OfflineLoop:
+    """The shipped config of a task in closed loop without ROS (the node's replanning cycle).
+
+    The plant (the task, or the task made with ``plant_args`` for a model mismatch) plus the
+    simulator's process noise runs under the current plan for one replan period
+    (:meth:`run_period`); the caller then replans from the state reached, stamped at that
+    time.
+    """
+
+    task: Task
+    plant: Task
+    planner: RecedingHorizon
+    warm: ReplanResult
+    period_s: float
+    steps: int
+    dt_ns: int
+    rng: np.random.Generator
+    scale: float
+
+    @classmethod
+    def start(cls, task_name: str, seed: int = 0,
+              plant_args: dict[str, object] | None = None) -> OfflineLoop:
+        """Build the planner of the shipped config, warm it up and adopt stamp 0."""
+        from i2c_ros import tasks
+        from i2c_ros.receding_horizon import RecedingHorizon
+
+        params, sim = planner_parameters(task_name)
+        task = tasks.make(params['task'])
+        plant = tasks.make(params['task'], plant_args) if plant_args else task
+        planner = RecedingHorizon(task, params)
+        warm = planner.warm_up()
+        period_s = 1.0 / float(params['replan_rate'])
+        noise = float(sim.get('process_noise', 0.0))
+        planner.adopt_origin(0)
+        return cls(task, plant, planner, warm, period_s,
+                   max(1, int(round(period_s / task.dt))), int(round(task.dt * 1e9)),
+                   np.random.default_rng(seed), np.sqrt(noise) if noise > 0.0 else 0.0)
+
+    def run_period(self, x: np.ndarray, stamp: int, record: list[np.ndarray] | None = None
+                   ) -> tuple[np.ndarray, int]:
+        """One replan period of the noisy plant under the current plan; ``(x, stamp)``."""
+        for _ in range(self.steps):
+            current = self.planner.plan
+            assert current is not None
+            u = current.act(x, stamp).u
+            x = self.plant.dynamics(x[None], u[None])[0] \
+                + self.scale * self.rng.standard_normal(self.task.nx)
+            stamp += self.dt_ns
+            if record is not None:
+                record.append(x)
+        return x, stamp
+
+
 def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
                ) -> dict[str, object]:
     """Warm-started replanning cycles of the shipped config of ``task_name``.
 
-    The plant (the task's dynamics plus the simulator's process noise) runs under the
-    current plan for one replan period, then the planner replans from the state it
-    reached, stamped at that time: ``runs`` timed warm replans (a failed replan is counted
-    and the cold restart after it is not timed). Also the time of ``Plan.act`` on the
-    last plan.
+    :class:`OfflineLoop`: ``runs`` timed warm replans (a failed replan is counted and the
+    cold restart after it is not timed). Also the time of ``Plan.act`` on the last plan.
     """
-    from i2c_ros import tasks
-    from i2c_ros.receding_horizon import RecedingHorizon, SolverError
+    from i2c_ros.receding_horizon import SolverError
 
-    params, sim = planner_parameters(task_name)
-    task = tasks.make(params['task'])
-    planner = RecedingHorizon(task, params)
-    warm = planner.warm_up()
-    period_s = 1.0 / float(params['replan_rate'])
-    steps = max(1, int(round(period_s / task.dt)))
-    dt_ns = int(round(task.dt * 1e9))
-    rng = np.random.default_rng(seed)
-    noise = float(sim.get('process_noise', 0.0))
-    scale = np.sqrt(noise) if noise > 0.0 else 0.0
-    x = np.asarray(task.x0, dtype=float)
-    stamp = 0
-    planner.adopt_origin(stamp)
+    loop = OfflineLoop.start(task_name, seed)
+    planner, task, warm, period_s = loop.planner, loop.task, loop.warm, loop.period_s
+    x, stamp = np.asarray(task.x0, dtype=float), 0
     times: list[float] = []
     shifts: list[int] = []
-    iterations, failures = 0, 0
+    iterations = failures = 0
     while len(times) < runs and failures <= runs:
-        for _ in range(steps):
-            current = planner.plan
-            assert current is not None
-            u = current.act(x, stamp).u
-            x = task.dynamics(x[None], u[None])[0] + scale * rng.standard_normal(task.nx)
-            stamp += dt_ns
+        x, stamp = loop.run_period(x, stamp)
         start = time.perf_counter()
         try:
             result = planner.replan(x, stamp)
@@ -197,41 +233,23 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 def robot_closed_loop(task_name: str, seconds: float = 6.0, seed: int = 0,
                       plant_args: dict[str, object] | None = None, tolerance: float = 0.01
                       ) -> dict[str, object]:
-    """The shipped config of a robot task in closed loop without ROS (as :func:`replanning`).
+    """The shipped config of a robot task in closed loop without ROS (:class:`OfflineLoop`).
 
-    The plant is the task (``plant_args`` change it, e.g. ``{'mass_scale': 1.1}`` for a
-    model mismatch) plus the simulator's process noise; the planner replans every period
-    from the state reached. Figures: the replan times; the end-effector position error
+    ``plant_args`` change the plant, e.g. ``{'mass_scale': 1.1}`` for a model mismatch.
+    Figures: the replan times; the end-effector position error
     (``final_position_error_m``; ``reached``: within ``tolerance`` through the last second;
     ``time_to_target_s``: from when on it stays within); ``upright``: every joint within
     0.2 rad of zero (mod 2 pi) through the last second (the double pendulum).
     """
-    from i2c_ros import tasks
-    from i2c_ros.receding_horizon import RecedingHorizon, SolverError
+    from i2c_ros.receding_horizon import SolverError
 
-    params, sim = planner_parameters(task_name)
-    task = tasks.make(params['task'])
-    plant = tasks.make(params['task'], plant_args) if plant_args else task
-    planner = RecedingHorizon(task, params)
-    warm = planner.warm_up()
-    period_s = 1.0 / float(params['replan_rate'])
-    steps = max(1, int(round(period_s / task.dt)))
-    dt_ns = int(round(task.dt * 1e9))
-    rng = np.random.default_rng(seed)
-    noise = float(sim.get('process_noise', 0.0))
-    scale = np.sqrt(noise) if noise > 0.0 else 0.0
+    loop = OfflineLoop.start(task_name, seed, plant_args)
+    planner, task, warm, period_s = loop.planner, loop.task, loop.warm, loop.period_s
     x = np.asarray(task.x0, dtype=float)
     stamp, xs, times, failures = 0, [x], [], 0
-    planner.adopt_origin(stamp)
     total = int(round(seconds / task.dt))
     while len(xs) <= total:
-        for _ in range(steps):
-            current = planner.plan
-            assert current is not None
-            u = current.act(x, stamp).u
-            x = plant.dynamics(x[None], u[None])[0] + scale * rng.standard_normal(task.nx)
-            stamp += dt_ns
-            xs.append(x)
+        x, stamp = loop.run_period(x, stamp, xs)
         start = time.perf_counter()
         try:
             planner.replan(x, stamp)
