@@ -73,3 +73,15 @@ def lq_system():
 @pytest.fixture
 def short_pendulum():
     return tasks.pendulum(horizon=30)
+
+
+@pytest.fixture(scope='session')
+def solutions():
+    """Short pendulum and cartpole solves (15 iterations), by name: ``(task, solution)``."""
+    from i2c_ros import I2C
+
+    out = {}
+    for name, task in (('pendulum', tasks.pendulum(horizon=60)),
+                       ('cartpole', tasks.cartpole(horizon=100))):
+        out[name] = (task, I2C(task).solve(iterations=15))
+    return out

@@ -5,22 +5,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from i2c_ros import I2C, tasks
+from i2c_ros import tasks
 from i2c_ros.execution import NO_POLICY, NON_FINITE, OK, STALE, Executor, step_cost_us
 from i2c_ros.execution_kernel import policy_step
 from i2c_ros.policy_message import PolicyMessage, decode, encode
 from i2c_ros.receding_horizon import Plan, RecedingHorizon
 
 ORIGIN = 1_700_000_000 * 1_000_000_000 + 123_456_789
-
-
-@pytest.fixture(scope='module')
-def solutions():
-    out = {}
-    for name, task in (('pendulum', tasks.pendulum(horizon=60)),
-                       ('cartpole', tasks.cartpole(horizon=100))):
-        out[name] = (task, I2C(task).solve(iterations=15))
-    return out
 
 
 def _plan(solutions, name, expert):

@@ -7,7 +7,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from i2c_ros import I2C, tasks
 from i2c_ros.policy_message import (
     HEADER,
     Dimension,
@@ -20,15 +19,6 @@ from i2c_ros.policy_message import (
 from i2c_ros.receding_horizon import Plan
 
 ORIGIN = 1_700_000_123 * 1_000_000_000 + 987_654_321  # a wall-clock stamp, beyond 2^53 ns
-
-
-@pytest.fixture(scope='module')
-def solutions():
-    out = {}
-    for name, task in (('pendulum', tasks.pendulum(horizon=60)),
-                       ('cartpole', tasks.cartpole(horizon=100))):
-        out[name] = (task, I2C(task).solve(iterations=15))
-    return out
 
 
 def _plan(solutions, name, gate):
