@@ -76,19 +76,30 @@ def cho_solve_right(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     time, so that their independent substitution chains overlap in the CPU.
     """
     m, n = b.shape
-    for i in range(n):
-        d = low[i, i]
-        for r in range(m):
-            s = b[r, i]
-            for k in range(i):
-                s -= low[i, k] * out[r, k]
-            out[r, i] = s / d
+    lower_solve_right(low, b, out)
     for i in range(n - 1, -1, -1):
         d = low[i, i]
         for r in range(m):
             s = out[r, i]
             for k in range(i + 1, n):
                 s -= low[k, i] * out[r, k]
+            out[r, i] = s / d
+
+
+@leaf
+def lower_solve_right(low: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``X = B L^-T`` for ``B`` of shape ``(m, n)`` into ``out`` (``out`` may be ``b``).
+
+    The forward half of :func:`cho_solve_right`: ``X X' = B (L L')^-1 B'``, so a
+    symmetric product with ``(L L')^-1`` costs one substitution and one product.
+    """
+    m, n = b.shape
+    for i in range(n):
+        d = low[i, i]
+        for r in range(m):
+            s = b[r, i]
+            for k in range(i):
+                s -= low[i, k] * out[r, k]
             out[r, i] = s / d
 
 

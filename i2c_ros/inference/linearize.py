@@ -32,7 +32,9 @@ def linearized_moments(S: np.ndarray, pts: np.ndarray, Y: np.ndarray, my: np.nda
     """Moments ``(y(m), J S J', S J')`` from the stencil's outputs ``Y (2n+1, ny)``.
 
     The Jacobian ``J[k, i] = (Y[i, k] - Y[n+i, k]) / (2 h_i)`` is formed on the fly (no
-    temporary); ``J S J'`` is computed as ``J (S J')`` and mirrored.
+    temporary); ``J S J'`` is computed as ``J (S J')`` and mirrored. Entries of ``J`` that are
+    exactly zero (an output that does not depend on a coordinate, as the features do not
+    on the inputs) are skipped: the sparsity of the model's Jacobian is used for free.
     """
     n = S.shape[0]
     ny = Y.shape[1]
@@ -45,8 +47,9 @@ def linearized_moments(S: np.ndarray, pts: np.ndarray, Y: np.ndarray, my: np.nda
         h2 = pts[j, j] - pts[n + j, j]
         for k in range(ny):
             jkj = (Y[j, k] - Y[n + j, k]) / h2
-            for i in range(n):
-                Csy[i, k] += S[i, j] * jkj
+            if jkj != 0.0:
+                for i in range(n):
+                    Csy[i, k] += S[i, j] * jkj
     for a in range(ny):
         for b in range(ny):
             Syy[a, b] = 0.0
@@ -54,8 +57,9 @@ def linearized_moments(S: np.ndarray, pts: np.ndarray, Y: np.ndarray, my: np.nda
         h2 = pts[j, j] - pts[n + j, j]
         for a in range(ny):
             jaj = (Y[j, a] - Y[n + j, a]) / h2
-            for b in range(a, ny):
-                Syy[a, b] += jaj * Csy[j, b]
+            if jaj != 0.0:
+                for b in range(a, ny):
+                    Syy[a, b] += jaj * Csy[j, b]
     for a in range(ny):
         for b in range(a + 1, ny):
             Syy[b, a] = Syy[a, b]

@@ -16,7 +16,13 @@ import math
 import numpy as np
 
 from i2c_ros.jit import kernel, leaf
-from i2c_ros.linalg import cho_solve_right, cholesky, symmetrize, whitened_norm2
+from i2c_ros.linalg import (
+    cho_solve_right,
+    cholesky,
+    lower_solve_right,
+    symmetrize,
+    whitened_norm2,
+)
 from i2c_ros.solver.constants import EXPERT, FF, GATE_CHI2
 
 WORK_SLOTS = 6
@@ -133,6 +139,8 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
 
     ``G = C_sz (S_z + Sigma_xi)^-1`` with precision ``Sigma_xi^-1 = alpha W = Fa Fa'``,
     computed as ``C_sz Fa (I + Fa' S_z Fa)^-1 Fa'`` so that a singular ``W`` is fine.
+    With ``I + Fa' S_z Fa = L L'`` and ``Y = C_sz Fa L^-T``: ``m' = m + Y L^-1 v`` and
+    ``S' = S - Y Y'`` (symmetric by construction, one triangular solve).
     ``sel`` from :func:`selection`: when ``Fa`` is a scaled selection, the products with
     ``Fa`` only touch its nonzeros (the same numbers as the dense products).
     """
@@ -183,18 +191,20 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
             v[c] = s
     if not cholesky(b, low):
         return False
-    cho_solve_right(low, cf, xt)
+    lower_solve_right(low, cf, xt)
+    w = work[5, 1, :r]
+    whitened_norm2(low, v, w)
     for i in range(n):
         s = m[i]
         for c in range(r):
-            s += xt[i, c] * v[c]
+            s += xt[i, c] * w[c]
         m_out[i] = s
     for i in range(n):
         for j in range(i, n):
             s = 0.0
             for c in range(r):
-                s += xt[i, c] * cf[j, c] + xt[j, c] * cf[i, c]
-            val = 0.5 * ((S[i, j] + S[j, i]) - s)
+                s += xt[i, c] * xt[j, c]
+            val = 0.5 * (S[i, j] + S[j, i]) - s
             S_out[i, j] = val
             S_out[j, i] = val
     return True

@@ -41,7 +41,7 @@ from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE
 from i2c_ros.tasks.robots.symbolic import Expressions
 from i2c_ros.tasks.validation import TaskError
 
-CFLAGS = ('-O2', '-shared', '-fPIC')
+CFLAGS = ('-O3', '-shared', '-fPIC')
 TANGENT_TOL = 1e-5
 
 _WRAPPER = r'''
