@@ -34,6 +34,10 @@ DIAGNOSTICS_TOPIC = '/diagnostics'
 MARKERS_TOPIC = 'plan_markers'
 """``visualization_msgs/MarkerArray``: the plan's visual points and covariance ellipses."""
 
+ROBOT_DESCRIPTION_TOPIC = 'robot_description'
+"""``std_msgs/String``: the robot's URDF, latched (transient local), as robot_state_publisher
+publishes it; relative, so a namespaced robot has its own."""
+
 CLOCK_TOPIC = '/clock'
 """``rosgraph_msgs/Clock`` from the simulator with ``publish_clock`` (absolute, as ROS reads
 it for ``use_sim_time``)."""

@@ -24,7 +24,8 @@ from i2c_ros.ros import parameters
 from i2c_ros.solver.i2c import I2C
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-NODE_OWN = {'task', 'task_args', 'replan_rate', 'replan_trigger', 'plan_points', 'state_timeout',
+NODE_OWN = {'task', 'task_args', 'robot_description', 'robot_description_timeout',
+            'replan_rate', 'replan_trigger', 'plan_points', 'state_timeout',
             'max_state_age', 'autostart', 'command_format', 'command_points', 'inactive_output',
             'frame_id'}
 SOLVE_OWN = {'help', 'task', 'task_args', 'iterations', 'execute', 'rollouts', 'seed', 'prior_seed',

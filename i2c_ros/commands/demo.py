@@ -152,31 +152,34 @@ def _number(text: Any) -> float | None:
     return value if np.isfinite(value) else None
 
 
-def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
+def summarise(task: str, duration: float, bag: Path, task_args: str = '') -> dict[str, object]:
     """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`).
 
-    ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle.
+    ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle; ``reached``,
+    ``final_position_error_m`` and ``time_to_target_s`` for tasks with a Cartesian target
+    (:mod:`i2c_ros.bag.outcome`).
     """
     from i2c_ros import tasks
-    from i2c_ros.bag.analyze import analyze_bag, wrap_angle
+    from i2c_ros.bag import outcome
+    from i2c_ros.bag.analyze import analyze_bag
 
-    analysis = analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None)
+    analysis = analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None,
+                           task_args=task_args)
     s, series = analysis.summary, analysis.series
-    upright: bool | None = None
-    if series.states.size and series.angle_index is not None:
-        t = series.state_t
-        last = t >= t[-1] - 1.0
-        theta = np.array([wrap_angle(v) for v in series.states[last, series.angle_index]])
-        upright = bool(t[-1] - t[0] >= 1.0 and np.all(np.abs(theta) < 0.2))
     replan_hz = s.get('replan_hz')
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     planner = s.get('planner_status') or {}
     simulator = s.get('simulator_status') or {}
-    swing_up: dict[str, object] = {} if upright is None else {
-        'upright': upright, 'time_to_upright_s': s.get('time_to_upright_s')}
+    goal: dict[str, object] = {}
+    if series.states.size:
+        model = tasks.make(task, task_args or None)
+        goal = {**outcome.upright(model, series.state_t, series.states),
+                **outcome.reach(model, series.state_t, series.states)}
+    if 'upright' in goal:
+        goal['time_to_upright_s'] = s.get('time_to_upright_s')
     final = series.states[-1].tolist() if series.states.size else None
     return {
-        'task': task, 'duration_s': duration, **swing_up, 'final_state': final,
+        'task': task, 'duration_s': duration, **goal, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
@@ -216,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
                   f'logs in {log_dir}) ...', file=sys.stderr)
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
                                 log_dir, config, args.task_args)
-    result = summarise(args.task, args.duration, bag)
+    result = summarise(args.task, args.duration, bag, args.task_args)
     result['exit_codes'] = codes
     ok = all(c == 0 for c in codes.values())
     if ok:
@@ -229,6 +232,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 UNITS = {'duration_s': ('s', 1), 'time_to_upright_s': ('s', 2), 'cost': ('', 1),
+         'final_position_error_m': ('m', 4), 'max_position_error_last_s_m': ('m', 4),
+         'time_to_target_s': ('s', 2),
          'replan_hz': ('Hz', 1), 'solve_ms_p50': ('ms', 2), 'solve_ms_p99': ('ms', 2),
          'command_latency_ms_p50': ('ms', 2), 'command_latency_ms_p99': ('ms', 2),
          'round_trip_ms_p50': ('ms', 2), 'round_trip_ms_p99': ('ms', 2)}

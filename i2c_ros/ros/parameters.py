@@ -30,6 +30,14 @@ NODE = (
            'package.module:factory. Loaded once at start-up.', read_only=True),
     Option('task_args', '', 'Keyword arguments of the task factory, as YAML or JSON text '
            "(e.g. '{horizon: 80}'); empty for none.", read_only=True),
+    Option('robot_description', '', 'The robot as URDF text (what robot_state_publisher '
+           'publishes on robot_description), for the URDF tasks (urdf, ur5_reach, '
+           "double_pendulum): passed to the task as its urdf argument. Empty: the task's "
+           'own robot, or for task urdf without urdf/robot in task_args the latched '
+           'robot_description topic (i2c_ros/ros/robot_description.py).', read_only=True),
+    Option('robot_description_timeout', 10.0, 'Seconds the configure waits for the '
+           'robot_description topic (task urdf without a URDF given).', 0.1, 3600.0,
+           read_only=True),
     Option('replan_rate', 20.0, 'Replanning timer rate in Hz.', 0.5, 500.0),
     Option('replan_trigger', 'timer', "What starts a replan: the timer at replan_rate, or "
            "'state': a new state, polled at 4 x replan_rate and replanned at most at "
@@ -66,8 +74,8 @@ OFFLINE_ONLY = ('smooth_terminal', 'covariance_control')
 """Solver options the node does not declare: an ablation, and covariance control (the
 node's tasks have no covariance target)."""
 
-PLANNER = NODE[:2] + tuple(o for o in OPTIONS.values() if o.name not in OFFLINE_ONLY) \
-    + NODE[2:]
+PLANNER = NODE[:4] + tuple(o for o in OPTIONS.values() if o.name not in OFFLINE_ONLY) \
+    + NODE[4:]
 BY_NAME = {s.name: s for s in PLANNER}
 
 JOINT_NAMES = 'joint_names'

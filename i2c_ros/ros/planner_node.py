@@ -50,7 +50,7 @@ from visualization_msgs.msg import MarkerArray
 
 from i2c_ros import names, tasks
 from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult, SolverError
-from i2c_ros.ros import parameters
+from i2c_ros.ros import parameters, robot_description
 from i2c_ros.ros.control import ControlSide
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg
 from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
@@ -133,7 +133,10 @@ class PlannerNode(LifecycleNode):
             joints = self.get_parameter(parameters.JOINT_NAMES).value
         except ParameterUninitializedException:
             joints = None
-        task = tasks.make(self._values['task'], self._values['task_args'])
+        v = self._values
+        task = robot_description.make_task(self, v['task'], v['task_args'],
+                                           v['robot_description'],
+                                           v['robot_description_timeout'])
         if joints is not None and len(joints) != len(task.joint_names):
             raise ValueError(f'joint_names {list(joints)} must name the '
                              f'{len(task.joint_names)} joints of {task.name} '

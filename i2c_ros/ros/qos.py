@@ -59,6 +59,11 @@ DIAGNOSTICS_QOS = reliable(10)
 MARKERS_QOS = reliable(2)
 """``plan_markers`` (``visualization_msgs/MarkerArray``), once per re-plan when watched."""
 
+ROBOT_DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                   reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""``robot_description`` (``std_msgs/String``): latched, as robot_state_publisher offers it."""
+
 RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 

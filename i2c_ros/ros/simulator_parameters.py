@@ -17,6 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 
 from i2c_ros import tasks
 from i2c_ros.layout import COMMAND_FORMATS
+from i2c_ros.ros import robot_description
 from i2c_ros.ros.parameters import declare_one
 
 CLOCK_START_NS = 1_000_000_000
@@ -65,7 +66,22 @@ def declare(node: Any) -> Settings:
     task_args = parameter('task_args', '', ParameterDescriptor(
         description="Keyword arguments of the task factory as YAML or JSON text "
                     "(e.g. '{horizon: 80}'); empty for none.", read_only=True))
-    task = tasks.make(name, task_args)
+    description = parameter('robot_description', '', ParameterDescriptor(
+        description='The robot as URDF text, for the URDF tasks (urdf, ur5_reach, '
+                    "double_pendulum), as the planner's parameter of the same name; empty: "
+                    "the task's own robot, or for task urdf the latched robot_description "
+                    'topic.', read_only=True))
+    timeout = parameter('robot_description_timeout', 10.0, ParameterDescriptor(
+        description='Seconds the start waits for the robot_description topic (task urdf '
+                    'without a URDF given).', read_only=True,
+        floating_point_range=_float_range(0.1, 3600.0)))
+    mismatch = {scale: parameter(scale, 1.0, ParameterDescriptor(
+        description=f'Model mismatch of the plant (URDF tasks): {what} x this factor, the '
+                    'planner keeps the nominal robot; 1: none.', read_only=True,
+        floating_point_range=_float_range(0.01, 100.0)))
+        for scale, what in (('mass_scale', "every body's mass and inertia"),
+                            ('damping_scale', 'the joint damping'))}
+    task = robot_description.make_task(node, name, task_args, description, timeout, mismatch)
     noise = parameter('process_noise', float(task.process_noise[0, 0]), ParameterDescriptor(
         description='Variance scale of the plant noise eta ~ N(0, process_noise I); '
                     "default the task's (the evaluation protocol's for the built-ins, "

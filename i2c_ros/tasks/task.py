@@ -37,6 +37,10 @@ class Task:
 
         J = sum_t e_t' blkdiag(Q, R) e_t + e_H' Qf e_H,
         e_t = [phi(x_t); u_t] - z_target,  e_H = phi_T(x_H) - zT_target
+
+    ``upright_index``: the state coordinate whose upright is ``0`` (swing-up tasks);
+    ``target_position_index``: where a Cartesian target sits in ``phi`` (three entries,
+    the target in ``z_target``), for tasks that reach a point (the URDF tasks).
     """
 
     name: str
@@ -65,6 +69,7 @@ class Task:
     actuated_joints: tuple[str, ...] = ()
     angle_indices: tuple[int, ...] = ()
     upright_index: int | None = None
+    target_position_index: int | None = None
     covariance_target: CovarianceTarget | None = None
     compiled: CompiledModel | None = field(default=None, compare=False)
 

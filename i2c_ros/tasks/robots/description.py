@@ -96,6 +96,14 @@ class Robot:
                 np.array(frame.placement.translation))
 
 
+def urdf_text(source: str) -> str:
+    """The URDF text of a file, URDF text or example-robot-data name.
+
+    What to publish on ``robot_description`` for that robot.
+    """
+    return _read_source(source)[0]
+
+
 def _read_source(source: str) -> tuple[str, str]:
     """``(urdf text, short name for messages)`` from a file, URDF text or robot name."""
     text = source.lstrip()

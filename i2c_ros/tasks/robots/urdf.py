@@ -188,7 +188,9 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         joint_names=description.joint_names,
         actuated_joints=tuple(description.joint_names[j] for j in joints),
         angle_indices=tuple(i for i, k in enumerate(description.kinds) if k == 'continuous'),
-        upright_index=upright_index, compiled=model)
+        upright_index=upright_index,
+        target_position_index=2 * n if target_position is not None else None,
+        compiled=model)
 
 
 __all__ = ['INERTIA_PARAMS', 'compiled_model', 'urdf_task']
