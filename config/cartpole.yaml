@@ -15,5 +15,5 @@ simulator_node:
     task: cartpole
     process_noise: 1.0e-6
     seed: 0
-    real_time: true
+    wait_for_planner: true   # hold the plant until the planner is matched
     command_timeout: 0.5

@@ -16,5 +16,5 @@ simulator_node:
     task: double_pendulum
     process_noise: 1.0e-6
     seed: 0
-    real_time: true
+    wait_for_planner: true   # hold the plant until the planner is matched
     command_timeout: 0.5

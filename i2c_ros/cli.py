@@ -14,6 +14,8 @@ from typing import NoReturn
 from i2c_ros.commands import CommandError
 
 COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')
+HIDDEN = ('readme',)
+"""Commands for maintainers, not listed in ``i2c-ros --help``."""
 
 
 class Parser(argparse.ArgumentParser):
@@ -29,14 +31,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog='i2c-ros', description='Input inference for control (i2c) for ROS 2.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
-    for name in COMMANDS:
+    for name in COMMANDS + HIDDEN:
         try:
             module = importlib.import_module(f'i2c_ros.commands.{name}')
         except ModuleNotFoundError as err:
             if err.name != f'i2c_ros.commands.{name}':
                 raise
             continue
-        cmd = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        listed = {'help': module.HELP} if name in COMMANDS else {}
+        cmd = sub.add_parser(name, description=module.HELP, **listed)
         module.add_arguments(cmd)
         cmd.set_defaults(run=module.run)
     return parser

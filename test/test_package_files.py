@@ -27,15 +27,24 @@ def test_setup_cfg_installs_scripts_where_ros2_run_looks():
     assert 'install_scripts=$base/lib/i2c_ros' in text
 
 
-def test_shipped_configs_are_valid_for_the_parameter_table():
-    for task in ('pendulum', 'cartpole'):
-        cfg = yaml.safe_load((ROOT / 'config' / f'{task}.yaml').read_text())
+def test_shipped_configs_are_valid_for_the_parameter_tables():
+    """Every shipped config names only declared parameters with good values, and its
+    simulator waits for the planner (so a hand-started run loses no state)."""
+    from i2c_ros.ros import simulator_parameters
+
+    configs = sorted((ROOT / 'config').glob('*.yaml'))
+    assert len(configs) >= 4
+    for path in configs:
+        cfg = yaml.safe_load(path.read_text())
         planner = cfg['planner_node']['ros__parameters']
-        assert planner['task'] == task
-        for name, value in planner.items():
-            spec = parameters.BY_NAME[name]
-            assert spec.check(value) is None, (task, name, value)
-        assert cfg['simulator_node']['ros__parameters']['task'] == task
+        simulator = cfg['simulator_node']['ros__parameters']
+        assert planner['task'] == simulator['task'] == path.stem
+        for table, values in ((parameters.BY_NAME, planner),
+                              (simulator_parameters.BY_NAME, simulator)):
+            for name, value in values.items():
+                if name not in simulator_parameters.ARRAYS:
+                    assert table[name].check(value) is None, (path.name, name, value)
+        assert simulator.get('wait_for_planner') is True, path.name
 
 
 def test_launch_file_starts_both_nodes_with_the_task_config():

@@ -84,7 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--execute', choices=('linear', 'expert'), default='linear',
                         help='rollout policy: time-varying linear (the reference protocol) '
                         'or the expert controller')
-    parser.add_argument('--rollouts', type=int, default=100)
+    parser.add_argument('--rollouts', type=int, default=100, metavar='N',
+                        help='rollouts on the stochastic plant (protocol noise)')
     parser.add_argument('--seed', type=int, default=0, help='rollout noise seed')
     parser.add_argument('--prior-seed', type=int, default=0,
                         help='draw of the random initial input prior mean (method section 7)')

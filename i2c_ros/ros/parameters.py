@@ -1,6 +1,6 @@
 """The planner node's ROS parameters, generated from :mod:`i2c_ros.options`.
 
-The solver and planner options (method page sections 2-6) come from
+The solver and planner options (method sections 2-6) come from
 :data:`~i2c_ros.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
 node's own parameters (:data:`NODE`: the task, the replan timer, the published plan, the
 state timeouts, the lifecycle start, the command format and the markers) are declared here
@@ -24,10 +24,14 @@ from i2c_ros.options import OPTIONS, Option, PlannerOptions
 
 AT_CONFIGURE = 'at the next configure (lifecycle cleanup, then configure)'
 
+TASK_HELP = ('a built-in (pendulum, cartpole, double_pendulum, ur5_reach, ...), a task plugin '
+             'installed under the i2c_ros.tasks entry points, or package.module:factory '
+             '(method section 7)')
+"""What a ``task`` parameter may name (both nodes)."""
+
 NODE = (
-    Option('task', 'pendulum', 'The task the planner controls: a built-in (pendulum, '
-           'cartpole), a task plugin installed under the i2c_ros.tasks entry points, or '
-           'package.module:factory. Loaded once at start-up.', read_only=True),
+    Option('task', 'pendulum', 'The task the planner controls: ' + TASK_HELP
+           + '. Loaded once at start-up.', read_only=True),
     Option('task_args', '', 'Keyword arguments of the task factory, as YAML or JSON text '
            "(e.g. '{horizon: 80}'); empty for none.", read_only=True),
     Option('replan_rate', 20.0, 'Replanning timer rate in Hz.', 0.5, 500.0),
@@ -97,10 +101,10 @@ def parameter_type(spec: Option) -> int:
     return _TYPES[spec.kind]
 
 
-def descriptor(spec: Option) -> ParameterDescriptor:
-    """The descriptor shown by ``ros2 param describe``."""
+def descriptor(spec: Option, array: bool = False) -> ParameterDescriptor:
+    """The descriptor shown by ``ros2 param describe`` (``array``: a double array)."""
     text = spec.help() + (' Read-only.' if spec.read_only else f' Applies {spec.applies}.')
-    kind = parameter_type(spec)
+    kind = ParameterType.PARAMETER_DOUBLE_ARRAY if array else parameter_type(spec)
     d = ParameterDescriptor(name=spec.name, type=kind, description=text,
                             read_only=spec.read_only)
     if spec.low is not None and spec.high is not None:
@@ -113,31 +117,78 @@ def descriptor(spec: Option) -> ParameterDescriptor:
     return d
 
 
+_TYPE_NAMES = {bool: 'true or false', int: 'an integer', float: 'a number',
+               str: 'a string'}
+
+
 def declare_one(node: Any, name: str, default: Any, desc: ParameterDescriptor) -> Any:
     """Declare one parameter; returns its value. Raises ``ValueError`` with one line.
 
     An integer given for a double parameter (``-p replan_rate:=30``, as people type it) is
-    taken as the double; a value out of range or of the wrong type is refused with the
+    taken as the double; a value of the wrong type or out of range is refused with the
     parameter's name and reason instead of rclpy's exception.
     """
     from rclpy.exceptions import ParameterException
-    from rclpy.parameter import Parameter as RosParameter
 
     given = getattr(node, '_parameter_overrides', {}).get(name)
-    if isinstance(default, float) and not isinstance(default, bool) and given is not None \
-            and given.type_ == RosParameter.Type.INTEGER:
-        node._parameter_overrides[name] = RosParameter(name, RosParameter.Type.DOUBLE,
-                                                       float(given.value))
+    typed = given.value if given is not None else default
+    if isinstance(default, float) and given is not None \
+            and given.type_ == Parameter.Type.INTEGER:
+        given = Parameter(name, Parameter.Type.DOUBLE, float(given.value))
+        node._parameter_overrides[name] = given
     try:
         return node.declare_parameter(name, default, desc).value
     except ParameterException as error:
-        value = given.value if given is not None else default
         ranges = list(desc.floating_point_range) + list(desc.integer_range)
-        if ranges:
+        kind = type(default)
+        if given is not None and kind in _TYPE_NAMES and type(given.value) is not kind:
+            reason = f'must be {_TYPE_NAMES[kind]}'
+        elif ranges:
             reason = f'must be in [{ranges[0].from_value}, {ranges[0].to_value}]'
         else:
             reason = str(error).splitlines()[0]
-        raise ValueError(f'parameter {name}: {value!r} refused: {reason}') from None
+        raise ValueError(f'parameter {name}: {typed!r} refused: {reason}') from None
+
+
+def accept_integers_for_doubles(node: Any) -> None:
+    """Take an integer set through the parameter services for a double parameter.
+
+    ``ros2 param set /planner_node replan_rate 30`` sends an integer; rclpy refuses it for
+    a double parameter. A pre-set callback turns it into the double before rclpy's check.
+    """
+    def convert(params: list[Parameter]) -> list[Parameter]:
+        out = []
+        for p in params:
+            if p.type_ == Parameter.Type.INTEGER and node.has_parameter(p.name) \
+                    and node.describe_parameter(p.name).type == ParameterType.PARAMETER_DOUBLE:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            out.append(p)
+        return out
+
+    node.add_pre_set_parameters_callback(convert)
+
+
+def params_file_error(argv: Iterable[str]) -> str | None:
+    """Why a ``--params-file`` of ``argv`` cannot be read (missing, not YAML), or ``None``.
+
+    Checked before ``rclpy.init``, whose own failure prints an extra rcl error line.
+    """
+    import yaml
+
+    args = list(argv)
+    for i, arg in enumerate(args[:-1]):
+        if arg != '--params-file':
+            continue
+        path = args[i + 1]
+        try:
+            with open(path, encoding='utf-8') as handle:
+                yaml.safe_load(handle)
+        except OSError as err:
+            return f'cannot read the parameter file {path}: {err.strerror or err}'
+        except yaml.YAMLError as err:
+            first = str(err).splitlines()[0] if str(err) else type(err).__name__
+            return f'the parameter file {path} is not YAML: {first}'
+    return None
 
 
 def init_error(error: BaseException) -> str:
@@ -163,15 +214,16 @@ def declare(node: Any, specs: Iterable[Option] = PLANNER,
     return values
 
 
-def validate(changes: Mapping[str, object]) -> str | None:
-    """The first reason a set of changes is refused, or ``None``."""
+def validate(changes: Mapping[str, object], specs: Mapping[str, Option] | None = None
+             ) -> str | None:
+    """The first reason a set of changes is refused, or ``None`` (``specs``: the planner's)."""
     for name, value in changes.items():
         if name == JOINT_NAMES and isinstance(value, (list, tuple)) and (
                 not all(isinstance(v, str) and v for v in value)
                 or len(set(value)) != len(value)):
             return f'{JOINT_NAMES} must be distinct non-empty names, got {list(value)}'
 
-        spec = BY_NAME.get(name)
+        spec = (BY_NAME if specs is None else specs).get(name)
         if spec is None:
             continue
         if spec.read_only:

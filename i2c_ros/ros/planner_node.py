@@ -55,6 +55,7 @@ from i2c_ros.ros.control import ControlSide
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg
 from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
+from i2c_ros.ros.parameter_help import print_help_if_asked
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS
 
 THROTTLE_S = 2.0
@@ -76,6 +77,7 @@ class PlannerNode(LifecycleNode):
         super().__init__(names.PLANNER_NODE, **node_options)
         self._values = parameters.declare(self)
         parameters.declare_arrays(self)
+        parameters.accept_integers_for_doubles(self)
         self._control_executor = control_executor
         self.deferred_planning = Deferred()
         self.deferred_control = Deferred()
@@ -393,6 +395,13 @@ def main(args: list[str] | None = None) -> int:
     With ``autostart`` a failed configure (a bad task, say) ends the process with one
     FATAL line and exit code 1.
     """
+    argv = sys.argv[1:] if args is None else args[1:]
+    if print_help_if_asked(names.PLANNER_NODE, argv):
+        return 0
+    reason = parameters.params_file_error(argv)
+    if reason:
+        print(f'[FATAL] [{names.PLANNER_NODE}]: cannot start: {reason}', file=sys.stderr)
+        return 1
     sys.setswitchinterval(1e-4)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())

@@ -1,4 +1,4 @@
-"""The plant simulator node ``simulator_node`` and its recorder (method page section 7).
+"""The plant simulator node ``simulator_node`` and its recorder (method section 7).
 
 Each step, on a steady wall timer of period ``dt / time_scale`` (``dt`` the task's), the
 node advances the plant of the task with the held input and the plant noise::
@@ -42,7 +42,6 @@ cleanly (bag finalised, exit code 0).
 from __future__ import annotations
 
 import json
-import math
 import signal
 import sys
 import threading
@@ -73,7 +72,13 @@ from i2c_ros.layout import MessageError, command_from_msg
 from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder, json_value
-from i2c_ros.ros.parameters import init_error
+from i2c_ros.ros.parameter_help import print_help_if_asked
+from i2c_ros.ros.parameters import (
+    accept_integers_for_doubles,
+    init_error,
+    params_file_error,
+    validate,
+)
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 
@@ -104,6 +109,7 @@ class SimulatorNode(Node):
         self._closed = False
         self._lock = threading.Lock()
         self._declare_parameters()
+        accept_integers_for_doubles(self)
 
         self._state_pub = self.create_publisher(JointState, names.STATE_TOPIC, STATE_QOS,
                                                 qos_overriding_options=OVERRIDES)
@@ -199,12 +205,8 @@ class SimulatorNode(Node):
             self._noise_chol = vectors * np.sqrt(np.clip(lam, 0.0, None))
 
     def _validate_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
-        for p in parameters:
-            if p.name in ('process_noise', 'command_timeout'):
-                if not isinstance(p.value, float) or not math.isfinite(p.value) or p.value < 0:
-                    return SetParametersResult(
-                        successful=False, reason=f'{p.name} must be a finite float >= 0')
-        return SetParametersResult(successful=True)
+        reason = validate({p.name: p.value for p in parameters}, simulator_parameters.BY_NAME)
+        return SetParametersResult(successful=reason is None, reason=reason or '')
 
     def _apply_parameters(self, parameters: Sequence[Parameter]) -> None:
         with self._lock:
@@ -428,7 +430,17 @@ class SimulatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run ``simulator_node`` until SIGINT or SIGTERM; finalise the bag and return 0."""
+    """Run ``simulator_node`` until SIGINT or SIGTERM; finalise the bag and return 0.
+
+    ``--help`` prints every parameter and returns 0 without starting ROS.
+    """
+    argv = sys.argv[1:] if args is None else args[1:]
+    if print_help_if_asked(NODE_NAME, argv):
+        return 0
+    reason = params_file_error(argv)
+    if reason:
+        print(f'[FATAL] [{NODE_NAME}]: {reason}', file=sys.stderr)
+        return 1
     stop = threading.Event()
 
     def request_stop(signum: int, frame: FrameType | None) -> None:

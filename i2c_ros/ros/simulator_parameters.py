@@ -1,4 +1,10 @@
-"""The simulator node's parameters: declared with descriptors, read into :class:`Settings`.
+"""The simulator node's parameters: one declaration (:data:`SIMULATOR`), read into settings.
+
+Each parameter is an :class:`~i2c_ros.options.Option` record (default, range or choices,
+description, read-only or when a change applies), as the planner's are
+(:mod:`i2c_ros.ros.parameters`); ``simulator_node --help`` and the README's table are
+generated from the same records (:mod:`i2c_ros.ros.parameter_help`). Defaults that depend
+on the task (:data:`TASK_DEFAULTS`) are computed from it at start-up.
 
 Time: the plant steps every ``dt / time_scale`` of wall time (``time_scale`` 4 runs four
 times faster than real time). With ``publish_clock`` the simulator publishes ``/clock``
@@ -13,11 +19,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from i2c_ros import tasks
 from i2c_ros.layout import COMMAND_FORMATS
-from i2c_ros.ros.parameters import declare_one
+from i2c_ros.options import Option
+from i2c_ros.ros import parameters
 
 CLOCK_START_NS = 1_000_000_000
 """The plant time at step 0 on the simulator's own ``/clock``: 1 s, not 0, which ROS reads
@@ -30,8 +36,57 @@ def default_bag_path(task: str, now: float | None = None) -> str:
     return f'bags/{task}-{stamp}.mcap'
 
 
-def _float_range(low: float, high: float) -> list[FloatingPointRange]:
-    return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+AT_ONCE = 'at once'
+
+SIMULATOR = (
+    Option('task', 'pendulum', 'Task whose plant is simulated: ' + parameters.TASK_HELP + '.',
+           read_only=True),
+    Option('task_args', '', "Keyword arguments of the task factory as YAML or JSON text "
+           "(e.g. '{horizon: 80}'); empty for none.", read_only=True),
+    Option('process_noise', 0.0, 'Variance scale of the plant noise eta ~ N(0, '
+           "process_noise I). The task's default is the evaluation protocol's for the "
+           "built-ins (method section 8); a task's non-isotropic noise is kept while this "
+           'stays at its default.', 0.0, 1.0, applies=AT_ONCE),
+    Option('seed', 0, 'Seed of the plant noise generator.', 0, 2 ** 31 - 1, read_only=True),
+    Option('initial_state', '', "Initial plant state: a list of numbers in the task's state "
+           'order (positions, then velocities).', read_only=True),
+    Option('time_scale', 1.0, 'Plant seconds per wall second: a step every dt / time_scale '
+           'of wall time (4: four times faster than real time).', 0.01, 100.0,
+           read_only=True),
+    Option('publish_clock', False, 'Publish /clock (rosgraph_msgs/Clock) with the plant '
+           'time, 1 s + steps * dt, and stamp states, statuses and the bag in it; nodes with '
+           'use_sim_time follow it.', read_only=True),
+    Option('command_format', 'joint_state', 'Message of the command topic: joint_state '
+           '(sensor_msgs/JointState effort), float64_array (std_msgs/Float64MultiArray, '
+           "actuated-joint order) or joint_trajectory (trajectory_msgs/JointTrajectory: the "
+           "first point's efforts).", choices=COMMAND_FORMATS, read_only=True),
+    Option('command_timeout', 0.5, 'Seconds after the last valid command at which the '
+           'input drops to zero; 0 holds the last command forever.', 0.0, 3600.0,
+           applies=AT_ONCE),
+    Option('bag_path', '', "MCAP file to record to (numbered if it exists); '' disables "
+           'recording.', read_only=True),
+    Option('wait_for_planner', False, 'Hold the plant at its initial state until a planner '
+           'is matched (a subscriber on state and a publisher on command), so that DDS '
+           'discovery does not eat the start of a run; then record the parameters of '
+           'planner_node in the same namespace.', read_only=True),
+    Option('diagnostics_period', 1.0, 'Seconds between simulator statuses on /diagnostics.',
+           0.05, 60.0, read_only=True),
+    Option('real_time', True, 'Kept for older parameter files; no effect (the pace is '
+           'time_scale).', read_only=True),
+)
+"""Every parameter of ``simulator_node`` (besides ``use_sim_time`` and the QoS overrides)."""
+
+BY_NAME = {o.name: o for o in SIMULATOR}
+
+TASK_DEFAULTS = {
+    'process_noise': ("the task's", lambda task: float(task.process_noise[0, 0])),
+    'initial_state': ("the task's x0", lambda task: [float(v) for v in task.x0]),
+    'bag_path': ('bags/<task>-<UTC>.mcap', lambda task: default_bag_path(task.name)),
+}
+"""Defaults that depend on the task: name -> (how help shows it, the default of a task)."""
+
+ARRAYS = ('initial_state',)
+"""Parameters declared as double arrays (their record's default is only a placeholder)."""
 
 
 @dataclass
@@ -53,72 +108,34 @@ class Settings:
 
 
 def declare(node: Any) -> Settings:
-    """Declare the simulator's parameters on ``node``; raises ``ValueError`` for bad ones."""
-
-    def parameter(name: str, default: Any, descriptor: ParameterDescriptor) -> Any:
-        return declare_one(node, name, default, descriptor)
-
-    name = parameter('task', 'pendulum', ParameterDescriptor(
-        description='Task whose plant is simulated: a built-in (pendulum, cartpole), a '
-                    'task plugin installed under the i2c_ros.tasks entry points, or '
-                    'package.module:factory (method page section 7).', read_only=True))
-    task_args = parameter('task_args', '', ParameterDescriptor(
-        description="Keyword arguments of the task factory as YAML or JSON text "
-                    "(e.g. '{horizon: 80}'); empty for none.", read_only=True))
+    """Declare :data:`SIMULATOR` on ``node``; raises ``ValueError`` (one line) for bad ones."""
+    first = parameters.declare(node, SIMULATOR[:2])
+    name, task_args = str(first['task']), str(first['task_args'])
     task = tasks.make(name, task_args)
-    noise = parameter('process_noise', float(task.process_noise[0, 0]), ParameterDescriptor(
-        description='Variance scale of the plant noise eta ~ N(0, process_noise I); '
-                    "default the task's (the evaluation protocol's for the built-ins, "
-                    "method section 8; a task's non-isotropic noise is kept while this "
-                    'stays at its default).', floating_point_range=_float_range(0.0, 1.0)))
-    seed = parameter('seed', 0, ParameterDescriptor(
-        description='Seed of the plant noise generator.', read_only=True,
-        integer_range=[IntegerRange(from_value=0, to_value=2 ** 31 - 1, step=1)]))
-    parameter('real_time', True, ParameterDescriptor(
-        description='Kept for older parameter files: the pace is time_scale (1: real time).',
-        read_only=True))
-    time_scale = parameter('time_scale', 1.0, ParameterDescriptor(
-        description='Plant seconds per wall second: a step every dt / time_scale of wall '
-                    'time (4: four times faster than real time).', read_only=True,
-        floating_point_range=_float_range(0.01, 100.0)))
-    publish_clock = parameter('publish_clock', False, ParameterDescriptor(
-        description='Publish /clock (rosgraph_msgs/Clock) with the plant time, 1 s + '
-                    'steps * dt, and stamp states, statuses and the bag in it; nodes with '
-                    'use_sim_time follow it.', read_only=True))
-    command_format = parameter('command_format', 'joint_state', ParameterDescriptor(
-        description='Message of the command topic: joint_state (sensor_msgs/JointState '
-                    'effort), float64_array (std_msgs/Float64MultiArray, actuated-joint '
-                    'order) or joint_trajectory (trajectory_msgs/JointTrajectory: the first '
-                    'point\'s efforts).', read_only=True))
-    command_timeout = parameter('command_timeout', 0.5, ParameterDescriptor(
-        description='Seconds after the last valid command at which the input drops to '
-                    'zero; 0 holds the last command forever.',
-        floating_point_range=_float_range(0.0, 3600.0)))
-    bag_path = parameter('bag_path', default_bag_path(task.name), ParameterDescriptor(
-        description="MCAP file to record to; '' disables recording.", read_only=True))
-    initial = parameter('initial_state', [float(v) for v in task.x0], ParameterDescriptor(
-        description='Initial plant state (task state order); default the task x0.',
-        read_only=True))
-    wait = parameter('wait_for_planner', False, ParameterDescriptor(
-        description='Hold the plant at its initial state until a planner is matched (a '
-                    'subscriber on state and a publisher on command), so that DDS discovery '
-                    'does not eat the start of a run.', read_only=True))
-    diagnostics_period = parameter('diagnostics_period', 1.0, ParameterDescriptor(
-        description='Seconds between simulator statuses on /diagnostics.', read_only=True,
-        floating_point_range=_float_range(0.05, 60.0)))
-
+    values = dict(first)
+    for spec in SIMULATOR[2:]:
+        default = TASK_DEFAULTS[spec.name][1](task) if spec.name in TASK_DEFAULTS \
+            else spec.default
+        if spec.name in ARRAYS:
+            values[spec.name] = parameters.declare_one(node, spec.name, default,
+                                                       parameters.descriptor(spec, array=True))
+        else:
+            values.update(parameters.declare(node, (spec,), {spec.name: default}))
+    initial = values['initial_state']
     x0 = np.asarray(list(initial), dtype=float)
     if x0.shape != (task.nx,) or not np.all(np.isfinite(x0)):
         raise ValueError(f'parameter initial_state must hold {task.nx} finite values '
                          f'for {name}, not {list(initial)}')
-    if command_format not in COMMAND_FORMATS:
-        raise ValueError(f"parameter command_format must be one of {', '.join(COMMAND_FORMATS)}"
-                         f', not {command_format!r}')
     return Settings(task=task, task_noise=np.asarray(task.process_noise, dtype=float),
-                    process_noise=float(noise), seed=int(seed), time_scale=float(time_scale),
-                    publish_clock=bool(publish_clock), command_format=str(command_format),
-                    command_timeout=float(command_timeout), bag_path=str(bag_path), x0=x0,
-                    wait_for_planner=bool(wait), diagnostics_period=float(diagnostics_period))
+                    process_noise=float(values['process_noise']), seed=int(values['seed']),
+                    time_scale=float(values['time_scale']),
+                    publish_clock=bool(values['publish_clock']),
+                    command_format=str(values['command_format']),
+                    command_timeout=float(values['command_timeout']),
+                    bag_path=str(values['bag_path']), x0=x0,
+                    wait_for_planner=bool(values['wait_for_planner']),
+                    diagnostics_period=float(values['diagnostics_period']))
 
 
-__all__ = ['CLOCK_START_NS', 'Settings', 'declare', 'default_bag_path']
+__all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'SIMULATOR', 'Settings', 'TASK_DEFAULTS',
+           'declare', 'default_bag_path']

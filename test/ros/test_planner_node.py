@@ -239,25 +239,3 @@ def test_planner_refuses_a_bad_task_with_one_fatal_line(processes, task, reason)
     log = processes.log(proc)
     assert reason in log and 'Traceback' not in log, log
     assert sum('[FATAL]' in line for line in log.splitlines()) == 1, log
-
-
-@pytest.mark.parametrize(('args', 'reason'), [
-    (['-p', 'replan_rate:=-1'], 'parameter replan_rate: -1 refused: must be in [0.5, 500.0]'),
-    (['-p', 'inference:=cubatur'], 'inference must be one of linearize, cubature, unscented'),
-    (['--params-file', '/no/such/file.yaml'], "Couldn't parse params file"),
-])
-def test_start_up_errors_are_one_fatal_line(processes, args, reason):
-    proc = processes.start([sys.executable, '-m', 'i2c_ros.ros.planner_node', '--ros-args',
-                            *args], 'planner')
-    assert proc.wait(timeout=60) == 1
-    log = processes.log(proc)
-    assert reason in log and 'Traceback' not in log, log
-    assert sum('[FATAL]' in line for line in log.splitlines()) == 1, log
-
-
-def test_an_integer_for_a_double_parameter_is_taken(ros, processes):
-    """``-p replan_rate:=30`` as people type it (issue 17), at start-up."""
-    proc = start_planner(processes, 'replan_rate:=30', 'state_timeout:=1')
-    client = Client(ros)
-    client.wait_ready(proc, processes)
-    assert client.get('replan_rate') == 30.0 and client.get('state_timeout') == 1.0

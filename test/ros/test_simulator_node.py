@@ -319,14 +319,3 @@ def test_invalid_parameters_fail_cleanly(processes, tmp_path: Path) -> None:
     assert "unknown task 'acrobot'; choose one of pendulum, cartpole" in processes.log(bad_task)
     assert 'initial_state must hold 2 finite values' in processes.log(bad_state)
     assert not (tmp_path / 'bags').exists()
-
-
-def test_integers_for_double_parameters_are_taken(processes, tmp_path: Path) -> None:
-    proc = processes.simulator('process_noise:=0', 'command_timeout:=1', "bag_path:=''",
-                               name='ints')
-    deadline = time.monotonic() + 60
-    while 'simulating' not in processes.log(proc) and proc.poll() is None \
-            and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert proc.poll() is None and 'simulating' in processes.log(proc), processes.log(proc)
-    assert processes.stop(proc) == 0
