@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: demo test bench lint venv venv-test clean
+.PHONY: demo test bench lint readme venv venv-test clean
 
 venv:
 	scripts/setup-venv.sh
@@ -22,6 +22,11 @@ bench: venv
 
 lint: venv-test
 	$(VENV)/bin/ruff check i2c_ros test launch setup.py
+
+# Regenerate the README's tables of node parameters and command options from the code
+# (after adding a parameter or an option; test/test_readme.py fails until this is run).
+readme: venv
+	$(PY) -m i2c_ros.cli readme
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache

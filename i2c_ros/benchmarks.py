@@ -1,4 +1,4 @@
-"""Speed benchmarks of the solver (method page section 9: the authors' reference speed).
+"""Speed benchmarks of the solver (method section 9: the authors' reference speed).
 
 Figures, each the median over ``runs`` repetitions:
 
@@ -357,7 +357,7 @@ def user_task(runs: int, iterations: int, examples: Path = EXAMPLES_DIR) -> dict
 
 
 def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
-    """The URDF robot tasks (Pinocchio models as C code, issue 12), as the built-ins.
+    """The URDF robot tasks (Pinocchio models as C code), as the built-ins.
 
     ``<task>_<inference>_ms_per_iter`` at ``H = 100`` (mode expert, one EM pass per
     iteration, as the pendulum's key), ``..._best_ms_per_iter`` with the default cold-start

@@ -78,19 +78,31 @@ OVERRUNS = 'overruns'
 REJECTED_STATES = 'rejected_states'
 STATE_AGE_MS = 'state_age_ms'
 COMMAND_LATENCY_MS_P50 = 'command_latency_ms_p50'
+"""Command latency, the planner's own measure: state received (its DDS receive timestamp)
+-> command published, in ms, over every command of the run. The same name in the planner
+status, ``i2c-ros demo``, ``i2c-ros analyze`` and the report."""
 COMMAND_LATENCY_MS_P99 = 'command_latency_ms_p99'
+COMMAND_LATENCY_MS_MAX = 'command_latency_ms_max'
+ROUND_TRIP_MS_P50 = 'round_trip_ms_p50'
+"""Round trip, the bag's measure: a command's log time at the simulator minus the log time
+of the state it answers (state published -> command received: two DDS hops, the planner
+and the simulator's executor), in ms, over every command of the run. Computed by
+``i2c-ros analyze``, the same name in the demo and the report."""
+ROUND_TRIP_MS_P99 = 'round_trip_ms_p99'
 
 PLANNER_COUNTERS = (REPLANS, OVERRUNS, REJECTED_STATES)
 """Planner status keys that hold running counts (the last value is the total)."""
 
 PLANNER_KEYS = (TASK, SOLVE_MS, ITERATIONS, ALPHA, EXPECTED_COST, GATE_INSIDE, *PLANNER_COUNTERS,
-                STATE_AGE_MS, COMMAND_LATENCY_MS_P50, COMMAND_LATENCY_MS_P99)
+                STATE_AGE_MS, COMMAND_LATENCY_MS_P50, COMMAND_LATENCY_MS_P99,
+                COMMAND_LATENCY_MS_MAX)
 """Every planner status key the bag tools and the demo read (the planner sends them all)."""
 
 # Keys of the simulator status.
 REJECTED_COMMANDS = 'rejected_commands'
 
-__all__ = ['ALPHA', 'CLOCK_TOPIC', 'COMMAND_LATENCY_MS_P50', 'COMMAND_LATENCY_MS_P99',
+__all__ = ['ALPHA', 'CLOCK_TOPIC', 'COMMAND_LATENCY_MS_MAX', 'COMMAND_LATENCY_MS_P50',
+           'COMMAND_LATENCY_MS_P99', 'ROUND_TRIP_MS_P50', 'ROUND_TRIP_MS_P99',
            'COMMAND_TOPIC', 'COVARIANCE_TOPIC', 'DIAGNOSTICS_TOPIC', 'EXPECTED_COST',
            'GATE_INSIDE', 'ITERATIONS', 'MARKERS_TOPIC', 'OVERRUNS', 'PLANNER_COUNTERS',
            'PLANNER_KEYS', 'PLANNER_NODE', 'PLANNER_PARAMETERS', 'PLANNER_STATUS', 'PLAN_TOPIC',
@@ -143,3 +155,17 @@ __all__ += ['TOPIC_NAMES']
 TOPIC_NAMES = 'topic_names'
 """Simulator parameter record: each topic's role (``state``, ``command``, ...) -> the
 resolved name it was recorded under (namespaces and remaps applied)."""
+
+__all__ += ['ROS_PARAMETERS', 'RUN_CONSTANTS', 'is_ros_parameter']
+ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+"""Parameters rclpy declares on every node (besides the ``qos_overrides.*``): not ours."""
+
+RUN_CONSTANTS = ('node', TASK_DT, STEP_PERIOD, TOPIC_NAMES, 'joint_names', 'actuated_joints',
+                 'u_min', 'u_max', 'time_ns')
+"""Keys of :data:`SIMULATOR_PARAMETERS` that are the run's constants, not parameters
+(``simulator_node``'s ``parameter_record``)."""
+
+
+def is_ros_parameter(name: str) -> bool:
+    """Whether ``name`` is a parameter rclpy declares on every node, not one of ours."""
+    return name in ROS_PARAMETERS or name.startswith('qos_overrides.')

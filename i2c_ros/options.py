@@ -329,6 +329,16 @@ class PlannerOptions:
         return tuple(name for name in COLD_OPTIONS if mine[name] != theirs[name])
 
 
+def zero_means(name: str) -> str | None:
+    """What ``0`` stands for in option ``name`` ('the task default', 'none'), or None."""
+    opt = OPTIONS.get(name)
+    if opt is not None and '0 means the task default' in opt.description:
+        return 'the task default'
+    if opt is not None and '0 means none' in opt.description:
+        return 'none'
+    return None
+
+
 SOLVER_OPTIONS = options_of(SolverOptions)
 PLANNER_OPTIONS = options_of(PlannerOptions) + SOLVER_OPTIONS
 OPTIONS: dict[str, Option] = {o.name: o for o in PLANNER_OPTIONS}
@@ -340,4 +350,4 @@ SOLVER_DEFAULTS = SolverOptions()
 
 __all__ = ['COLD_OPTIONS', 'I2CKwargs', 'OPTIONS', 'Option', 'OptionsError', 'PLANNER_OPTIONS',
            'PlannerOptions', 'SOLVER_ARGUMENTS', 'SOLVER_DEFAULTS', 'SOLVER_OPTIONS',
-           'SolverOptions', 'check', 'option', 'options_of']
+           'SolverOptions', 'check', 'option', 'options_of', 'zero_means']

@@ -8,9 +8,12 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from i2c_ros.tasks import Task
 
 
 @dataclass
@@ -21,6 +24,8 @@ class Series:
     nu: int = 0
     state_names: tuple[str, ...] = ()
     input_names: tuple[str, ...] = ()
+    state_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
     angle_index: int | None = None
     u_min: np.ndarray | None = None
     u_max: np.ndarray | None = None
@@ -37,6 +42,29 @@ class Series:
     gate_inside: np.ndarray = field(default_factory=lambda: np.zeros(0))
     solve_ms_sample: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cost_per_second: list[tuple[int, float]] = field(default_factory=list)
+    round_trip_ms_sample: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def describe(self, task: Task) -> None:
+        """Take the task's dimensions, names, limits and units.
+
+        Units where the state is joint positions then velocities: an angle coordinate
+        (``Task.angle_indices``) in rad and rad/s with its effort in N m, any other in m
+        and m/s with its effort in N; none for other tasks.
+        """
+        self.nx, self.nu = task.nx, task.nu
+        self.state_names = task.state_names or tuple(f'x{i}' for i in range(task.nx))
+        self.input_names = tuple(f'u ({j})' for j in task.actuated_joints) or tuple(
+            f'u{i}' for i in range(task.nu))
+        self.angle_index = task.upright_index
+        self.u_min, self.u_max = task.u_min, task.u_max
+        joints, angles = list(task.joint_names), set(task.angle_indices)
+        if joints and task.nx == 2 * len(joints):
+            n = len(joints)
+            self.state_units = tuple(('rad' if i % n in angles else 'm')
+                                     + ('/s' if i >= n else '') for i in range(task.nx))
+            self.input_units = tuple(
+                ('N m' if joints.index(j) in angles else 'N') if j in joints else ''
+                for j in task.actuated_joints) if len(task.actuated_joints) == task.nu else ()
 
 
 @dataclass

@@ -41,10 +41,14 @@ Time to upright
 Saturation fraction
     The share of command components ``u_i`` with ``u_i >= u_max,i - 1e-9`` or
     ``u_i <= u_min,i + 1e-9`` (finite limits only).
-Command latency
-    A command's log time minus its ``header.stamp`` (the stamp of the state it answers),
-    in ms. ``command_latency_from_state_log_ms_*`` uses the log time of that state instead
-    of its stamp (both times from the recorder's clock).
+Round trip (``round_trip_ms_*``)
+    A command's log time minus the log time of the state it answers (the recorded state
+    whose stamp is the command's ``header.stamp``), in ms, over every command: the state
+    published by the simulator -> the command received by it. Commands whose state is not
+    in the bag are counted (``commands_without_recorded_state``) and left out.
+Command latency (``command_latency_ms_*``)
+    The planner's own measure, from its last status: state received -> command published,
+    over every command of the run (:data:`i2c_ros.names.COMMAND_LATENCY_MS_P50`).
 Planner diagnostics
     The ``DiagnosticStatus`` named ``i2c_planner`` (or ending in ``i2c_planner``) with
     keys ``solve_ms``, ``iterations``, ``alpha``, ``expected_cost``, ``gate_inside``,
@@ -150,9 +154,8 @@ class Analyzer:
         self.command_stats = RunningStats()
         self._sat = 0
         self._sat_total = 0
-        self._latency = Reservoir(reservoir_size)
-        self._latency_stats = RunningStats()
-        self._latency_log = Reservoir(reservoir_size)
+        self._round_trip = Reservoir(reservoir_size)
+        self._round_trip_stats = RunningStats()
         self._unmatched_commands = 0
         self._commands = Decimator(max_points)
         self.sigma_stats = RunningStats()
@@ -331,14 +334,13 @@ class Analyzer:
         header = getattr(msg, 'header', None)
         stamp = stamp_to_ns(header.stamp) if header is not None else 0
         if stamp > 0:
-            lat = (m.log_time - stamp) / 1e6
-            self._latency.add(lat)
-            self._latency_stats.add(lat)
             state_log = self._state_log.get(stamp)
             if state_log is None:
                 self._unmatched_commands += 1
             else:
-                self._latency_log.add((m.log_time - state_log) / 1e6)
+                trip = (m.log_time - state_log) / 1e6
+                self._round_trip.add(trip)
+                self._round_trip_stats.add(trip)
         if self._commands.offer():
             self._commands.keep((self._t(m.log_time), u))
 
@@ -427,12 +429,10 @@ class Analyzer:
             'command_min': cmd['min'],
             'command_max': cmd['max'],
             'saturation_fraction': sat,
-            'command_latency_ms_p50': self._latency.percentile(50),
-            'command_latency_ms_p99': self._latency.percentile(99),
-            'command_latency_ms_mean': self._latency_stats.scalar('mean'),
-            'command_latency_ms_max': self._latency_stats.scalar('max'),
-            'command_latency_from_state_log_ms_p50': self._latency_log.percentile(50),
-            'command_latency_from_state_log_ms_p99': self._latency_log.percentile(99),
+            names.ROUND_TRIP_MS_P50: self._round_trip.percentile(50),
+            names.ROUND_TRIP_MS_P99: self._round_trip.percentile(99),
+            'round_trip_ms_mean': self._round_trip_stats.scalar('mean'),
+            'round_trip_ms_max': self._round_trip_stats.scalar('max'),
             'commands_without_recorded_state': self._unmatched_commands,
             'command_sigma_mean': self.sigma_stats.summary()['mean'],
             'plan_count': self.plan_count,
@@ -445,14 +445,9 @@ class Analyzer:
         return Analysis(summary=summary, series=self._series(task, bins))
 
     def _series(self, task: Task | None, bins: list[tuple[int, float]]) -> Series:
-        s = Series(cost_per_second=bins)
+        s = Series(cost_per_second=bins, round_trip_ms_sample=self._round_trip.values())
         if task is not None:
-            s.nx, s.nu = task.nx, task.nu
-            s.state_names = task.state_names or tuple(f'x{i}' for i in range(task.nx))
-            s.input_names = tuple(f'u ({j})' for j in task.actuated_joints) or tuple(
-                f'u{i}' for i in range(task.nu))
-            s.angle_index = task.upright_index
-            s.u_min, s.u_max = task.u_min, task.u_max
+            s.describe(task)
         if self._states.items:
             s.state_t = np.array([t for t, _ in self._states.items])
             s.states = np.stack([x for _, x in self._states.items])

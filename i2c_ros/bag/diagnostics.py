@@ -125,6 +125,7 @@ class DiagnosticsTrack:
             'replan_hz': self.replan_rate(),
             'overruns': self._counters.get(names.OVERRUNS),
             'rejected_states': self._counters.get(names.REJECTED_STATES),
+            **self.command_latency(),
             'state_age_ms_p50': self._state_age.percentile(50),
             'state_age_ms_p99': self._state_age.percentile(99),
             'diagnostics_levels': dict(sorted(self._levels.items())),
@@ -132,6 +133,13 @@ class DiagnosticsTrack:
             'simulator_status': self.simulator,
             'planner_status': self.planner,
         }
+
+    def command_latency(self) -> dict[str, float | None]:
+        """The planner's command latency over the run: from its last status."""
+        last = self.planner or {}
+        return {key: parse_float(last.get(key)) for key in (
+            names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99,
+            names.COMMAND_LATENCY_MS_MAX)}
 
     def replan_rate(self) -> float | None:
         """Replans per second over the whole run.

@@ -112,10 +112,13 @@ def _coerce(params: dict[str, Any]) -> dict[str, Any]:
     """Give recorded values the planner's declared types where the parameter table is known.
 
     A double parameter recorded as ``0`` would otherwise reach the node as an integer and be
-    refused at declaration.
+    refused at declaration. rclpy's own parameters (``use_sim_time``, the QoS overrides) are
+    left to the replay.
     """
     out = {}
     for name, value in params.items():
+        if names.is_ros_parameter(name):
+            continue
         spec = BY_NAME.get(name)
         if (spec is not None and isinstance(spec.default, float)
                 and isinstance(value, int) and not isinstance(value, bool)):

@@ -12,11 +12,14 @@ import os
 from pathlib import Path
 from typing import Any
 
+from i2c_ros import names
 from i2c_ros.bag.analysis import Analysis
+from i2c_ros.options import OPTIONS, zero_means
 
 TITLES = {
     'states_commands': 'States and commands (band: command +-2 sigma)',
     'phase_portrait': 'Phase portrait with planned trajectories',
+    'latency': 'Command latency and round trip',
     'solve_time_hist': 'Solve-time distribution',
     'diagnostics': 'Solve time, alpha and gate over time',
     'cost_per_second': 'Closed-loop cost per second',
@@ -35,43 +38,56 @@ ROWS = (
     ('state_count', 'States', ''),
     ('state_period_ms_p50', 'State period p50', 'ms'),
     ('command_count', 'Commands', ''),
-    ('command_mean', 'Command mean', ''),
-    ('command_std', 'Command std', ''),
-    ('command_min', 'Command min', ''),
-    ('command_max', 'Command max', ''),
-    ('saturation_fraction', 'Saturation fraction (|u| at a limit)', ''),
-    ('command_latency_ms_p50', 'Command latency p50 (log time - state stamp)', 'ms'),
+    ('command_mean', 'Command mean', 'effort'),
+    ('command_std', 'Command std', 'effort'),
+    ('command_min', 'Command min', 'effort'),
+    ('command_max', 'Command max', 'effort'),
+    ('saturation_fraction', 'Commands at an input limit', '%'),
+    ('command_latency_ms_p50', 'Command latency p50 (planner: state received -> command '
+     'published)', 'ms'),
     ('command_latency_ms_p99', 'Command latency p99', 'ms'),
-    ('command_latency_from_state_log_ms_p50', 'Latency from the state log time, p50', 'ms'),
-    ('command_latency_from_state_log_ms_p99', 'Latency from the state log time, p99', 'ms'),
-    ('command_sigma_mean', 'Mean command sigma', ''),
+    ('round_trip_ms_p50', 'Round trip p50 (simulator: state published -> command received)',
+     'ms'),
+    ('round_trip_ms_p99', 'Round trip p99', 'ms'),
+    ('command_sigma_mean', 'Mean command sigma', 'effort'),
     ('plan_count', 'Plans', ''),
     ('solve_ms_p50', 'Solve time p50', 'ms'),
     ('solve_ms_p99', 'Solve time p99', 'ms'),
     ('solve_ms_max', 'Solve time max', 'ms'),
     ('iterations_mean', 'EM iterations per replan (mean)', ''),
     ('alpha_last', 'alpha (last)', ''),
-    ('gate_inside_fraction', 'Gate inside (share of replans)', ''),
+    ('gate_inside_fraction', 'Gate inside (share of replans)', '%'),
     ('replans', 'Replans', ''),
+    ('replan_hz', 'Replan rate', 'Hz'),
     ('overruns', 'Overruns', ''),
     ('rejected_states', 'Rejected states', ''),
     ('state_age_ms_p99', 'State age p99', 'ms'),
     ('truncated', 'Bag truncated', ''),
 )
+"""Summary rows: key of the analysis, label, unit (``%``: a fraction shown as percent;
+``effort``: the task's effort unit where there is one)."""
+
+PLANT_ROWS = (('process_noise', 'Plant process noise (variance scale, times I)'),
+              ('seed', 'Plant noise seed'), ('time_scale', 'Time scale (plant s per wall s)'))
+"""Rows of the simulator's own parameters in the summary."""
+
+NOTE = ('Latencies are over the whole run. A parameter value 0 marked "the task default" '
+        "takes the task's own value (alpha, input_prior_cov, horizon, "
+        'model_process_noise); alpha_max 0 means no ceiling. Changed from the default: bold.')
 
 STYLE = """
 body { font-family: sans-serif; margin: 24px; color: #222; max-width: 1150px; }
-h1 { font-size: 22px; } h2 { font-size: 18px; margin-top: 28px; }
+h1 { font-size: 22px; word-break: break-all; } h2 { font-size: 18px; margin-top: 28px; }
 table { border-collapse: collapse; margin: 8px 0; }
 td, th { border: 1px solid #bbb; padding: 3px 9px; text-align: left; font-size: 14px; }
 th { background: #eee; } td.num { text-align: right; font-family: monospace; }
 img { max-width: 100%; border: 1px solid #ddd; margin: 6px 0; }
-.warn { color: #a40; }
+.warn { color: #a40; } .note { color: #555; font-size: 13px; max-width: 900px; }
 """
 
 
-def _format(value: Any) -> str:
-    """Format a summary value for a table cell."""
+def _format(value: Any, unit: str = '') -> str:
+    """Format a summary value for a table cell (4 significant digits, % for fractions)."""
     if value is None:
         return '-'
     if isinstance(value, bool):
@@ -79,10 +95,36 @@ def _format(value: Any) -> str:
     if isinstance(value, float):
         if not math.isfinite(value):
             return '-'
-        return f'{value:.6g}'
+        if unit == '%':
+            return f'{100 * value:.1f}'
+        return f'{value:,.0f}' if abs(value) >= 1e4 else f'{value:.4g}'
     if isinstance(value, (list, tuple)):
-        return ', '.join(_format(v) for v in value)
+        inner = ', '.join(_format(v) for v in value)
+        return inner if len(value) == 1 else f'({inner})'
     return str(value)
+
+
+def user_parameters(record: dict[str, Any] | None) -> dict[str, Any]:
+    """A recorded parameter set without rclpy's own parameters and the run's constants."""
+    return {k: v for k, v in sorted((record or {}).items())
+            if not names.is_ros_parameter(k) and k not in names.RUN_CONSTANTS}
+
+
+def _parameter_rows(params: dict[str, Any], defaults: bool) -> list[str]:
+    esc = html.escape
+    rows = []
+    for name, value in params.items():
+        opt = OPTIONS.get(name)
+        shown = _format(value)
+        zero = zero_means(name)
+        if zero and value == 0:
+            shown += f' ({zero})'
+        default = '' if opt is None else _format(opt.default)
+        changed = opt is not None and value != opt.default
+        cell = f'<b>{esc(shown)}</b>' if changed else esc(shown)
+        rows.append(f'<tr><td>{esc(name)}</td><td>{cell}</td>'
+                    + (f'<td>{esc(default)}</td>' if defaults else '') + '</tr>')
+    return rows
 
 
 def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
@@ -100,10 +142,16 @@ def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
         parts.append('</ul>')
     parts.append('<h2>Summary</h2><table id="summary"><tr><th>quantity</th><th>value</th>'
                  '<th>unit</th></tr>')
-    for key, label, unit in ROWS:
-        parts.append(f'<tr><td>{esc(label)}</td><td class="num">{esc(_format(s.get(key)))}'
+    sim = s.get('simulator_parameters') or {}
+    efforts = set(analysis.series.input_units)
+    effort = efforts.pop() if len(efforts) == 1 else ''
+    rows = [(label, _format(s.get(key), unit), effort if unit == 'effort' else unit)
+            for key, label, unit in ROWS]
+    rows += [(label, _format(sim[key]), '') for key, label in PLANT_ROWS if key in sim]
+    for label, value, unit in rows:
+        parts.append(f'<tr><td>{esc(label)}</td><td class="num">{esc(value)}'
                      f'</td><td>{esc(unit)}</td></tr>')
-    parts.append('</table>')
+    parts.append(f'</table><p class="note">{esc(NOTE)}</p>')
     parts.append('<h2>Topics</h2><table id="topics"><tr><th>topic</th><th>type</th>'
                  '<th>count</th><th>rate [Hz]</th></tr>')
     for name, t in (s.get('topics') or {}).items():
@@ -111,13 +159,16 @@ def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
                      f'<td class="num">{t["count"]}</td>'
                      f'<td class="num">{esc(_format(t.get("rate_hz")))}</td></tr>')
     parts.append('</table>')
-    params = s.get('planner_parameters')
-    if params:
-        parts.append('<h2>Recorded planner parameters</h2><table id="parameters">'
-                     '<tr><th>parameter</th><th>value</th></tr>')
-        for name, value in sorted(params.items()):
-            parts.append(f'<tr><td>{esc(name)}</td><td>{esc(_format(value))}</td></tr>')
-        parts.append('</table>')
+    for title, key, table_id, defaults in (
+            ('Simulator parameters', 'simulator_parameters', 'simulator-parameters', False),
+            ('Planner parameters', 'planner_parameters', 'parameters', True)):
+        params = user_parameters(s.get(key))
+        if params:
+            parts.append(f'<h2>{title}</h2><table id="{table_id}"><tr><th>parameter</th>'
+                         '<th>value</th>' + ('<th>default</th>' if defaults else '')
+                         + '</tr>')
+            parts += _parameter_rows(params, defaults)
+            parts.append('</table>')
     for name, data in pngs.items():
         b64 = base64.b64encode(data).decode('ascii')
         title = TITLES.get(name, name)

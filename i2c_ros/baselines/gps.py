@@ -1,6 +1,6 @@
 """GPS trajectory optimisation: KL-constrained linear-Gaussian control, the (S, FB) baseline.
 
-Method page section 8; the trajectory-optimisation step of guided policy search (Levine &
+Method section 8; the trajectory-optimisation step of guided policy search (Levine &
 Koltun 2013, "Guided policy search", ICML, and "Variational policy search via trajectory
 optimization", NIPS), in the KL-bounded form written out by Levine & Abbeel 2014
 ("Learning neural network policies with guided policy search under unknown dynamics",

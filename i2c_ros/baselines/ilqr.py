@@ -1,6 +1,6 @@
 """iLQR with box-limited inputs: the (CE, FB) baseline of the paper's Table 1.
 
-Method page section 8; Li & Todorov 2004 (iLQR, Gauss-Newton DDP) with the
+Method section 8; Li & Todorov 2004 (iLQR, Gauss-Newton DDP) with the
 control-limited DDP of Tassa, Mansard & Todorov 2014 ("Control-limited differential
 dynamic programming", ICRA): **box-DDP**, not simple clamping. Per time step the
 feed-forward term solves the box QP (their eq. 11)::

@@ -1,6 +1,6 @@
 """T-PFC: direct transcription with IPOPT plus LQR feedback, the (CE, FF) baseline.
 
-Method page section 8 and the paper's appendix ("T-PFC was implemented using the
+Method section 8 and the paper's appendix ("T-PFC was implemented using the
 transcription method, i.e. ``(T+1) d_x + T d_u`` state space and ``T+1`` constraints");
 Parunandi & Chakravorty 2019 ("T-PFC: a trajectory-optimized perturbation feedback
 control approach", RA-L): optimise the deterministic (certainty-equivalent) problem

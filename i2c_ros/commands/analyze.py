@@ -81,14 +81,27 @@ def _warn(text: str) -> None:
 
 
 def _fmt(value: Any, unit: str = '', digits: int = 4) -> str:
+    """A number with ``digits`` significant digits and its unit; a vector as ``(a, b)``."""
     if value is None:
         return 'n/a'
     if isinstance(value, list):
-        return '[' + ', '.join(_fmt(v, '', digits) for v in value) + ']' + (
-            f' {unit}' if unit else '')
+        inner = ', '.join(_fmt(v, '', digits) for v in value)
+        return (inner if len(value) == 1 else f'({inner})') + (f' {unit}' if unit else '')
     if isinstance(value, float):
-        return f'{value:.{digits}g}' + (f' {unit}' if unit else '')
+        text = f'{value:,.0f}' if abs(value) >= 10 ** digits else f'{value:.{digits}g}'
+        return text + (f' {unit}' if unit else '')
     return f'{value}' + (f' {unit}' if unit else '')
+
+
+def _percent(fraction: Any) -> str:
+    return 'n/a' if fraction is None else f'{100 * fraction:.1f} %'
+
+
+LATENCY_LABELS = {
+    'command_latency_ms': 'command latency (planner: state received -> command published)',
+    'round_trip_ms': 'round trip (simulator: state published -> command received)',
+}
+"""The two latencies by key prefix, as demo, analyze and the report name them."""
 
 
 def text_summary(summary: dict[str, Any]) -> str:
@@ -101,18 +114,18 @@ def text_summary(summary: dict[str, Any]) -> str:
     for name, t in s['topics'].items():
         lines.append(f"  {name:<24} {t['count']:>8}  {_fmt(t['rate_hz'], 'Hz')}  {t['type']}")
     lines += [
-        f"cost J: {_fmt(s['cost'], digits=6)} over {_fmt(s['cost_steps'])} steps",
+        f"cost J: {_fmt(s['cost'], digits=5)} over {_fmt(s['cost_steps'])} steps",
         *([f"time to upright: {_fmt(s['time_to_upright_s'], 's')}"]
           if s.get('upright_defined') else []),
         f"commands: {s['command_count']}  mean {_fmt(s['command_mean'])}  "
         f"std {_fmt(s['command_std'])}  min {_fmt(s['command_min'])}  "
-        f"max {_fmt(s['command_max'])}  saturated {_fmt(s['saturation_fraction'])}",
-        f"command latency: p50 {_fmt(s['command_latency_ms_p50'], 'ms')}  "
-        f"p99 {_fmt(s['command_latency_ms_p99'], 'ms')}",
+        f"max {_fmt(s['command_max'])}  at a limit {_percent(s['saturation_fraction'])}",
+        *(f"{label}: p50 {_fmt(s[key + '_p50'], 'ms', 3)}  p99 {_fmt(s[key + '_p99'], 'ms', 3)}"
+          for key, label in LATENCY_LABELS.items()),
         f"solve time: p50 {_fmt(s['solve_ms_p50'], 'ms')}  p99 {_fmt(s['solve_ms_p99'], 'ms')}"
         f"  max {_fmt(s['solve_ms_max'], 'ms')}",
         f"alpha (last): {_fmt(s['alpha_last'])}  gate inside: "
-        f"{_fmt(s['gate_inside_fraction'])}  replans: {_fmt(s['replans'])}  "
+        f"{_percent(s['gate_inside_fraction'])} of replans  replans: {_fmt(s['replans'])}  "
         f"overruns: {_fmt(s['overruns'])}  rejected states: {_fmt(s['rejected_states'])}",
     ]
     return '\n'.join(lines)

@@ -1,6 +1,6 @@
 """``i2c-ros covariance``: covariance control on the linear system or the pendulum.
 
-Method page sections 6 and 7, evaluated in closed loop (:mod:`i2c_ros.evaluation.covariance`).
+Method sections 6 and 7, evaluated in closed loop (:mod:`i2c_ros.evaluation.covariance`).
 """
 from __future__ import annotations
 

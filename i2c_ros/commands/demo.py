@@ -3,12 +3,13 @@
 Starts ``planner_node`` (waits until it has warmed up) and ``simulator_node`` with the
 shipped config on a private ``ROS_DOMAIN_ID`` with localhost-only discovery (a locked id,
 :mod:`i2c_ros.processes`), runs for the duration, stops both with SIGINT, reads the
-recorded MCAP bag and prints a summary.
+recorded MCAP bag, writes the HTML report and the plots next to it and prints a summary
+(a status line on stderr while the nodes start and run).
 
-Latencies: ``command_latency_ms_*`` is the planner's own measure, state received (the DDS
-receive timestamp) to command published, over its last 2000 commands (issue definition);
-``round_trip_ms_*`` is the bag's: the command's record time at the simulator minus the
-stamp of the state it answers (two DDS hops and the simulator's executor included).
+Latencies, over the whole run, named as everywhere (:mod:`i2c_ros.names`):
+``command_latency_ms_*`` is the planner's own measure, state received (the DDS receive
+timestamp) -> command published; ``round_trip_ms_*`` is the bag's, state published by
+the simulator -> command received by it (two DDS hops and both executors included).
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from i2c_ros import names
+from i2c_ros.bag.analysis import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.processes import ChildProcesses, DomainLock, private_ros_env
 from i2c_ros.resources import config_path
@@ -50,6 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'the demo runs)')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='extra parameter, e.g. planner_node:iterations_per_replan:=5')
+    parser.add_argument('--no-report', action='store_true',
+                        help='do not write the HTML report and plots next to the bag')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -89,16 +93,49 @@ def _exited(name: str, proc: subprocess.Popen[bytes], log: Path) -> CommandError
                         + (f': {reason}' if reason else '') + f'; log: {log}')
 
 
-def _wait_for(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float) -> None:
+def _wait_for(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float,
+              status: Status | None = None, doing: str = '') -> None:
     """Wait until ``text`` appears in a node's log (it exits or times out: CommandError)."""
-    deadline = time.monotonic() + timeout
+    start = time.monotonic()
+    deadline = start + timeout
     while time.monotonic() < deadline:
         if proc.poll() is not None:
             raise _exited(log.stem, proc, log)
         if text in log.read_text(errors='replace'):
             return
+        if status is not None:
+            status.update(f'{doing} ({time.monotonic() - start:.0f} s)')
         time.sleep(0.05)
     raise CommandError(f'{log.stem}: no {text!r} after {timeout:.0f} s; see {log}')
+
+
+class Status:
+    """A status line on stderr: redrawn in place on a terminal, else milestones only."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.tty = enabled and sys.stderr.isatty()
+        self._last = ''
+
+    def update(self, text: str) -> None:
+        """Redraw the line (a terminal only)."""
+        if self.tty and text != self._last:
+            sys.stderr.write('\r\033[K' + text)
+            sys.stderr.flush()
+            self._last = text
+
+    def done(self, text: str) -> None:
+        """End the line with ``text`` (a milestone, printed everywhere)."""
+        if self.enabled:
+            sys.stderr.write(('\r\033[K' if self.tty else '') + text + '\n')
+            sys.stderr.flush()
+            self._last = ''
+
+    def clear(self) -> None:
+        """Remove the line (a terminal only)."""
+        if self.tty:
+            sys.stderr.write('\r\033[K')
+            sys.stderr.flush()
 
 
 def task_parameters(task: str, task_args: str) -> list[str]:
@@ -111,8 +148,10 @@ def task_parameters(task: str, task_args: str) -> list[str]:
 
 def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                     params: list[str], log_dir: Path, config: Path | None = None,
-                    task_args: str = '') -> dict[str, int | None]:
+                    task_args: str = '', status: Status | None = None
+                    ) -> dict[str, int | None]:
     """Run both nodes; returns their exit codes. The bag is finalised on return."""
+    status = status or Status(False)
     cfg = config
     by_node: dict[str, list[str]] = {names.PLANNER_NODE: task_parameters(task, task_args),
                                      names.SIMULATOR_NODE: task_parameters(task, task_args)}
@@ -126,41 +165,43 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         planner = children.start(
             node_command(names.PLANNER_NODE, cfg, by_node[names.PLANNER_NODE]),
             names.PLANNER_NODE)
-        _wait_for(planner, children.log_path(planner), 'ready', READY_TIMEOUT_S)
+        begun = time.monotonic()
+        _wait_for(planner, children.log_path(planner), 'ready', READY_TIMEOUT_S, status,
+                  'planner: loading the task, compiling and solving cold')
+        status.done(f'planner ready after {time.monotonic() - begun:.1f} s')
         simulator = children.start(
             node_command(names.SIMULATOR_NODE, cfg,
                          [f'bag_path:={bag}', 'wait_for_planner:=true',
                           *by_node[names.SIMULATOR_NODE]]),
             names.SIMULATOR_NODE)
-        _wait_for(simulator, children.log_path(simulator), 'planner matched', READY_TIMEOUT_S)
+        _wait_for(simulator, children.log_path(simulator), 'planner matched', READY_TIMEOUT_S,
+                  status, 'simulator: starting, waiting for the planner')
+        status.done(f'closed loop running for {duration:g} s')
         end = time.monotonic() + duration
         while time.monotonic() < end:
             for name, proc in ((names.PLANNER_NODE, planner), (names.SIMULATOR_NODE, simulator)):
                 if proc.poll() is not None:
                     raise _exited(name, proc, children.log_path(proc))
+            status.update(f'closed loop: {duration - (end - time.monotonic()):.0f} of '
+                          f'{duration:g} s')
             time.sleep(0.05)
     finally:
+        status.update('stopping the nodes (the simulator finalises the bag)')
         codes = children.stop_all()
+        status.done('nodes stopped')
     return codes
 
 
-def _number(text: Any) -> float | None:
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        return None
-    return value if np.isfinite(value) else None
-
-
-def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
+def summarise(task: str, duration: float, bag: Path,
+              analysis: Analysis | None = None) -> dict[str, object]:
     """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`).
 
+    Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value.
     ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle.
     """
-    from i2c_ros import tasks
-    from i2c_ros.bag.analyze import analyze_bag, wrap_angle
+    from i2c_ros.bag.analyze import wrap_angle
 
-    analysis = analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None)
+    analysis = analysis or analyse(task, bag)
     s, series = analysis.summary, analysis.series
     upright: bool | None = None
     if series.states.size and series.angle_index is not None:
@@ -170,26 +211,46 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
         upright = bool(t[-1] - t[0] >= 1.0 and np.all(np.abs(theta) < 0.2))
     replan_hz = s.get('replan_hz')
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
-    planner = s.get('planner_status') or {}
     simulator = s.get('simulator_status') or {}
     swing_up: dict[str, object] = {} if upright is None else {
         'upright': upright, 'time_to_upright_s': s.get('time_to_upright_s')}
     final = series.states[-1].tolist() if series.states.size else None
     return {
-        'task': task, 'duration_s': duration, **swing_up, 'final_state': final,
+        'task': task, 'duration_s': s.get('duration_s'), **swing_up, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
-        'command_latency_ms_p50': _number(planner.get(names.COMMAND_LATENCY_MS_P50)),
-        'command_latency_ms_p99': _number(planner.get(names.COMMAND_LATENCY_MS_P99)),
-        'round_trip_ms_p50': s.get('command_latency_ms_p50'),
-        'round_trip_ms_p99': s.get('command_latency_ms_p99'),
+        **{key: s.get(key) for key in LATENCIES},
         'states': topics.get(names.STATE_TOPIC, {}).get('count', 0),
         'commands': topics.get(names.COMMAND_TOPIC, {}).get('count', 0),
         'rejected_messages': int(s.get('rejected_states') or 0)
         + int(simulator.get(names.REJECTED_COMMANDS, 0) or 0),
         'overruns': s.get('overruns'), 'bag': str(bag),
     }
+
+
+LATENCIES = (names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99,
+             names.ROUND_TRIP_MS_P50, names.ROUND_TRIP_MS_P99)
+
+
+def analyse(task: str, bag: Path) -> Analysis:
+    """The analysis of the demo's bag (a built-in task by name, else the recorded one)."""
+    from i2c_ros import tasks
+    from i2c_ros.bag.analyze import analyze_bag
+
+    return analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None)
+
+
+def write_outputs(analysis: Analysis, bag: Path) -> dict[str, str]:
+    """The HTML report ``<bag stem>.html`` and the plots ``<bag stem>-plots/`` next to it."""
+    from i2c_ros.bag.plots import render, write_plots
+    from i2c_ros.bag.report import write_report
+
+    pngs = render(analysis)
+    plots = bag.with_name(bag.stem + '-plots')
+    write_plots(analysis, plots, pngs)
+    report = write_report(analysis, bag.with_suffix('.html'), pngs)
+    return {'report': str(report), 'plots': str(plots)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -209,14 +270,19 @@ def run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise CommandError(f'{bag} exists; choose another --bag')
     log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
+    status = Status(not args.json)
     with DomainLock(args.domain_id) as domain:
-        if not args.json:
-            print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID '
-                  f'{domain.domain_id}; starting the planner (compiles and solves cold, '
-                  f'logs in {log_dir}) ...', file=sys.stderr)
+        status.done(f'demo: {args.task} for {args.duration:g} s on ROS_DOMAIN_ID '
+                    f'{domain.domain_id} (node logs in {log_dir})')
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
-                                log_dir, config, args.task_args)
-    result = summarise(args.task, args.duration, bag)
+                                log_dir, config, args.task_args, status)
+    status.update('reading the bag')
+    analysis = analyse(args.task, bag)
+    result = summarise(args.task, args.duration, bag, analysis)
+    if not args.no_report:
+        status.update('writing the report and the plots')
+        result.update(write_outputs(analysis, bag))
+    status.clear()
     result['exit_codes'] = codes
     ok = all(c == 0 for c in codes.values())
     if ok:
@@ -228,24 +294,51 @@ def run(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-UNITS = {'duration_s': ('s', 1), 'time_to_upright_s': ('s', 2), 'cost': ('', 1),
-         'replan_hz': ('Hz', 1), 'solve_ms_p50': ('ms', 2), 'solve_ms_p99': ('ms', 2),
-         'command_latency_ms_p50': ('ms', 2), 'command_latency_ms_p99': ('ms', 2),
-         'round_trip_ms_p50': ('ms', 2), 'round_trip_ms_p99': ('ms', 2)}
+LINES = (
+    ('task', 'task', ''),
+    ('duration_s', 'duration', '{:.0f} s'),
+    ('upright', 'upright', ''),
+    ('time_to_upright_s', 'time to upright', '{:.2f} s'),
+    ('final_state', 'final state', ''),
+    ('cost', 'closed-loop cost J', '{:,.0f}'),
+    ('replan_hz', 'replan rate', '{:.1f} Hz'),
+    ('solve_ms_p50', 'solve time p50', '{:.2f} ms'),
+    ('solve_ms_p99', 'solve time p99', '{:.2f} ms'),
+    ('command_latency_ms_p50', 'command latency p50', '{:.2f} ms'),
+    ('command_latency_ms_p99', 'command latency p99', '{:.2f} ms'),
+    ('round_trip_ms_p50', 'round trip p50', '{:.2f} ms'),
+    ('round_trip_ms_p99', 'round trip p99', '{:.2f} ms'),
+    ('states', 'states recorded', ''),
+    ('commands', 'commands recorded', ''),
+    ('rejected_messages', 'rejected messages', ''),
+    ('overruns', 'replan overruns', ''),
+    ('bag', 'bag', ''),
+    ('report', 'report', ''),
+    ('plots', 'plots', ''),
+    ('exit_codes', 'exit codes', ''),
+)
+"""The summary's lines: key, label, format of a number (with its unit)."""
+
+NOTES = ('command latency: planner, state received -> command published; round trip: '
+         'simulator, state published -> command received (both over the whole run)')
+
+
+def _text(value: Any, fmt: str) -> str:
+    if value is None:
+        return 'n/a'
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if isinstance(value, (int, float)) and fmt:
+        return fmt.format(value)
+    if isinstance(value, list) and all(isinstance(v, float) for v in value):
+        return ', '.join(f'{v:.3f}' for v in value)
+    if isinstance(value, dict):
+        return ', '.join(f'{k} {v}' for k, v in value.items())
+    return str(value)
 
 
 def format_summary(result: dict[str, Any]) -> str:
     """The summary as aligned lines with units and sensible rounding."""
-    lines = []
-    for key, value in result.items():
-        unit, digits = UNITS.get(key, ('', None))
-        if isinstance(value, float) and digits is not None:
-            text = f'{value:.{digits}f}' + (f' {unit}' if unit else '')
-        elif isinstance(value, list) and all(isinstance(v, float) for v in value):
-            text = '[' + ', '.join(f'{v:.3f}' for v in value) + ']'
-        elif isinstance(value, dict):
-            text = ', '.join(f'{k} {v}' for k, v in value.items())
-        else:
-            text = 'n/a' if value is None else str(value)
-        lines.append(f"{key.replace('_', ' '):>24}: {text}")
-    return '\n'.join(lines)
+    lines = [f'{label:>20}: {_text(result[key], fmt)}' for key, label, fmt in LINES
+             if key in result]
+    return '\n'.join([*lines, f'({NOTES})'])

@@ -1,6 +1,6 @@
 """Covariance-control experiments: the paper's two figures, evaluated in closed loop.
 
-Method page sections 6 and 7; the iteration is :mod:`i2c_ros.solver.covariance_control`.
+Method sections 6 and 7; the iteration is :mod:`i2c_ros.solver.covariance_control`.
 
 - **Linear** (``tasks.linear_covariance()``, exact inference): minimum-energy control of
   the unstable system to ``N((-5, -5), diag(2, 2))``, S setting (the planner uses the

@@ -7,7 +7,7 @@ writes
 
 - ``table1.md``: the paper's layout (rows = tasks, columns = the nine controllers and the
   extra ``i2c_CE_E_linear``), each cell ``ours p10, p90 (paper p10, p90)`` in units of
-  1e3, then medians, success rates, optimisation times, the issue's targets checked
+  1e3, then medians, success rates, optimisation times, the targets of method section 8 checked
   against the numbers, the command and the machine;
 - ``table1.csv``: long format, one row per (task, column);
 - ``table1.png``: the cost distribution of every controller (box: quartiles, whiskers:
@@ -41,7 +41,7 @@ from i2c_ros.evaluation.protocol import (
 OPEN_LOOP = ('i2c_S_FF', 'i2c_CE_FF', 'tpfc')
 """The open-loop-optimised columns (FF), for the target on the 10th percentile."""
 TARGET_P90 = {'pendulum': 17.11, 'cartpole': 83.87}
-"""The paper's (CE, E) 90th percentiles, the issue's bound on ours."""
+"""The paper's (CE, E) 90th percentiles, the bound on ours (method section 8)."""
 
 
 @dataclass
@@ -166,7 +166,7 @@ def _cell(r: ColumnResult) -> str:
 
 
 def check_targets(table: Table) -> list[tuple[str, bool | None, str]]:
-    """The issue's targets for i2c (CE, E), each ``(claim, holds, numbers)``.
+    """The targets of method section 8 for i2c (CE, E), each ``(claim, holds, numbers)``.
 
     Checked for the (CE, E) column as specified (expert execution) and, when present,
     for the same solution executed with the linear controller (``i2c_CE_E_linear``),

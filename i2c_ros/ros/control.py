@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import threading
 import time
-from collections import deque
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -30,6 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from i2c_ros import names
+from i2c_ros.latency import LatencyHistogram
 from i2c_ros.layout import MessageError, command_joints, stamp_to_ns, state_from_msg
 from i2c_ros.receding_horizon import Plan, RecedingHorizon
 from i2c_ros.ros.conversions import (
@@ -89,8 +89,10 @@ class ControlSide:
                                       callback_group=MutuallyExclusiveCallbackGroup())
         self.active = False
         self.stale_plan: Plan | None = None
-        self.latency_ms: deque[float] = deque(maxlen=2000)
-        self.callback_ms: deque[float] = deque(maxlen=2000)
+        self.latency_ms = LatencyHistogram()
+        """Command latency over the run: state received (DDS timestamp) -> command published."""
+        self.callback_ms = LatencyHistogram()
+        """The state callback's own time, over the run."""
         self.last_stamp = -1
         self.last_state_ns = self.clock.now().nanoseconds
         self.newest: tuple[np.ndarray, int] | None = None
@@ -135,8 +137,8 @@ class ControlSide:
             u, cov = np.zeros(self.task.nu), np.zeros((self.task.nu, self.task.nu))
         self.publish(u, cov, stamp, x, plan)
         done_ns = time.time_ns()
-        self.latency_ms.append((done_ns - received_ns) * 1e-6)
-        self.callback_ms.append((done_ns - started_ns) * 1e-6)
+        self.latency_ms.add((done_ns - received_ns) * 1e-6)
+        self.callback_ms.add((done_ns - started_ns) * 1e-6)
         self.counters['commands'] += 1
         self.last_inside = action.inside
 

@@ -55,6 +55,7 @@ class NodeRecorder:
                  now: Callable[[], int] | None = None) -> None:
         self._node = node
         self._now = now or (lambda: node.get_clock().now().nanoseconds)
+        self._parameter_clients: dict[str, tuple[Any, Any]] = {}
         self.bag = McapRecorder(unused_path(path_text))
 
     @property
@@ -107,29 +108,45 @@ class NodeRecorder:
     def fetch_parameters(self, node_name: str, record_name: str) -> bool:
         """Record every parameter of ``<node_name>`` (JSON texts) as ``record_name``.
 
-        ``node_name`` is resolved in this node's namespace (``/robot1/planner_node``).
+        ``node_name`` is resolved in this node's namespace (``/robot1/planner_node``). An
+        unset parameter (``joint_names`` without a value) is left out.
 
-        Asks its parameter services without blocking; returns ``False`` (nothing recorded)
-        when the services are not there.
+        Asks its parameter services without blocking; returns ``False`` (nothing asked yet)
+        while the services are not discovered: call again later (the clients are kept).
         """
-        lister = self._node.create_client(ListParameters, f'{node_name}/list_parameters')
-        getter = self._node.create_client(GetParameters, f'{node_name}/get_parameters')
+        if node_name not in self._parameter_clients:
+            self._parameter_clients[node_name] = (
+                self._node.create_client(ListParameters, f'{node_name}/list_parameters'),
+                self._node.create_client(GetParameters, f'{node_name}/get_parameters'))
+        lister, getter = self._parameter_clients[node_name]
         if not (lister.service_is_ready() and getter.service_is_ready()):
             return False
 
+        record: dict[str, str] = {}
+        waiting: set[str] = set()
+
         def got(future: Future, names: list[str]) -> None:
             values = future.result().values if future.result() else []
-            record = {n: json.dumps(json_value(parameter_value_to_python(v)))
-                      for n, v in zip(names, values, strict=False)}
-            if record:
-                self.add_metadata(record_name, record)
+            if len(values) != len(names) and len(names) > 1:
+                # rclpy answers nothing when one name is unset (joint_names): ask one by one
+                return ask([[n] for n in names])
+            record.update({n: json.dumps(json_value(parameter_value_to_python(v)))
+                           for n, v in zip(names, values, strict=False)})
+            waiting.difference_update(names)
+            if not waiting and record:
+                self.add_metadata(record_name, dict(sorted(record.items())))
+
+        def ask(groups: list[list[str]]) -> None:
+            for names in groups:
+                waiting.update(names)
+                pending = getter.call_async(GetParameters.Request(names=names))
+                done: Callable[[Future], None] = partial(got, names=names)
+                pending.add_done_callback(done)
 
         def listed(future: Future) -> None:
             names = list(future.result().result.names) if future.result() else []
             if names:
-                pending = getter.call_async(GetParameters.Request(names=names))
-                done: Callable[[Future], None] = partial(got, names=names)
-                pending.add_done_callback(done)
+                ask([names])
 
         lister.call_async(ListParameters.Request()).add_done_callback(listed)
         return True

@@ -18,8 +18,7 @@ from i2c_ros.options import Option
 from i2c_ros.ros import parameters, simulator_parameters
 
 HELP_FLAGS = ('-h', '--help')
-ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
-"""Parameters rclpy declares on every node (besides the ``qos_overrides.*``)."""
+
 _TYPES = {bool: 'bool', int: 'integer', float: 'double', str: 'string'}
 
 QOS_TOPICS = {
@@ -101,11 +100,6 @@ def standard_parameters(node: str) -> str:
             f'(read-only), with <topic> fully qualified, for {QOS_TOPICS[node]}.')
 
 
-def is_ros_parameter(name: str) -> bool:
-    """Whether ``name`` is one rclpy declares on every node, not one of ours."""
-    return name in ROS_PARAMETERS or name.startswith('qos_overrides.')
-
-
 def wants_help(argv: Sequence[str]) -> bool:
     """Whether ``argv`` (without the program) asks for help before any ``--ros-args``."""
     for arg in argv:
@@ -163,6 +157,6 @@ def print_help_if_asked(node: str, argv: Sequence[str]) -> bool:
     return True
 
 
-__all__ = ['ENTRIES', 'Entry', 'ROS_PARAMETERS', 'entry', 'help_text', 'is_ros_parameter',
+__all__ = ['ENTRIES', 'Entry', 'entry', 'help_text',
            'markdown_table', 'planner_entries', 'print_help_if_asked', 'simulator_entries',
            'standard_parameters', 'wants_help']

@@ -24,7 +24,6 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from functools import partial
 from typing import Any
 
@@ -351,8 +350,7 @@ class PlannerNode(LifecycleNode):
         control, r = self.control, self._last_result
         if control is None or self.task is None:
             return
-        lat50, lat99 = _percentiles(control.latency_ms, (50, 99))
-        (callback99,) = _percentiles(control.callback_ms, (99,))
+        latency, callback = control.latency_ms, control.callback_ms
         newest = control.newest
         now = self.get_clock().now().nanoseconds
         values = {
@@ -367,26 +365,16 @@ class PlannerNode(LifecycleNode):
             'cold_start': bool(r.cold) if r else True,
             'shift': r.shift if r else 0,
             'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
-            'command_latency_ms_p50': lat50,
-            'command_latency_ms_p99': lat99,
-            'command_callback_ms_p99': callback99,
+            names.COMMAND_LATENCY_MS_P50: latency.percentile(50),
+            names.COMMAND_LATENCY_MS_P99: latency.percentile(99),
+            names.COMMAND_LATENCY_MS_MAX: latency.max if latency.count else float('nan'),
+            'command_callback_ms_p99': callback.percentile(99),
             **self.counters,
         }
         level, message = self._status
         self.pub_diag.publish(diagnostics_to_msg(names.PLANNER_STATUS,
                                                  self.get_fully_qualified_name(), level,
                                                  message, values, now))
-
-
-def _percentiles(samples: deque, q: tuple[float, ...]) -> list[float]:
-    """Percentiles ``q`` of ``samples`` in one pass (NaN when there are none).
-
-    ``list`` copies the deque in one step under the GIL, while the control thread appends.
-    """
-    values = list(samples)
-    if not values:
-        return [float('nan')] * len(q)
-    return [float(v) for v in np.percentile(values, q)]
 
 
 def main(args: list[str] | None = None) -> int:

@@ -85,6 +85,8 @@ from i2c_ros.ros.serialization import serialize
 NODE_NAME = names.SIMULATOR_NODE
 DRAIN_SECONDS = 0.25
 MAX_CATCH_UP = 5
+PARAMETER_FETCH_S = 5.0
+"""How long the simulator looks for the planner's parameter services once matched."""
 """Plant steps one late timer tick may make up (zero-order hold on the held input)."""
 RECORDED_TOPICS: dict[str, type] = {
     names.COVARIANCE_TOPIC: Float64MultiArray,
@@ -139,6 +141,7 @@ class SimulatorNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._first_tick_ns: int | None = None
+        self._fetch_until: float | None = None
         self._states_published = 0
         self._catch_up_steps = 0
         self._step_timer = self.create_timer(self._period, self._step, clock=steady)
@@ -292,10 +295,15 @@ class SimulatorNode(Node):
         """Record the planner's parameters (``i2c_ros.planner_parameters``) for replay.
 
         Asks ``planner_node`` (in this node's namespace) through its parameter services,
-        without blocking the step.
+        without blocking the step; tried at every step until the services are discovered,
+        for at most ``PARAMETER_FETCH_S``.
         """
-        if self._recorder is not None and not self._recorder.fetch_parameters(
-                names.PLANNER_NODE, names.PLANNER_PARAMETERS):
+        if self._recorder is None or self._fetch_until is None:
+            return
+        if self._recorder.fetch_parameters(names.PLANNER_NODE, names.PLANNER_PARAMETERS):
+            self._fetch_until = None
+        elif time.monotonic() > self._fetch_until:
+            self._fetch_until = None
             self.get_logger().info('planner parameter services not found; not recorded')
 
     def _planner_matched(self) -> bool:
@@ -313,7 +321,8 @@ class SimulatorNode(Node):
                 return
             self._wait_for_planner = False
             self.get_logger().info('planner matched; stepping')
-            self._fetch_planner_parameters()
+            self._fetch_until = time.monotonic() + PARAMETER_FETCH_S
+        self._fetch_planner_parameters()
         tick = time.monotonic_ns()
         if self._first_tick_ns is None:
             self._first_tick_ns = tick - int(self._period * 1e9)

@@ -1,6 +1,6 @@
 """The compiled EM loop: E-steps and the M-step for alpha without leaving compiled code.
 
-Method page sections 2 (E-step) and 5 (M-step, and the posterior of each iteration
+Method sections 2 (E-step) and 5 (M-step, and the posterior of each iteration
 becoming the next prior). :func:`em_compiled` is the solver's entry point for tasks with a
 compiled model (:mod:`i2c_ros.tasks.model`); :class:`~i2c_ros.solver.i2c.I2C` calls it in
 chunks so that Ctrl-C is seen between calls.

@@ -1,6 +1,6 @@
 """The i2c EM loop: E-step, M-step for alpha, prior update and warm start.
 
-Method page sections 2 (E-step), 4 (settings and the expert controller), 5 (M-step and
+Method sections 2 (E-step), 4 (settings and the expert controller), 5 (M-step and
 the prior update between iterations) and 6 (covariance control). The public contract::
 
     sol = I2C(task, inference='cubature', mode='feedback', certainty_equivalent=True,

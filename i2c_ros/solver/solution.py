@@ -1,6 +1,6 @@
 """The result of a solve: posterior arrays over the horizon, the policy and the EM history.
 
-Method page section 2 ("Controller": the policy read out of the posterior) and section 5
+Method section 2 ("Controller": the policy read out of the posterior) and section 5
 (the alpha path and the expected cost of each iteration).
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Linear tasks: any linear system with a quadratic cost, and linear covariance control.
 
-Method page section 7 ("Linear covariance control") and the LQ test of section 2. The
+Method section 7 ("Linear covariance control") and the LQ test of section 2. The
 model is compiled (:mod:`~i2c_ros.tasks.model`); the task's numpy functions derive from it.
 """
 from __future__ import annotations

@@ -2,7 +2,8 @@
 
 The run: the pendulum task's own dynamics driven from hanging down by an energy-pumping
 swing-up with a PD catch (saturating at +-2), sampled every dt = 50 ms. The "planner"
-answers state k after a known latency (4..12 ms, 70 ms for every 25th state); the plant
+answers state k after a known latency (4..12 ms, 70 ms for every 25th state), and reports
+its own command latency (0.5..1.1 ms, its percentiles over the run so far); the plant
 applies the last command that arrived before it steps (the held command). Every message's
 log time is known, so the tests can compute every expected number independently.
 
@@ -60,6 +61,7 @@ class Run:
     us: np.ndarray
     applied: np.ndarray
     latency_ms: np.ndarray
+    planner_ms: np.ndarray
     solve_ms: np.ndarray
     gate: np.ndarray
     alpha: np.ndarray
@@ -83,6 +85,7 @@ def make_run(n: int = 160, plan_every: int = 4, seed: int = 0, horizon: int = 10
     solve = 3.0 + ((np.arange(n) * 13) % 17) * 0.5
     gate = (np.arange(n) % 4) != 0
     alpha = 0.01 * (1.0 + np.arange(n) / 50.0)
+    planner_ms = 0.5 + (np.arange(n) % 7) * 0.1
     stamps = T0_NS + np.arange(n, dtype=np.int64) * DT_NS
     for k in range(n):
         st = int(stamps[k])
@@ -109,7 +112,10 @@ def make_run(n: int = 160, plan_every: int = 4, seed: int = 0, horizon: int = 10
                   'alpha': repr(float(alpha[k])), 'expected_cost': repr(1000.0 / (1 + k)),
                   'gate_inside': 'true' if gate[k] else 'false', 'replans': str(k + 1),
                   'overruns': str(k // 50), 'rejected_states': '0',
-                  'state_age_ms': repr(latency_ns / 1e6), 'task': 'pendulum'}
+                  'state_age_ms': repr(latency_ns / 1e6), 'task': 'pendulum',
+                  'command_latency_ms_p50': repr(float(np.percentile(planner_ms[:k + 1], 50))),
+                  'command_latency_ms_p99': repr(float(np.percentile(planner_ms[:k + 1], 99))),
+                  'command_latency_ms_max': repr(float(planner_ms[:k + 1].max()))}
         events.append((cmd_log + 200_000, 'diagnostics', {
             'header': {'stamp': stamp(cmd_log), 'frame_id': ''},
             'status': [{'level': 0, 'name': 'i2c_planner', 'message': 'ok',
@@ -143,8 +149,8 @@ def make_run(n: int = 160, plan_every: int = 4, seed: int = 0, horizon: int = 10
         x = x + rng.normal(0.0, 1e-3, size=2)
     events.sort(key=lambda e: e[0])
     return Run(n=n, xs=np.array(xs), us=np.array(us), applied=np.array(applied),
-               latency_ms=np.array(lat), solve_ms=solve, gate=gate, alpha=alpha,
-               stamps=stamps, events=events)
+               latency_ms=np.array(lat), planner_ms=planner_ms, solve_ms=solve, gate=gate,
+               alpha=alpha, stamps=stamps, events=events)
 
 
 def _typestore():

@@ -51,10 +51,15 @@ def test_numbers_match_independent_computation(run: Run, rosbags_bag) -> None:
     assert sum(b['cost'] for b in s['cost_per_second']) == pytest.approx(s['cost'], rel=1e-9)
     upright = expected_upright(run)
     assert upright is not None and s['time_to_upright_s'] == pytest.approx(upright)
-    assert s['command_latency_ms_p50'] == pytest.approx(np.percentile(run.latency_ms, 50))
-    assert s['command_latency_ms_p99'] == pytest.approx(np.percentile(run.latency_ms, 99))
-    assert s['command_latency_from_state_log_ms_p50'] == pytest.approx(
-        np.percentile(run.latency_ms - STATE_DELAY_NS / 1e6, 50))
+    # Two latencies, two names: the bag's round trip (state logged -> command logged) and
+    # the planner's own command latency over the run (its last status), never mixed up.
+    trips = run.latency_ms - STATE_DELAY_NS / 1e6
+    assert s['round_trip_ms_p50'] == pytest.approx(np.percentile(trips, 50))
+    assert s['round_trip_ms_p99'] == pytest.approx(np.percentile(trips, 99))
+    assert s['round_trip_ms_max'] == pytest.approx(trips.max())
+    assert s['command_latency_ms_p50'] == pytest.approx(np.percentile(run.planner_ms, 50))
+    assert s['command_latency_ms_p99'] == pytest.approx(np.percentile(run.planner_ms, 99))
+    assert s['command_latency_ms_max'] == pytest.approx(run.planner_ms.max())
     sat = np.mean(np.abs(run.us) >= 2.0 - 1e-9)
     assert 0.1 < sat < 0.9
     assert s['saturation_fraction'] == pytest.approx(sat)

@@ -53,14 +53,14 @@ def test_text_summary_plots_and_report(mcap_bag: Path, tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert 'cost J:' in p.stdout and 'time to upright:' in p.stdout
     pngs = sorted(plots.glob('*.png'))
-    assert [f.stem for f in pngs] == sorted(['states_commands', 'phase_portrait',
+    assert [f.stem for f in pngs] == sorted(['states_commands', 'phase_portrait', 'latency',
                                              'solve_time_hist', 'diagnostics',
                                              'cost_per_second'])
     for f in pngs:
         assert f.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and f.stat().st_size > 5000
     text = report.read_text()
     images = re.findall(r'<img[^>]*src="data:image/png;base64,([A-Za-z0-9+/=]*)"', text)
-    assert len(images) == 5
+    assert len(images) == 6
     for b64 in images:
         assert base64.b64decode(b64)[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'http://' not in text and 'https://' not in text

@@ -19,6 +19,7 @@ import pytest
 from bagdata import PARAMETERS, Run
 
 from i2c_ros.bag.analyze import analyze_bag
+from i2c_ros.bag.plots import FIGURES
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -127,11 +128,11 @@ def test_analyze_plots_and_report_without_ros(which: str, run: Run, mcap_bag: Pa
                                                  'alpha0': 0.01}
         assert set(summary['planner_parameters']) == set(PARAMETERS)
     figures = sorted(plots.glob('*.png'))
-    assert len(figures) == 5
+    assert len(figures) == len(FIGURES)
     for figure in figures:
         data = figure.read_bytes()
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 5000
-    assert report.read_text().count('data:image/png;base64,') == 5
+    assert report.read_text().count('data:image/png;base64,') == len(FIGURES)
 
 
 def test_writer_without_ros_round_trips_a_bag(mcap_bag: Path, tmp_path: Path) -> None:

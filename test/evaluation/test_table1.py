@@ -352,7 +352,7 @@ def _target_table(**changes: tuple[float, float]) -> table1.Table:
 
 
 def test_target_checks_read_the_numbers():
-    """The issue's four targets for (CE, E), for the expert and the linear execution."""
+    """The four targets of method section 8 for (CE, E), for the expert and the linear execution."""
     checks = table1.check_targets(_target_table())
     assert [holds for _, holds, _ in checks] == [True, True, True, True,
                                                  True, False, True, False]

@@ -1,4 +1,4 @@
-"""Helpers of the ROS-interface tests (issue 13): node processes, a listener, upright checks."""
+"""Helpers of the ROS-interface tests: node processes, a listener, upright checks."""
 from __future__ import annotations
 
 import math

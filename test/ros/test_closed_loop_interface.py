@@ -1,4 +1,4 @@
-"""The closed loop on a robot's terms (issue 13): sim time at 4x, namespaces, command formats.
+"""The closed loop on a robot's terms: sim time at 4x, namespaces, command formats.
 
 Each test runs planner_node and simulator_node as processes on the test's own domain and
 checks the pendulum upright from the states it hears.

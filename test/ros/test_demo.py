@@ -4,11 +4,13 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from i2c_ros import names
 from i2c_ros.bag.analyze import analyze_bag
+from i2c_ros.bag.plots import FIGURES
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -38,6 +40,13 @@ def test_demo_swings_the_pendulum_up_within_5_s_and_holds_it(tmp_path, ros_domai
     assert set(names.PLANNER_KEYS) <= set(summary['planner_status'])
     assert names.REJECTED_COMMANDS in summary['simulator_status']
     assert summary['planner_task'] == 'pendulum'
+    assert summary['planner_parameters']['task'] == 'pendulum'  # fetched once matched
+    for key in ('command_latency_ms_p99', 'round_trip_ms_p99', 'duration_s'):
+        assert result[key] == summary[key], key
+    assert 0 < result['command_latency_ms_p50'] < result['round_trip_ms_p50']
+    report, plots = Path(result['report']), Path(result['plots'])
+    assert report == bag.with_suffix('.html') and report.stat().st_size > 50_000
+    assert sorted(p.name for p in plots.glob('*.png')) == sorted(f'{n}.png' for n in FIGURES)
 
 
 def test_demo_refuses_bad_arguments_cleanly(tmp_path):
@@ -50,9 +59,8 @@ def test_demo_refuses_bad_arguments_cleanly(tmp_path):
 
 
 def test_demo_runs_a_user_task_from_its_module(tmp_path, ros_domain_id, monkeypatch):
-    """Issue 11: a task factory on PYTHONPATH, closed loop over DDS, the bag analysed."""
+    """A task factory on PYTHONPATH, closed loop over DDS, the bag analysed."""
     import os
-    from pathlib import Path
 
     examples = Path(__file__).resolve().parents[2] / 'examples'
     env = {**os.environ, 'PYTHONPATH': os.pathsep.join(

@@ -1,4 +1,4 @@
-"""planner_node on a robot stack (issue 13): lifecycle, QoS, joint mapping, markers.
+"""planner_node on a robot stack: lifecycle, QoS, joint mapping, markers.
 
 The test drives its own noiseless pendulum from the planner's commands.
 """
