@@ -24,7 +24,6 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from functools import partial
 from typing import Any
 
@@ -55,6 +54,7 @@ from i2c_ros.ros.control import ControlSide
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg
 from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
+from i2c_ros.ros.parameter_help import print_help_if_asked
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS
 
 THROTTLE_S = 2.0
@@ -76,6 +76,7 @@ class PlannerNode(LifecycleNode):
         super().__init__(names.PLANNER_NODE, **node_options)
         self._values = parameters.declare(self)
         parameters.declare_arrays(self)
+        parameters.accept_integers_for_doubles(self)
         self._control_executor = control_executor
         self.deferred_planning = Deferred()
         self.deferred_control = Deferred()
@@ -352,8 +353,7 @@ class PlannerNode(LifecycleNode):
         control, r = self.control, self._last_result
         if control is None or self.task is None:
             return
-        lat50, lat99 = _percentiles(control.latency_ms, (50, 99))
-        (callback99,) = _percentiles(control.callback_ms, (99,))
+        latency, callback = control.latency_ms, control.callback_ms
         newest = control.newest
         now = self.get_clock().now().nanoseconds
         values = {
@@ -368,9 +368,10 @@ class PlannerNode(LifecycleNode):
             'cold_start': bool(r.cold) if r else True,
             'shift': r.shift if r else 0,
             'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
-            'command_latency_ms_p50': lat50,
-            'command_latency_ms_p99': lat99,
-            'command_callback_ms_p99': callback99,
+            names.COMMAND_LATENCY_MS_P50: latency.percentile(50),
+            names.COMMAND_LATENCY_MS_P99: latency.percentile(99),
+            names.COMMAND_LATENCY_MS_MAX: latency.max if latency.count else float('nan'),
+            'command_callback_ms_p99': callback.percentile(99),
             **self.counters,
         }
         level, message = self._status
@@ -379,23 +380,19 @@ class PlannerNode(LifecycleNode):
                                                  message, values, now))
 
 
-def _percentiles(samples: deque, q: tuple[float, ...]) -> list[float]:
-    """Percentiles ``q`` of ``samples`` in one pass (NaN when there are none).
-
-    ``list`` copies the deque in one step under the GIL, while the control thread appends.
-    """
-    values = list(samples)
-    if not values:
-        return [float('nan')] * len(q)
-    return [float(v) for v in np.percentile(values, q)]
-
-
 def main(args: list[str] | None = None) -> int:
     """Run the planner until SIGINT, SIGTERM or the lifecycle shutdown; then exit 0.
 
     With ``autostart`` a failed configure (a bad task, say) ends the process with one
     FATAL line and exit code 1.
     """
+    argv = sys.argv[1:] if args is None else args[1:]
+    if print_help_if_asked(names.PLANNER_NODE, argv):
+        return 0
+    reason = parameters.params_file_error(argv)
+    if reason:
+        print(f'[FATAL] [{names.PLANNER_NODE}]: cannot start: {reason}', file=sys.stderr)
+        return 1
     sys.setswitchinterval(1e-4)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
