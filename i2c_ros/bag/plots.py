@@ -125,6 +125,7 @@ def states_commands(a: Analysis) -> Figure:
     axes[-1].set_xlabel(TIME_LABEL)
     fig.suptitle('States and commands')
     fig.tight_layout()
+    fig.align_ylabels(axes)
     return fig
 
 
@@ -219,10 +220,10 @@ def solve_time_hist(a: Analysis) -> Figure:
 def diagnostics(a: Analysis) -> Figure:
     """Solve time, alpha and the expert gate against time."""
     s = a.series
-    fig = _figure(10.0, 6.5)
+    fig = _figure(10.0, 5.5)
     if not s.diag_t.size:
         return _no_data(fig, f'no {PLANNER_STATUS} diagnostics')
-    axes = fig.subplots(3, 1, sharex=True)
+    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={'height_ratios': [3, 3, 1]})
     axes[0].plot(s.diag_t, s.solve_ms, '.', ms=3, color='tab:purple')
     axes[0].set_ylabel('solve time [ms]')
     alpha = s.alpha
@@ -235,6 +236,7 @@ def diagnostics(a: Analysis) -> Figure:
     good = np.isfinite(gate)
     axes[2].step(s.diag_t[good], gate[good], where='post', color='tab:green')
     axes[2].set_yticks([0, 1], ['outside', 'inside'])
+    axes[2].set_ylim(-0.3, 1.3)
     axes[2].set_ylabel('expert gate')
     axes[2].set_xlabel(TIME_LABEL)
     for ax in axes:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
@@ -123,30 +124,32 @@ class NodeRecorder:
             return False
 
         record: dict[str, str] = {}
-        waiting: set[str] = set()
+        queue: list[str] = []
 
         def got(future: Future, names: list[str]) -> None:
             values = future.result().values if future.result() else []
             if len(values) != len(names) and len(names) > 1:
-                # rclpy answers nothing when one name is unset (joint_names): ask one by one
-                return ask([[n] for n in names])
-            record.update({n: json.dumps(json_value(parameter_value_to_python(v)))
-                           for n, v in zip(names, values, strict=False)})
-            waiting.difference_update(names)
-            if not waiting and record:
+                # rclpy answers nothing when one name is unset (joint_names): ask one at a
+                # time (all at once would overflow the service's request queue)
+                queue.extend(names)
+            else:
+                record.update({n: json.dumps(json_value(parameter_value_to_python(v)))
+                               for n, v in zip(names, values, strict=False)
+                               if v.type != ParameterType.PARAMETER_NOT_SET})
+            if queue:
+                ask([queue.pop(0)])
+            elif record:
                 self.add_metadata(record_name, dict(sorted(record.items())))
 
-        def ask(groups: list[list[str]]) -> None:
-            for names in groups:
-                waiting.update(names)
-                pending = getter.call_async(GetParameters.Request(names=names))
-                done: Callable[[Future], None] = partial(got, names=names)
-                pending.add_done_callback(done)
+        def ask(names: list[str]) -> None:
+            pending = getter.call_async(GetParameters.Request(names=names))
+            done: Callable[[Future], None] = partial(got, names=names)
+            pending.add_done_callback(done)
 
         def listed(future: Future) -> None:
             names = list(future.result().result.names) if future.result() else []
             if names:
-                ask([names])
+                ask(names)
 
         lister.call_async(ListParameters.Request()).add_done_callback(listed)
         return True
