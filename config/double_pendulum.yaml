@@ -10,6 +10,12 @@ planner_node:
     replan_trigger: state
     iterations_per_replan: 10
     warmup_iterations: 200
+    # The time-varying linear-Gaussian controller executes the plan, not the expert
+    # controller: outside the expert gate (a replan 2 steps late, commands 2-15 ms into a
+    # 30 ms step) the expert falls back to open-loop inputs, which drop or spin these light
+    # links. `i2c-ros demo --task double_pendulum`, 2 cores under load 2-3.5: upright in 6
+    # of 8 runs with the expert controller, 8 of 8 with this one (docs/results/robots.md).
+    expert_execution: false
 
 simulator_node:
   ros__parameters:
