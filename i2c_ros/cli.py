@@ -26,12 +26,16 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every available sub-command."""
+def build_parser(hidden: bool = False) -> argparse.ArgumentParser:
+    """The argument parser with every available sub-command (``hidden``: and :data:`HIDDEN`).
+
+    A hidden command is added only when it is asked for, so that usage errors and
+    ``--help`` never list it.
+    """
     parser = Parser(
         prog='i2c-ros', description='Input inference for control (i2c) for ROS 2.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
-    for name in COMMANDS + HIDDEN:
+    for name in COMMANDS + (HIDDEN if hidden else ()):
         try:
             module = importlib.import_module(f'i2c_ros.commands.{name}')
         except ModuleNotFoundError as err:
@@ -47,7 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``i2c-ros``; returns the process exit code."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(hidden=bool(argv) and argv[0] in HIDDEN).parse_args(argv)
     try:
         return int(args.run(args) or 0)
     except (CommandError, ValueError, FileNotFoundError, IsADirectoryError) as err:

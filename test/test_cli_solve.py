@@ -83,3 +83,13 @@ def test_bad_arguments_fail_without_traceback(args):
     assert out.returncode != 0
     assert 'Traceback' not in out.stderr
     assert out.stderr.strip().splitlines()[-1].startswith(('i2c-ros', 'usage'))
+
+
+def test_an_unknown_command_is_one_line_without_the_hidden_ones():
+    out = _cli('solv')
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "invalid choice: 'solv'" in lines[0], out.stderr
+    assert "'solve'" in lines[0] and 'readme' not in lines[0]
+    assert 'readme' not in _cli('--help').stdout
+    assert _cli('readme', '--help').returncode == 0
