@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from i2c_ros.execution_kernel import policy_step
+from i2c_ros.execution_kernel import INSIDE, NOT_FINITE, policy_step
 from i2c_ros.policy_message import PolicyMessage
 
 OK = 'ok'
@@ -175,13 +175,17 @@ class Executor:
             return Command(self._zero_u, self._zero_cov, False, -1, STALE)
         t = int(round(age / h.dt_ns))
         t = 0 if t < 0 else (t if t < h.steps else h.steps - 1)
-        xb, u = self._x, self._u
-        xb[:] = x
-        inside = policy_step(h.K, h.k, h.mu, h.gate_mean, h.gate_inv, h.threshold, h.expert,
-                             t, xb, h.u_min, h.u_max, u)
-        if not math.isfinite(u.sum()):
+        if not (type(x) is np.ndarray and x.dtype == _F64 and x.flags.c_contiguous
+                and x.flags.writeable and x.shape == self._x.shape):
+            self._x[:] = x  # the kernel's one argument type, without a copy where it is
+            x = self._x
+        u = self._u
+        code = policy_step(h.K, h.k, h.mu, h.gate_mean, h.gate_inv, h.threshold, h.expert, t,
+                           x, h.u_min, h.u_max, u)
+        if code == NOT_FINITE:
             return Command(self._zero_u, self._zero_cov, False, -1, NON_FINITE)
-        return Command(u, h.Sigma[t] if inside else h.Su[t], bool(inside), t, OK)
+        inside = code == INSIDE
+        return Command(u, h.Sigma[t] if inside else h.Su[t], inside, t, OK)
 
 
 class _Held(NamedTuple):
@@ -203,6 +207,9 @@ class _Held(NamedTuple):
     u_max: np.ndarray
     Sigma: np.ndarray
     Su: np.ndarray
+
+
+_F64 = np.dtype(np.float64)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -143,3 +143,29 @@ __all__ += ['TOPIC_NAMES']
 TOPIC_NAMES = 'topic_names'
 """Simulator parameter record: each topic's role (``state``, ``command``, ...) -> the
 resolved name it was recorded under (namespaces and remaps applied)."""
+
+# ---------------------------------------------------------------------------- policy mode, appended
+
+APPLIED_INPUT_TOPIC = 'applied_input'
+"""``sensor_msgs/JointState`` effort: the input the simulator applied from each state in
+``control_source: policy``, stamped with that state's stamp (recorded in the bag, not
+published); the bag analysis scores the run with it."""
+
+POLICY_STEP_US_P99 = 'policy_step_us_p99'
+"""Simulator status key: p99 of the plant-side execution cost per step, microseconds
+(:data:`POLICY_STEP_US` is the median)."""
+
+POLICY_STEP_CPU_US = 'policy_step_cpu_us_p50'
+"""Simulator status key: median CPU time of the plant-side execution per step (the thread's,
+without the time other processes held the core), microseconds."""
+
+POLICY_AGE_MS_P50 = 'policy_age_ms_p50'
+POLICY_AGE_MS_P99 = 'policy_age_ms_p99'
+"""Simulator status keys: the age of the applied policy at application (the state's stamp
+minus the policy's start stamp), ms."""
+
+REALTIME_PRIORITY = 'realtime_priority'
+"""Planner parameter: the ``SCHED_FIFO`` priority of its state-to-command thread (0: off)."""
+
+__all__ += ['APPLIED_INPUT_TOPIC', 'POLICY_AGE_MS_P50', 'POLICY_AGE_MS_P99',
+            'POLICY_STEP_CPU_US', 'POLICY_STEP_US_P99', 'REALTIME_PRIORITY']

@@ -146,11 +146,13 @@ class RecedingHorizon:
         self._cold = False
         return ReplanResult(plan, 1e3 * (time.perf_counter() - start), iterations, cold, shift)
 
-    def adopt_origin(self, stamp_ns: int) -> None:
-        """Give the warm-up plan its time origin (the first state's stamp)."""
+    def adopt_origin(self, stamp_ns: int) -> bool:
+        """Give the warm-up plan its time origin (the first state's stamp); whether it did."""
         plan = self.plan
         if plan is not None and plan.origin_ns is None:
             self.plan = Plan(plan.solution, plan.policy, stamp_ns, plan.dt_ns)
+            return True
+        return False
 
 
 __all__ = ['Plan', 'RecedingHorizon', 'ReplanResult', 'SolverError']

@@ -26,7 +26,7 @@ from i2c_ros.solver.i2c import I2C
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NODE_OWN = {'task', 'task_args', 'replan_rate', 'replan_trigger', 'plan_points', 'state_timeout',
             'max_state_age', 'autostart', 'command_format', 'command_points', 'inactive_output',
-            'frame_id'}
+            'frame_id', 'policy_steps', 'realtime_priority'}
 SOLVE_OWN = {'help', 'task', 'task_args', 'iterations', 'execute', 'rollouts', 'seed', 'prior_seed',
              'prior_seeds', 'json'}
 I2C_ARGUMENTS = {'input_prior_mean', 'unscented', 'linearize_eps', 'compiled'}

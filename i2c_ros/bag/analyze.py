@@ -21,7 +21,8 @@ Held command
     The command the plant holds while it steps from state ``x_k`` to ``x_{k+1}``: the last
     command logged before the next state ``x_{k+1}`` was logged (for the last state, the
     last command of the bag); zero before the first command. Commands are taken as
-    recorded (not clipped).
+    recorded (not clipped). In ``control_source: policy``, the simulator's applied input
+    (:mod:`~i2c_ros.bag.policy_track`, which also defines the policy latency).
 Closed-loop cost ``J``
     ``J = sum_k w_k c(x_k, u_k)`` with the running cost of method section 1,
     ``c(x, u) = e' blkdiag(Q, R) e``, ``e = [phi(x); u] - z*`` (``Task.features``,
@@ -53,11 +54,9 @@ Planner diagnostics
     kept as they are (``simulator_status``, ``planner_status``). See
     :mod:`i2c_ros.bag.diagnostics`; the names are those of :mod:`i2c_ros.names`.
 
-Modules: :mod:`~i2c_ros.bag.stats` (bounded-memory statistics),
-:mod:`~i2c_ros.bag.recorded` (recorded parameters and the task),
-:mod:`~i2c_ros.bag.diagnostics` (the statuses), :mod:`~i2c_ros.bag.analysis` (the result
-types). Messages are read with :mod:`i2c_ros.layout` from the reader's ``mcap_ros2``
-decoding, so no ROS package is needed.
+Modules: :mod:`~i2c_ros.bag.stats`, :mod:`~i2c_ros.bag.recorded` (parameters, the task),
+:mod:`~i2c_ros.bag.diagnostics`, :mod:`~i2c_ros.bag.analysis` (the result types). Messages
+are read with :mod:`i2c_ros.layout` from ``mcap_ros2``'s decoding: no ROS package needed.
 """
 from __future__ import annotations
 
@@ -72,6 +71,7 @@ import numpy as np
 from i2c_ros import names, tasks
 from i2c_ros.bag.analysis import Analysis, Series
 from i2c_ros.bag.diagnostics import DiagnosticsTrack
+from i2c_ros.bag.policy_track import PolicyTrack
 from i2c_ros.bag.reader import BagError, BagMessage, Warn, open_bag
 from i2c_ros.bag.recorded import (
     TaskFinder,
@@ -134,13 +134,11 @@ class Analyzer:
         self._first_stamp: int | None = None
         self._pending: tuple[np.ndarray, int, float] | None = None
         self._held: np.ndarray | None = None
-        self._cost = 0.0
-        self._steps = 0.0
+        self._cost = self._steps = 0.0
         self._bins: dict[int, float] = {}
         self._step_period = 1.0
         self._timebase_cache: tuple[float, float] | None = None
-        self._states_before_command = 0
-        self._stamp_repeats = 0
+        self._states_before_command = self._stamp_repeats = 0
         self._period = Reservoir(reservoir_size)
         self._streak: float | None = None
         self.time_to_upright: float | None = None
@@ -148,8 +146,7 @@ class Analyzer:
         self._states = Decimator(max_points)
         # commands
         self.command_stats = RunningStats()
-        self._sat = 0
-        self._sat_total = 0
+        self._sat = self._sat_total = 0
         self._latency = Reservoir(reservoir_size)
         self._latency_stats = RunningStats()
         self._latency_log = Reservoir(reservoir_size)
@@ -162,6 +159,7 @@ class Analyzer:
         self._plan_points = RunningStats()
         self._plans = Decimator(max_plans)
         self.diagnostics = DiagnosticsTrack(max_points, reservoir_size)
+        self.policy = PolicyTrack(reservoir_size, lambda j: self._ensure_task(j, actuated=True))
         self.metadata: dict[str, dict[str, str]] = {}
 
     # -- plumbing --------------------------------------------------------------------
@@ -203,7 +201,9 @@ class Analyzer:
         self.last_ns = m.log_time if self.last_ns is None else max(self.last_ns, m.log_time)
         handler = {names.STATE_TOPIC: self._on_state, names.COMMAND_TOPIC: self._on_command,
                    names.COVARIANCE_TOPIC: self._on_covariance, names.PLAN_TOPIC: self._on_plan,
-                   names.DIAGNOSTICS_TOPIC.lstrip('/'): self._on_diagnostics}.get(key)
+                   names.DIAGNOSTICS_TOPIC.lstrip('/'): self._on_diagnostics,
+                   names.POLICY_TOPIC: self.policy.on_policy,
+                   names.APPLIED_INPUT_TOPIC: self.policy.on_applied}.get(key)
         if handler is None:
             return
         try:
@@ -259,8 +259,9 @@ class Analyzer:
         if self._pending is None or self.task is None:
             return
         x, stamp, t_plant = self._pending
-        task = self.task
-        u = self._held if self._held is not None else np.zeros(task.nu)
+        task, u = self.task, self.policy.pending
+        if u is None:
+            u = self._held if self._held is not None else np.zeros(task.nu)
         c = self._running_cost(task, x, u)
         b = int(math.floor(t_plant))
         if next_stamp is None:
@@ -288,6 +289,7 @@ class Analyzer:
         dt, self._step_period = self.timebase() or (task.dt, task.dt)
         t_plant = (stamp - self._first_stamp) / 1e9 * dt / self._step_period
         self._close_state(stamp)
+        self.policy.pending = None
         if self._held is None:
             self._states_before_command += 1
         self._pending = (x, stamp, t_plant)
@@ -398,8 +400,6 @@ class Analyzer:
         if self.first_ns is not None and self.last_ns is not None:
             duration = (self.last_ns - self.first_ns) / 1e9
         cmd = self.command_stats.summary()
-        sat = self._sat / self._sat_total if self._sat_total else None
-        params = planner_parameters(self.metadata)
         summary: dict[str, Any] = {
             'bag': bag,
             'task': task.name if task is not None else None,
@@ -426,7 +426,7 @@ class Analyzer:
             'command_std': cmd['std'],
             'command_min': cmd['min'],
             'command_max': cmd['max'],
-            'saturation_fraction': sat,
+            'saturation_fraction': self._sat / self._sat_total if self._sat_total else None,
             'command_latency_ms_p50': self._latency.percentile(50),
             'command_latency_ms_p99': self._latency.percentile(99),
             'command_latency_ms_mean': self._latency_stats.scalar('mean'),
@@ -438,7 +438,8 @@ class Analyzer:
             'plan_count': self.plan_count,
             'plan_points_mean': self._plan_points.scalar('mean'),
             **self.diagnostics.summary(),
-            'planner_parameters': params or None,
+            **self.policy.summary(),
+            'planner_parameters': planner_parameters(self.metadata) or None,
             'simulator_parameters': simulator_parameters(self.metadata) or None,
             'warnings': [*reader_warnings, *self.warnings],
         }

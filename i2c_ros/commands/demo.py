@@ -9,11 +9,18 @@ Latencies: ``command_latency_ms_*`` is the planner's own measure, state received
 receive timestamp) to command published, over its last 2000 commands (issue definition);
 ``round_trip_ms_*`` is the bag's: the command's record time at the simulator minus the
 stamp of the state it answers (two DDS hops and the simulator's executor included).
+
+``--control-source policy`` runs the simulator on the planner's ``policy`` topic instead
+(executed at every plant step, docs/policy.md); the summary then adds the plant-side
+execution cost per step (``policy_step_us_*``, measured at the plant), the policy's age
+when applied (``policy_age_ms_*``: the state's stamp minus the policy's start stamp) and
+its latency (``policy_latency_ms_*``: received at the simulator minus its start stamp).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -48,8 +55,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID (default: a free one from 100-230, locked while '
                              'the demo runs)')
+    parser.add_argument('--control-source', choices=names.CONTROL_SOURCES,
+                        default=names.CONTROL_SOURCE_COMMAND,
+                        help="what drives the plant: the planner's commands (default) or its "
+                        'policy, executed by the simulator at every step')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='extra parameter, e.g. planner_node:iterations_per_replan:=5')
+    parser.add_argument('--runs', type=int, default=1,
+                        help='run N times (bags numbered -run1, -run2, ...) and report the '
+                        'median of each figure, the load average and every run')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -168,6 +182,7 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
         last = t >= t[-1] - 1.0
         theta = np.array([wrap_angle(v) for v in series.states[last, series.angle_index]])
         upright = bool(t[-1] - t[0] >= 1.0 and np.all(np.abs(theta) < 0.2))
+    policy = _policy_figures(s)
     replan_hz = s.get('replan_hz')
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     planner = s.get('planner_status') or {}
@@ -176,7 +191,8 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
         'upright': upright, 'time_to_upright_s': s.get('time_to_upright_s')}
     final = series.states[-1].tolist() if series.states.size else None
     return {
-        'task': task, 'duration_s': duration, **swing_up, 'final_state': final,
+        'task': task, 'control_source': policy.pop('control_source'), 'duration_s': duration,
+        **swing_up, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
@@ -187,15 +203,40 @@ def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
         'states': topics.get(names.STATE_TOPIC, {}).get('count', 0),
         'commands': topics.get(names.COMMAND_TOPIC, {}).get('count', 0),
         'rejected_messages': int(s.get('rejected_states') or 0)
-        + int(simulator.get(names.REJECTED_COMMANDS, 0) or 0),
-        'overruns': s.get('overruns'), 'bag': str(bag),
+        + int(simulator.get(names.REJECTED_COMMANDS, 0) or 0)
+        + int(simulator.get(names.REJECTED_POLICIES, 0) or 0),
+        'overruns': s.get('overruns'), **policy, 'bag': str(bag),
     }
 
 
+def _policy_figures(s: dict[str, Any]) -> dict[str, Any]:
+    """``control_source`` and, in policy mode, the policy path's figures (module docstring)."""
+    simulator = s.get('simulator_status') or {}
+    recorded = s.get('simulator_parameters') or {}
+    source = str(simulator.get(names.CONTROL_SOURCE)
+                 or recorded.get(names.CONTROL_SOURCE) or names.CONTROL_SOURCE_COMMAND)
+    if source != names.CONTROL_SOURCE_POLICY:
+        return {'control_source': source}
+    status = {'policy_step_us_p50': names.POLICY_STEP_US,
+              'policy_step_us_p99': names.POLICY_STEP_US_P99,
+              'policy_step_cpu_us_p50': names.POLICY_STEP_CPU_US,
+              'policy_age_ms_p50': names.POLICY_AGE_MS_P50,
+              'policy_age_ms_p99': names.POLICY_AGE_MS_P99,
+              'policy_gate_inside': names.POLICY_GATE_INSIDE}
+    return {'control_source': source,
+            **{key: _number(simulator.get(name)) for key, name in status.items()},
+            'policy_latency_ms_p50': s.get('policy_latency_ms_p50'),
+            'policy_latency_ms_p99': s.get('policy_latency_ms_p99'),
+            'policies': s.get('policy_count'), 'applied_inputs': s.get('applied_input_count'),
+            names.POLICY_STALE_STEPS: int(simulator.get(names.POLICY_STALE_STEPS, 0) or 0)}
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the demo and print the summary."""
+    """Run the demo (``--runs`` times) and print the summary (the median of the runs)."""
     if args.duration <= 0:
         raise ValueError('--duration must be positive')
+    if args.runs < 1:
+        raise ValueError('--runs must be at least 1')
     from i2c_ros import tasks
 
     task = tasks.make(args.task, args.task_args or None)
@@ -204,23 +245,20 @@ def run(args: argparse.Namespace) -> int:
     if config is not None and not config.is_file():
         raise CommandError(f'no parameter file {config}')
     stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
-    bag = Path(args.bag or f'bags/{task.name}-{stamp}.mcap').resolve()
-    bag.parent.mkdir(parents=True, exist_ok=True)
-    if bag.exists():
-        raise CommandError(f'{bag} exists; choose another --bag')
-    log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
-    with DomainLock(args.domain_id) as domain:
-        if not args.json:
-            print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID '
-                  f'{domain.domain_id}; starting the planner (compiles and solves cold, '
-                  f'logs in {log_dir}) ...', file=sys.stderr)
-        codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
-                                log_dir, config, args.task_args)
-    result = summarise(args.task, args.duration, bag)
-    result['exit_codes'] = codes
-    ok = all(c == 0 for c in codes.values())
-    if ok:
-        shutil.rmtree(log_dir, ignore_errors=True)
+    first = Path(args.bag or f'bags/{task.name}-{stamp}.mcap').resolve()
+    bags = [first] if args.runs == 1 else [
+        first.with_name(f'{first.stem}-run{i + 1}{first.suffix}') for i in range(args.runs)]
+    for bag in bags:
+        if bag.exists():
+            raise CommandError(f'{bag} exists; choose another --bag')
+    first.parent.mkdir(parents=True, exist_ok=True)
+    results, load, ok = [], [os.getloadavg()[0]], True
+    for bag in bags:
+        result = _run_once(args, bag, config)
+        results.append(result)
+        load.append(os.getloadavg()[0])
+        ok = ok and all(c == 0 for c in result['exit_codes'].values())
+    result = results[0] if args.runs == 1 else median_of_runs(results, load)
     if args.json:
         print(json.dumps(result))
     else:
@@ -228,10 +266,55 @@ def run(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _run_once(args: argparse.Namespace, bag: Path, config: Path | None) -> dict[str, Any]:
+    log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
+    with DomainLock(args.domain_id) as domain:
+        if not args.json:
+            print(f'demo: {args.task} for {args.duration:.0f} s on ROS_DOMAIN_ID '
+                  f'{domain.domain_id}; starting the planner (compiles and solves cold, '
+                  f'logs in {log_dir}) ...', file=sys.stderr)
+        params = [f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
+                  *args.param]
+        codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
+                                log_dir, config, args.task_args)
+    result = summarise(args.task, args.duration, bag)
+    result['exit_codes'] = codes
+    if all(c == 0 for c in codes.values()):
+        shutil.rmtree(log_dir, ignore_errors=True)
+    return result
+
+
+def median_of_runs(results: list[dict[str, Any]], load: list[float]) -> dict[str, Any]:
+    """One summary of several runs: the median of each number over the runs that have it.
+
+    A flag (``upright``) becomes the number of runs where it holds, text and lists are the
+    first run's; ``per_run`` keeps every run's summary and ``load_average_1min`` the load
+    before the first run and after each.
+    """
+    out: dict[str, Any] = {'runs': len(results)}
+    for key, value in results[0].items():
+        values = [r.get(key) for r in results]
+        if isinstance(value, bool):
+            out[key] = sum(bool(v) for v in values)
+        elif isinstance(value, (int, float)) or value is None:
+            numbers = [float(v) for v in values if isinstance(v, (int, float))
+                       and not isinstance(v, bool)]
+            out[key] = float(np.median(numbers)) if numbers else None
+        elif key not in ('bag', 'exit_codes', 'final_state'):
+            out[key] = value
+    out['load_average_1min'] = [round(v, 2) for v in load]
+    out['per_run'] = results
+    return out
+
+
 UNITS = {'duration_s': ('s', 1), 'time_to_upright_s': ('s', 2), 'cost': ('', 1),
          'replan_hz': ('Hz', 1), 'solve_ms_p50': ('ms', 2), 'solve_ms_p99': ('ms', 2),
          'command_latency_ms_p50': ('ms', 2), 'command_latency_ms_p99': ('ms', 2),
-         'round_trip_ms_p50': ('ms', 2), 'round_trip_ms_p99': ('ms', 2)}
+         'round_trip_ms_p50': ('ms', 2), 'round_trip_ms_p99': ('ms', 2),
+         'policy_step_us_p50': ('us', 1), 'policy_step_us_p99': ('us', 1),
+         'policy_step_cpu_us_p50': ('us', 1),
+         'policy_age_ms_p50': ('ms', 1), 'policy_age_ms_p99': ('ms', 1),
+         'policy_latency_ms_p50': ('ms', 2), 'policy_latency_ms_p99': ('ms', 2)}
 
 
 def format_summary(result: dict[str, Any]) -> str:

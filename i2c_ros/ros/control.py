@@ -96,6 +96,8 @@ class ControlSide:
         self.newest: tuple[np.ndarray, int] | None = None
         self.timed_out = False
         self.last_inside = True
+        self.on_origin: Callable[[Plan], None] | None = None
+        """Called with the warm-up plan once it has its origin (the first state's stamp)."""
         self._last_u = np.zeros(task.nu)
         self._last_x: np.ndarray | None = None
         self._lock = threading.Lock()
@@ -123,7 +125,7 @@ class ControlSide:
         self.newest = (x, stamp)
         if not self.active:
             return
-        self.planner.adopt_origin(stamp)
+        adopted = self.planner.adopt_origin(stamp)
         plan = self.planner.plan
         if plan is None or plan is self.stale_plan:
             return
@@ -139,6 +141,8 @@ class ControlSide:
         self.callback_ms.append((done_ns - started_ns) * 1e-6)
         self.counters['commands'] += 1
         self.last_inside = action.inside
+        if adopted and self.on_origin is not None:  # after the command: off its latency
+            self.on_origin(plan)
 
     def reject(self, reason: str) -> None:
         """Count a refused state and warn (throttled) with the reason."""

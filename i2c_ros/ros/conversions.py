@@ -5,7 +5,8 @@ Commands are ``JointState`` with ``effort`` on the task's actuated joints, a
 ``Float64MultiArray`` of the efforts or a ``JointTrajectory`` (:func:`command_message`,
 one of :data:`~i2c_ros.layout.COMMAND_FORMATS`); command
 covariance is a row-major ``std_msgs/Float64MultiArray`` with labelled dimensions; a plan
-is a ``trajectory_msgs/JointTrajectory``; a status is a ``diagnostic_msgs/DiagnosticArray``.
+is a ``trajectory_msgs/JointTrajectory``; a policy a labelled ``Float64MultiArray``
+(:mod:`i2c_ros.policy_message`); a status is a ``diagnostic_msgs/DiagnosticArray``.
 The layout itself is described in :mod:`i2c_ros.layout`; this module needs the ROS message
 packages.
 """
@@ -21,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from i2c_ros.policy_message import Encoded
 from i2c_ros.tasks import Task
 
 
@@ -103,6 +105,19 @@ def covariance_to_msg(cov: np.ndarray) -> Float64MultiArray:
         MultiArrayDimension(label='cols', size=cols, stride=cols),
     ]
     msg.data = [float(v) for v in cov.ravel()]
+    return msg
+
+
+def policy_to_msg(encoded: Encoded) -> Float64MultiArray:
+    """The ``policy`` message of :func:`i2c_ros.policy_message.encode`'s data.
+
+    The data goes in as ``array('d')`` (one copy of the bytes, the message's fast path).
+    """
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=d.label, size=d.size, stride=d.stride)
+                      for d in encoded.dim]
+    msg.layout.data_offset = encoded.data_offset
+    msg.data = array('d', encoded.data.tobytes())
     return msg
 
 

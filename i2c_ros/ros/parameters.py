@@ -3,7 +3,8 @@
 The solver and planner options (method page sections 2-6) come from
 :data:`~i2c_ros.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
 node's own parameters (:data:`NODE`: the task, the replan timer, the published plan, the
-state timeouts, the lifecycle start, the command format and the markers) are declared here
+state timeouts, the lifecycle start, the command format, the markers, the policy message and
+the control thread's scheduling) are declared here
 the same way, as :class:`~i2c_ros.options.Option` records; :data:`JOINT_NAMES` (a string
 array, unset: the task's joint names) is declared by :func:`declare_arrays`.
 :func:`declare` declares them with ``ParameterDescriptor`` (ranges as
@@ -59,6 +60,15 @@ NODE = (
            'controller keeps).', choices=('zero', 'hold'), applies='at once'),
     Option('frame_id', 'world', 'Frame of the plan_markers (the task\'s visual points).',
            applies='at the next replan'),
+    Option('policy_steps', 0, 'Steps of the plan in each message on the policy topic '
+           '(std_msgs/Float64MultiArray after every replan: feed-forward, gains, nominal '
+           'state, covariances, gate; docs/policy.md), from the step of the state it was '
+           'solved from; 0 sends the whole horizon. Fewer steps make smaller messages, which '
+           'a plant-side executor holds for those steps only.', 0, 100000),
+    Option('realtime_priority', 50, 'SCHED_FIFO priority (1-99) that the state-to-command '
+           'thread asks for at start-up, as ros2_control\'s controller_manager does for its '
+           'loop; 0: normal scheduling. Where the OS refuses it (no CAP_SYS_NICE nor an '
+           'rtprio limit), one warning and normal scheduling.', 0, 99, read_only=True),
 )
 """The node's own parameters: not options of the solver or the planner."""
 

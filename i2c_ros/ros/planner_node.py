@@ -45,17 +45,20 @@ from rclpy.logging import get_logger
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from i2c_ros import names, tasks
-from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult, SolverError
+from i2c_ros.policy_message import encode
+from i2c_ros.realtime import request_fifo
+from i2c_ros.receding_horizon import Plan, RecedingHorizon, ReplanResult, SolverError
 from i2c_ros.ros import parameters
 from i2c_ros.ros.control import ControlSide
-from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg
+from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg, policy_to_msg
 from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
-from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS
+from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS, POLICY_QOS
 
 THROTTLE_S = 2.0
 STATE_POLLS = 4
@@ -150,10 +153,13 @@ class PlannerNode(LifecycleNode):
                                                  qos_overriding_options=OVERRIDES)
         self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS_TOPIC,
                                               DIAGNOSTICS_QOS)
-        self._run_publishers = [self.pub_plan, self.pub_markers, self.pub_diag]
+        self.pub_policy = self.create_publisher(Float64MultiArray, names.POLICY_TOPIC,
+                                                POLICY_QOS, qos_overriding_options=OVERRIDES)
+        self._run_publishers = [self.pub_plan, self.pub_markers, self.pub_diag, self.pub_policy]
         self.control = ControlSide(self, task, planner, self._values,
                                    None if joints is None else list(joints), self.counters,
                                    self._warn)
+        self.control.on_origin = self._publish_policy
         self._control_executor.add_node(self.control.node)
         self._points = visual_points(planner.task)
         self._reset_run()
@@ -330,6 +336,7 @@ class PlannerNode(LifecycleNode):
             return
         control.stale_plan = None
         self.counters['replans'] += 1
+        self._publish_policy(result.plan)  # first, for a plant-side executor
         period_ms = 1e3 / float(self._values['replan_rate'])
         if result.solve_ms > period_ms:
             self.counters['overruns'] += 1
@@ -343,6 +350,13 @@ class PlannerNode(LifecycleNode):
             self.pub_markers.publish(plan_markers(self._points, sol.state_mean, sol.state_cov,
                                                   stamp, str(self._values['frame_id'])))
         self.publish_diagnostics()
+
+    def _publish_policy(self, plan: Plan) -> None:
+        """``policy``: the plan's policy message (docs/policy.md), ``policy_steps`` long."""
+        try:
+            self.pub_policy.publish(policy_to_msg(encode(plan, int(self._values['policy_steps']))))
+        except ValueError as err:
+            self._warn('policy', f'policy not sent: {err}')
 
     def publish_diagnostics(self) -> None:
         """One ``DiagnosticStatus`` named ``i2c_planner`` with the planner's figures."""
@@ -413,8 +427,10 @@ def main(args: list[str] | None = None) -> int:
         except ValueError as error:
             get_logger(names.PLANNER_NODE).fatal(f'cannot start: {error}')
             return 1
+        priority = int(node.get_parameter(names.REALTIME_PRIORITY).value)
         control_thread = threading.Thread(target=_spin, daemon=True, name='control',
-                                          args=(control, stop, node.deferred_control))
+                                          args=(control, stop, node.deferred_control,
+                                                priority, node.get_logger()))
         planning.add_node(node)
         control_thread.start()
         if node.autostart:
@@ -446,8 +462,18 @@ def main(args: list[str] | None = None) -> int:
     return 0
 
 
-def _spin(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Deferred) -> None:
-    """Spin the control executor until ``stop`` is set, running ``deferred`` in between."""
+def _spin(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Deferred,
+          priority: int, logger: Any) -> None:
+    """Spin the control executor until ``stop`` is set, running ``deferred`` in between.
+
+    First asks for ``SCHED_FIFO`` at ``priority`` (0: not; :mod:`i2c_ros.realtime`).
+    """
+    refused = request_fifo(priority)
+    if priority and refused:
+        logger.warning(f'control thread: SCHED_FIFO priority {priority} refused: {refused}; '
+                       'normal scheduling (realtime_priority:=0 asks for none)')
+    elif priority:
+        logger.info(f'control thread: SCHED_FIFO priority {priority}')
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

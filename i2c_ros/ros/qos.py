@@ -59,6 +59,12 @@ DIAGNOSTICS_QOS = reliable(10)
 MARKERS_QOS = reliable(2)
 """``plan_markers`` (``visualization_msgs/MarkerArray``), once per re-plan when watched."""
 
+POLICY_QOS = reliable(5)
+"""``policy`` (``std_msgs/Float64MultiArray``, :mod:`i2c_ros.policy_message`), once per
+replan, published and subscribed (the simulator executes and records it): reliable, since a
+large message sent best effort is lost whole with any one of its fragments; keep last 5, as
+only the newest one is executed."""
+
 RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 
@@ -100,5 +106,5 @@ def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> Qo
 
 
 __all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'MARKERS_QOS', 'OVERRIDES',
-           'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS', 'best_effort',
-           'declare_overrides', 'reliable']
+           'PLAN_QOS', 'POLICY_QOS', 'RECORDER_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS',
+           'best_effort', 'declare_overrides', 'reliable']

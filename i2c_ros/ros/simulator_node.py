@@ -14,6 +14,10 @@ in ``catch_up_steps``) and publishes the state reached, so that a loaded machine
 state rate, not the plant; on its own ``/clock`` a late tick is one step, and the plant
 time (everyone's ROS time) runs slower instead.
 
+With ``control_source: policy`` the input of each step comes instead from the latest
+``policy`` message, executed with the plant's state and its stamp
+(:mod:`i2c_ros.ros.policy_source`), and is recorded as ``applied_input``.
+
 ``command`` (in ``command_format``: ``JointState`` effort on the actuated joints, a
 ``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
@@ -32,17 +36,14 @@ to use it). Metadata records (names in :mod:`i2c_ros.names`):
 ``/diagnostics`` as the status ``simulator`` every ``diagnostics_period`` seconds, and so
 into the bag.
 
-Topics are relative (``/diagnostics`` and ``/clock`` aside), so the node runs under a
-namespace; the QoS of ``state``, ``command`` and ``/clock`` can be overridden by the
-``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters.
-
-Run it with ``simulator_node --ros-args -p task:=cartpole``; SIGINT and SIGTERM stop it
-cleanly (bag finalised, exit code 0).
+Topics are relative (``/diagnostics`` and ``/clock`` aside); the QoS of ``state``,
+``command``, ``policy`` and ``/clock`` can be overridden by the
+``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters. SIGINT and SIGTERM
+stop the node cleanly (bag finalised, exit code 0).
 """
 from __future__ import annotations
 
 import json
-import math
 import signal
 import sys
 import threading
@@ -74,6 +75,7 @@ from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder, json_value
 from i2c_ros.ros.parameters import init_error
+from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 
@@ -128,6 +130,7 @@ class SimulatorNode(Node):
         self._command_type = COMMAND_TYPES[self._command_format]
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
                                  RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
+        self._policy.attach(self, self._recorder, self.now_ns)
         if self._recorder is not None:
             self._recorder.subscribe(RECORDED_TOPICS, RECORDER_QOS)
 
@@ -160,12 +163,15 @@ class SimulatorNode(Node):
         self._publish_clock = p.publish_clock
         self._command_format = p.command_format
         self._set_process_noise(p.process_noise)
+        self._control_source = p.control_source
+        self._policy = PolicySource(p.task, p.policy_timeout, p.policy_future_tolerance)
+        self._x_stamp: int | None = None
         self._period: float = p.task.dt / p.time_scale
         self._dt_ns = int(round(p.task.dt * 1e9))
         self._rng = np.random.default_rng(self._seed)
         self._x = p.x0
         self._zero = np.zeros(p.task.nu)
-        self._u_held = self._zero
+        self._u_held = self._u_applied = self._zero
         self._last_command_ns: int | None = None
         self._timed_out = False
         self._steps = 0
@@ -200,10 +206,9 @@ class SimulatorNode(Node):
 
     def _validate_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         for p in parameters:
-            if p.name in ('process_noise', 'command_timeout'):
-                if not isinstance(p.value, float) or not math.isfinite(p.value) or p.value < 0:
-                    return SetParametersResult(
-                        successful=False, reason=f'{p.name} must be a finite float >= 0')
+            reason = simulator_parameters.check_change(p.name, p.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters: Sequence[Parameter]) -> None:
@@ -213,6 +218,12 @@ class SimulatorNode(Node):
                     self._set_process_noise(float(p.value))
                 elif p.name == 'command_timeout':
                     self._command_timeout = float(p.value)
+                elif p.name == names.CONTROL_SOURCE:
+                    self._control_source = str(p.value)
+                elif p.name == names.POLICY_TIMEOUT:
+                    self._policy.executor.policy_timeout = float(p.value)
+                elif p.name == names.POLICY_FUTURE_TOLERANCE:
+                    self._policy.executor.future_tolerance = float(p.value)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}={p.value}' for p in parameters))
         self._record_parameters()
@@ -229,7 +240,7 @@ class SimulatorNode(Node):
             'command_format': json.dumps(self._command_format),
             names.TOPIC_NAMES: json.dumps({t: self.resolve_topic_name(t) for t in (
                 names.STATE_TOPIC, names.COMMAND_TOPIC, names.COVARIANCE_TOPIC,
-                names.PLAN_TOPIC)}),
+                names.PLAN_TOPIC, names.POLICY_TOPIC, names.APPLIED_INPUT_TOPIC)}),
             'joint_names': json.dumps(list(self._task.joint_names)),
             'actuated_joints': json.dumps(list(self._task.actuated_joints)),
             'u_min': json.dumps(self._task.u_min.tolist()),
@@ -318,10 +329,19 @@ class SimulatorNode(Node):
         due = int((tick - self._first_tick_ns) / (self._period * 1e9)) - self._steps
         if self._publish_clock:
             due = 1  # on its own clock a late tick slows the plant time, not the plant
+        applied = []
         with self._lock:
-            u = self._input(self.now_ns())
+            policy = self._control_source == names.CONTROL_SOURCE_POLICY
+            u = self._zero if policy else self._input(self.now_ns())
             x = self._x
-            for _ in range(min(max(due, 1), MAX_CATCH_UP)):
+            stamp = self.now_ns() if self._x_stamp is None else self._x_stamp
+            for i in range(min(max(due, 1), MAX_CATCH_UP)):
+                if policy:  # the state's own stamp: the step the planner would answer
+                    state_ns = stamp + i * (self._dt_ns if self._publish_clock
+                                            else int(self._period * 1e9))
+                    u, _ = self._policy.command(x, state_ns)
+                    applied.append((state_ns, u))
+                self._u_applied = u
                 x = self._task.dynamics(x[None, :], u[None, :])[0]
                 if self._noise_chol is not None:
                     x = x + self._noise_chol @ self._rng.standard_normal(self._task.nx)
@@ -339,7 +359,11 @@ class SimulatorNode(Node):
             self._states_published += 1
             sequence = self._states_published
         now_ns = self.now_ns()
+        self._x_stamp = now_ns
         self._publish_clock_now()
+        if self._recorder is not None:
+            for state_ns, u in applied:
+                self._policy.record(self._recorder, u, state_ns, now_ns)
         msg = state_to_msg(self._task, x, now_ns)
         self._state_pub.publish(msg)
         if self._recorder is not None:
@@ -363,12 +387,14 @@ class SimulatorNode(Node):
                 'command_timeouts': self._timeouts,
                 'command_age': -1.0 if age is None else age,
                 'timed_out': self._timed_out or self._last_command_ns is None,
-                'input': [float(v) for v in self._input(now_ns)],
+                names.CONTROL_SOURCE: self._control_source,
+                'input': [float(v) for v in self._u_applied],
                 'state': [float(v) for v in self._x],
                 'nonfinite_steps': self._nonfinite,
                 'catch_up_steps': self._catch_up_steps,
                 'diagnostics_published': self._diagnostics_sent,
                 'process_noise': self._process_noise,
+                **self._policy.counters(),
             }
 
     def _publish_diagnostics(self) -> None:
@@ -383,7 +409,9 @@ class SimulatorNode(Node):
         values['bag_path'] = self._bag_path or ''
         if self._recorder is not None:
             values['recorded_messages'] = sum(self._recorder.message_counts().values())
-        if values['command_age'] < 0:
+        if self._control_source == names.CONTROL_SOURCE_POLICY:
+            level, text = self._policy.status()
+        elif values['command_age'] < 0:
             level, text = 'OK', 'no command yet: zero input'
         elif values['timed_out']:
             level, text = 'WARN', f'command timed out after {self._command_timeout:g} s: zero input'

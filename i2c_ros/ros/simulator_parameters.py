@@ -8,6 +8,7 @@ the command timeout) in that time: nodes with ``use_sim_time`` follow it.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from i2c_ros import tasks
+from i2c_ros import names, tasks
 from i2c_ros.layout import COMMAND_FORMATS
 from i2c_ros.ros.parameters import declare_one
 
@@ -50,6 +51,9 @@ class Settings:
     x0: np.ndarray
     wait_for_planner: bool
     diagnostics_period: float
+    control_source: str
+    policy_timeout: float
+    policy_future_tolerance: float
 
 
 def declare(node: Any) -> Settings:
@@ -107,6 +111,23 @@ def declare(node: Any) -> Settings:
         description='Seconds between simulator statuses on /diagnostics.', read_only=True,
         floating_point_range=_float_range(0.05, 60.0)))
 
+    source = parameter(names.CONTROL_SOURCE, names.CONTROL_SOURCE_COMMAND, ParameterDescriptor(
+        description="What drives the plant: 'command' holds the latest command (each state "
+                    "answered by the planner), 'policy' executes the latest message of the "
+                    "planner's policy topic at every plant step with the plant's own state "
+                    '(docs/policy.md; the same input limits, zero effort when stale). '
+                    'Settable at run time.'))
+    policy_timeout = parameter(names.POLICY_TIMEOUT, 0.5, ParameterDescriptor(
+        description='With control_source policy: seconds after its start stamp (the stamp '
+                    'of the state it was solved from) at which a policy gives zero effort, '
+                    'as does one past its last step; 0: its steps alone. Settable at run '
+                    'time.', floating_point_range=_float_range(0.0, 3600.0)))
+    future = parameter(names.POLICY_FUTURE_TOLERANCE, 0.02, ParameterDescriptor(
+        description='Seconds that a policy\'s start stamp may lie ahead of the plant\'s '
+                    'clock; a policy further ahead is refused (a bad stamp cannot take '
+                    'control away). Settable at run time.',
+        floating_point_range=_float_range(0.0, 60.0)))
+
     x0 = np.asarray(list(initial), dtype=float)
     if x0.shape != (task.nx,) or not np.all(np.isfinite(x0)):
         raise ValueError(f'parameter initial_state must hold {task.nx} finite values '
@@ -114,11 +135,34 @@ def declare(node: Any) -> Settings:
     if command_format not in COMMAND_FORMATS:
         raise ValueError(f"parameter command_format must be one of {', '.join(COMMAND_FORMATS)}"
                          f', not {command_format!r}')
+    reason = check_change(names.CONTROL_SOURCE, source)
+    if reason:
+        raise ValueError(f'parameter {reason}')
     return Settings(task=task, task_noise=np.asarray(task.process_noise, dtype=float),
                     process_noise=float(noise), seed=int(seed), time_scale=float(time_scale),
                     publish_clock=bool(publish_clock), command_format=str(command_format),
                     command_timeout=float(command_timeout), bag_path=str(bag_path), x0=x0,
-                    wait_for_planner=bool(wait), diagnostics_period=float(diagnostics_period))
+                    wait_for_planner=bool(wait), diagnostics_period=float(diagnostics_period),
+                    control_source=str(source), policy_timeout=float(policy_timeout),
+                    policy_future_tolerance=float(future))
 
 
-__all__ = ['CLOCK_START_NS', 'Settings', 'declare', 'default_bag_path']
+RUN_TIME = ('process_noise', 'command_timeout', names.CONTROL_SOURCE, names.POLICY_TIMEOUT,
+            names.POLICY_FUTURE_TOLERANCE)
+"""The parameters a running simulator takes (the others are read-only)."""
+
+
+def check_change(name: str, value: Any) -> str | None:
+    """Why a run-time value of ``name`` is refused (one line), or ``None``."""
+    if name == names.CONTROL_SOURCE:
+        if value not in names.CONTROL_SOURCES:
+            return (f"{name} must be one of {', '.join(names.CONTROL_SOURCES)}, "
+                    f'not {value!r}')
+    elif name in RUN_TIME:
+        if not isinstance(value, float) or not math.isfinite(value) or value < 0:
+            return f'{name} must be a finite float >= 0'
+    return None
+
+
+__all__ = ['CLOCK_START_NS', 'RUN_TIME', 'Settings', 'check_change', 'declare',
+           'default_bag_path']
