@@ -9,8 +9,9 @@ nodes finalise on SIGINT. Summarise the bag afterwards with ``i2c-ros analyze BA
 and ``/clock`` is relative); ``sim_time:=true`` lets the simulator publish ``/clock`` and
 both nodes use it, with ``time_scale:=4.0`` four times faster than real time;
 ``command_format:=float64_array`` (or ``joint_trajectory``) switches the command message
-of both. The parameter files are read here and handed over as values, so that they apply
-under any namespace.
+of both; ``control_source:=policy`` has the simulator execute the planner's ``policy``
+topic at every step instead of holding its commands. The parameter files are read here and
+handed over as values, so that they apply under any namespace.
 """
 import os
 
@@ -36,7 +37,7 @@ def _nodes(context, *args, **kwargs):
     fmt = arg('command_format')
     planner.update(use_sim_time=sim_time, command_format=fmt)
     simulator.update(publish_clock=sim_time, time_scale=float(arg('time_scale')),
-                     command_format=fmt)
+                     command_format=fmt, control_source=arg('control_source'))
     if arg('bag_path'):
         simulator['bag_path'] = arg('bag_path')
     ns = arg('namespace')
@@ -49,7 +50,7 @@ def _nodes(context, *args, **kwargs):
 
 
 def generate_launch_description():
-    """Launch arguments: task, bag_path, namespace, sim_time, time_scale, command_format."""
+    """The launch arguments (task, bag_path, namespace, sim_time, ...) and the two nodes."""
     return LaunchDescription([
         DeclareLaunchArgument('task', default_value='pendulum',
                               description='pendulum or cartpole'),
@@ -63,5 +64,7 @@ def generate_launch_description():
                               description='plant seconds per wall second'),
         DeclareLaunchArgument('command_format', default_value='joint_state',
                               description='joint_state, float64_array or joint_trajectory'),
+        DeclareLaunchArgument('control_source', default_value='command',
+                              description="the simulator's input: command or policy"),
         OpaqueFunction(function=_nodes),
     ])
