@@ -115,6 +115,14 @@ def text_summary(summary: dict[str, Any]) -> str:
         f"{_fmt(s['gate_inside_fraction'])}  replans: {_fmt(s['replans'])}  "
         f"overruns: {_fmt(s['overruns'])}  rejected states: {_fmt(s['rejected_states'])}",
     ]
+    if s.get('policy_count'):
+        sim = s.get('simulator_status') or {}
+        lines.append(
+            f"policy: {s['policy_count']} messages  latency p50 "
+            f"{_fmt(s['policy_latency_ms_p50'], 'ms')}  p99 "
+            f"{_fmt(s['policy_latency_ms_p99'], 'ms')}  applied inputs: "
+            f"{s['applied_input_count']}" + (f"  execution p50 {_fmt(sim['policy_step_us'])} us"
+                                             if 'policy_step_us' in sim else ''))
     return '\n'.join(lines)
 
 

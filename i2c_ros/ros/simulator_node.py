@@ -27,9 +27,9 @@ otherwise ignored: they neither replace the held input nor renew the timeout.
 
 Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
 through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
-``command_covariance``, ``plan`` and ``/diagnostics`` as received (raw subscriptions: the
-bytes are written without being decoded, except ``command``, which the node also decodes
-to use it). Metadata records (names in :mod:`i2c_ros.names`):
+``command_covariance``, ``plan``, ``policy`` and ``/diagnostics`` as received (raw: the
+bytes are written without being decoded, except ``command`` and ``policy``, which the node
+also decodes to use them). Metadata records (names in :mod:`i2c_ros.names`):
 ``i2c_ros.simulator_parameters`` (every parameter as JSON, at start and after each change),
 ``i2c_ros.planner_parameters`` (the planner's, once it is matched) and
 ``i2c_ros.simulator_summary`` (counters, at close). The node's own status goes to
