@@ -10,11 +10,17 @@ Latencies, over the whole run, named as everywhere (:mod:`i2c_ros.names`):
 ``command_latency_ms_*`` is the planner's own measure, state received (the DDS receive
 timestamp) -> command published; ``round_trip_ms_*`` is the bag's, state published by
 the simulator -> command received by it (two DDS hops and both executors included).
+
+``--control-source policy`` runs the simulator on the planner's ``policy`` topic instead
+(executed at every plant step, docs/policy.md); the summary then adds the policy path's
+figures (:mod:`i2c_ros.commands.demo_runs`). ``--runs N`` repeats the run and reports the
+median of each figure, with the load average and every run.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -28,6 +34,7 @@ from typing import Any
 from i2c_ros import names
 from i2c_ros.bag.analysis import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
+from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
 from i2c_ros.processes import ChildProcesses, DomainLock, private_ros_env
 from i2c_ros.resources import config_path
 
@@ -48,6 +55,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID (default: a free one from 100-230, locked while '
                              'the demo runs)')
+    parser.add_argument('--control-source', choices=names.CONTROL_SOURCES,
+                        default=names.CONTROL_SOURCE_COMMAND,
+                        help="what drives the plant: the planner's commands (default) or its "
+                        'policy, executed by the simulator at every step')
+    parser.add_argument('--runs', type=int, default=1,
+                        help='run N times (bags numbered -run1, -run2, ...) and report the '
+                        'median of each figure, the load average and every run')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='extra parameter, e.g. planner_node:iterations_per_replan:=5')
     parser.add_argument('--no-report', action='store_true',
@@ -204,6 +218,7 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
 
     analysis = analysis or analyse(task, bag, task_args)
     s, series = analysis.summary, analysis.series
+    policy = policy_figures(s)
     replan_hz = s.get('replan_hz')
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     simulator = s.get('simulator_status') or {}
@@ -216,7 +231,8 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
         goal['time_to_upright_s'] = s.get('time_to_upright_s')
     final = series.states[-1].tolist() if series.states.size else None
     return {
-        'task': task, 'duration_s': s.get('duration_s'), **goal, 'final_state': final,
+        'task': task, 'control_source': policy.pop('control_source'),
+        'duration_s': s.get('duration_s'), **goal, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
@@ -224,8 +240,9 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
         'states': topics.get(names.STATE_TOPIC, {}).get('count', 0),
         'commands': topics.get(names.COMMAND_TOPIC, {}).get('count', 0),
         'rejected_messages': int(s.get('rejected_states') or 0)
-        + int(simulator.get(names.REJECTED_COMMANDS, 0) or 0),
-        'overruns': s.get('overruns'), 'bag': str(bag),
+        + int(simulator.get(names.REJECTED_COMMANDS, 0) or 0)
+        + int(simulator.get(names.REJECTED_POLICIES, 0) or 0),
+        'overruns': s.get('overruns'), **policy, 'bag': str(bag),
     }
 
 
@@ -255,9 +272,11 @@ def write_outputs(analysis: Analysis, bag: Path) -> dict[str, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the demo and print the summary."""
+    """Run the demo (``--runs`` times) and print the summary (the median of the runs)."""
     if args.duration <= 0:
         raise ValueError('--duration must be positive')
+    if args.runs < 1:
+        raise ValueError('--runs must be at least 1')
     from i2c_ros import tasks
 
     task = tasks.make(args.task, args.task_args or None)
@@ -266,16 +285,37 @@ def run(args: argparse.Namespace) -> int:
     if config is not None and not config.is_file():
         raise CommandError(f'no parameter file {config}')
     stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
-    bag = Path(args.bag or f'bags/{task.name}-{stamp}.mcap').resolve()
-    bag.parent.mkdir(parents=True, exist_ok=True)
-    if bag.exists():
-        raise CommandError(f'{bag} exists; choose another --bag')
+    first = Path(args.bag or f'bags/{task.name}-{stamp}.mcap').resolve()
+    bags = [first] if args.runs == 1 else [
+        first.with_name(f'{first.stem}-run{i + 1}{first.suffix}') for i in range(args.runs)]
+    for bag in bags:
+        if bag.exists():
+            raise CommandError(f'{bag} exists; choose another --bag')
+    first.parent.mkdir(parents=True, exist_ok=True)
+    results, load, ok = [], [os.getloadavg()[0]], True
+    for bag in bags:
+        result = _run_once(args, bag, config)
+        results.append(result)
+        load.append(os.getloadavg()[0])
+        ok = ok and all(c == 0 for c in result['exit_codes'].values())
+    result = results[0] if args.runs == 1 else median_of_runs(results, load)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(format_summary(result))
+    return 0 if ok else 1
+
+
+def _run_once(args: argparse.Namespace, bag: Path, config: Path | None) -> dict[str, Any]:
+    """One closed-loop run into ``bag``: its summary (with the report and plots)."""
     log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
     status = Status(not args.json)
     with DomainLock(args.domain_id) as domain:
         status.done(f'demo: {args.task} for {args.duration:g} s on ROS_DOMAIN_ID '
                     f'{domain.domain_id} (node logs in {log_dir})')
-        codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
+        params = [f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
+                  *args.param]
+        codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
                                 log_dir, config, args.task_args, status)
     status.update('reading the bag')
     analysis = analyse(args.task, bag, args.task_args)
@@ -285,18 +325,15 @@ def run(args: argparse.Namespace) -> int:
         result.update(write_outputs(analysis, bag))
     status.clear()
     result['exit_codes'] = codes
-    ok = all(c == 0 for c in codes.values())
-    if ok:
+    if all(c == 0 for c in codes.values()):
         shutil.rmtree(log_dir, ignore_errors=True)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(format_summary(result))
-    return 0 if ok else 1
+    return result
 
 
 LINES = (
     ('task', 'task', ''),
+    ('runs', 'runs (medians below)', ''),
+    ('control_source', 'control source', ''),
     ('duration_s', 'duration', '{:.0f} s'),
     ('upright', 'upright', ''),
     ('time_to_upright_s', 'time to upright', '{:.2f} s'),
@@ -317,6 +354,18 @@ LINES = (
     ('commands', 'commands recorded', ''),
     ('rejected_messages', 'rejected messages', ''),
     ('overruns', 'replan overruns', ''),
+    ('policy_step_us_p50', 'policy step at the plant p50', '{:.1f} us'),
+    ('policy_step_us_p99', 'policy step at the plant p99', '{:.1f} us'),
+    ('policy_step_cpu_us_p50', 'policy step CPU time p50', '{:.1f} us'),
+    ('policy_age_ms_p50', 'policy age when applied p50', '{:.1f} ms'),
+    ('policy_age_ms_p99', 'policy age when applied p99', '{:.1f} ms'),
+    ('policy_latency_ms_p50', 'policy latency p50', '{:.2f} ms'),
+    ('policy_latency_ms_p99', 'policy latency p99', '{:.2f} ms'),
+    ('policy_gate_inside', 'policy gate inside', '{:.1%}'),
+    ('policies', 'policies recorded', ''),
+    ('applied_inputs', 'applied inputs recorded', ''),
+    (names.POLICY_STALE_STEPS, 'steps on a stale policy', ''),
+    ('load_average_1min', 'load average (1 min)', ''),
     ('bag', 'bag', ''),
     ('report', 'report', ''),
     ('plots', 'plots', ''),

@@ -64,6 +64,12 @@ ROBOT_DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """``robot_description`` (``std_msgs/String``): latched, as robot_state_publisher offers it."""
 
+POLICY_QOS = reliable(5)
+"""``policy`` (``std_msgs/Float64MultiArray``, :mod:`i2c_ros.policy_message`), once per
+replan, published and subscribed (the simulator executes and records it): reliable, since a
+large message sent best effort is lost whole with any one of its fragments; keep last 5, as
+only the newest one is executed."""
+
 RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 
@@ -105,5 +111,5 @@ def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> Qo
 
 
 __all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'MARKERS_QOS', 'OVERRIDES',
-           'PLAN_QOS', 'RECORDER_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS', 'best_effort',
-           'declare_overrides', 'reliable']
+           'PLAN_QOS', 'POLICY_QOS', 'RECORDER_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS',
+           'best_effort', 'declare_overrides', 'reliable']

@@ -14,6 +14,10 @@ in ``catch_up_steps``) and publishes the state reached, so that a loaded machine
 state rate, not the plant; on its own ``/clock`` a late tick is one step, and the plant
 time (everyone's ROS time) runs slower instead.
 
+With ``control_source: policy`` the input of each step comes instead from the latest
+``policy`` message, executed with the plant's state and its stamp
+(:mod:`i2c_ros.ros.policy_source`), and is recorded as ``applied_input``.
+
 ``command`` (in ``command_format``: ``JointState`` effort on the actuated joints, a
 ``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
@@ -23,25 +27,19 @@ otherwise ignored: they neither replace the held input nor renew the timeout.
 
 Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
 through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
-``command_covariance``, ``plan`` and ``/diagnostics`` as received (raw subscriptions: the
-bytes are written without being decoded, except ``command``, which the node also decodes
-to use it). Metadata records (names in :mod:`i2c_ros.names`):
-``i2c_ros.simulator_parameters`` (every parameter as JSON, at start and after each change),
-``i2c_ros.planner_parameters`` (the planner's, once it is matched) and
-``i2c_ros.simulator_summary`` (counters, at close). The node's own status goes to
-``/diagnostics`` as the status ``simulator`` every ``diagnostics_period`` seconds, and so
-into the bag.
+``command_covariance``, ``plan``, ``policy`` and ``/diagnostics`` as received (raw bytes),
+with the metadata records ``i2c_ros.simulator_parameters`` (at start and after each change,
+:mod:`i2c_ros.ros.simulator_record`), ``i2c_ros.planner_parameters`` (once matched) and
+``i2c_ros.simulator_summary`` (counters, at close). The status ``simulator`` goes to
+``/diagnostics`` every ``diagnostics_period`` seconds, and so into the bag.
 
-Topics are relative (``/diagnostics`` and ``/clock`` aside), so the node runs under a
-namespace; the QoS of ``state``, ``command`` and ``/clock`` can be overridden by the
-``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters.
-
-Run it with ``simulator_node --ros-args -p task:=cartpole``; SIGINT and SIGTERM stop it
-cleanly (bag finalised, exit code 0).
+Topics are relative (``/diagnostics`` and ``/clock`` aside); the QoS of ``state``,
+``command``, ``policy`` and ``/clock`` can be overridden by the
+``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters. SIGINT and SIGTERM
+stop the node cleanly (bag finalised, exit code 0).
 """
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import threading
@@ -71,7 +69,7 @@ from i2c_ros import names, tasks
 from i2c_ros.layout import MessageError, command_from_msg
 from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
-from i2c_ros.ros.node_recorder import NodeRecorder, json_value
+from i2c_ros.ros.node_recorder import NodeRecorder
 from i2c_ros.ros.parameter_help import print_help_if_asked
 from i2c_ros.ros.parameters import (
     accept_integers_for_doubles,
@@ -79,15 +77,17 @@ from i2c_ros.ros.parameters import (
     params_file_error,
     validate,
 )
+from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
+from i2c_ros.ros.simulator_record import parameter_record
 
 NODE_NAME = names.SIMULATOR_NODE
 DRAIN_SECONDS = 0.25
 MAX_CATCH_UP = 5
+"""Plant steps one late timer tick may make up (zero-order hold on the held input)."""
 PARAMETER_FETCH_S = 5.0
 """How long the simulator looks for the planner's parameter services once matched."""
-"""Plant steps one late timer tick may make up (zero-order hold on the held input)."""
 RECORDED_TOPICS: dict[str, type] = {
     names.COVARIANCE_TOPIC: Float64MultiArray,
     names.PLAN_TOPIC: JointTrajectory,
@@ -136,6 +136,7 @@ class SimulatorNode(Node):
         self._command_type = COMMAND_TYPES[self._command_format]
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
                                  RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
+        self._policy.attach(self, self._recorder, self.now_ns)
         if self._recorder is not None:
             self._recorder.subscribe(RECORDED_TOPICS, RECORDER_QOS)
 
@@ -169,12 +170,15 @@ class SimulatorNode(Node):
         self._publish_clock = p.publish_clock
         self._command_format = p.command_format
         self._set_process_noise(p.process_noise)
+        self._control_source = p.control_source
+        self._policy = PolicySource(p.task, p.policy_timeout, p.policy_future_tolerance)
+        self._x_stamp: int | None = None
         self._period: float = p.task.dt / p.time_scale
         self._dt_ns = int(round(p.task.dt * 1e9))
         self._rng = np.random.default_rng(self._seed)
         self._x = p.x0
         self._zero = np.zeros(p.task.nu)
-        self._u_held = self._zero
+        self._u_held = self._u_applied = self._zero
         self._last_command_ns: int | None = None
         self._timed_out = False
         self._steps = 0
@@ -218,34 +222,21 @@ class SimulatorNode(Node):
                     self._set_process_noise(float(p.value))
                 elif p.name == 'command_timeout':
                     self._command_timeout = float(p.value)
+                elif p.name == names.CONTROL_SOURCE:
+                    self._control_source = str(p.value)
+                elif p.name == names.POLICY_TIMEOUT:
+                    self._policy.executor.policy_timeout = float(p.value)
+                elif p.name == names.POLICY_FUTURE_TOLERANCE:
+                    self._policy.executor.future_tolerance = float(p.value)
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}={p.value}' for p in parameters))
         self._record_parameters()
 
-    def parameter_record(self) -> dict[str, str]:
-        """Return every parameter (JSON-encoded values) and the run's constants, for replay."""
-        declared: dict[str, Any] = self.get_parameters_by_prefix('')  # Parameter objects
-        record = {name: json.dumps(json_value(p.value)) for name, p in sorted(declared.items())}
-        record.update({
-            'node': json.dumps(self.get_fully_qualified_name()),
-            names.TASK_DT: json.dumps(self._task.dt),
-            names.STEP_PERIOD: json.dumps(self._task.dt if self._publish_clock
-                                          else self._period),
-            'command_format': json.dumps(self._command_format),
-            names.TOPIC_NAMES: json.dumps({t: self.resolve_topic_name(t) for t in (
-                names.STATE_TOPIC, names.COMMAND_TOPIC, names.COVARIANCE_TOPIC,
-                names.PLAN_TOPIC)}),
-            'joint_names': json.dumps(list(self._task.joint_names)),
-            'actuated_joints': json.dumps(list(self._task.actuated_joints)),
-            'u_min': json.dumps(self._task.u_min.tolist()),
-            'u_max': json.dumps(self._task.u_max.tolist()),
-            'time_ns': json.dumps(self.now_ns()),
-        })
-        return record
-
     def _record_parameters(self) -> None:
         if self._recorder is not None:
-            self._recorder.add_metadata(names.SIMULATOR_PARAMETERS, self.parameter_record())
+            self._recorder.add_metadata(names.SIMULATOR_PARAMETERS, parameter_record(
+                self, self._task, self._task.dt if self._publish_clock else self._period,
+                self._command_format, self.now_ns()))
 
     # ------------------------------------------------------------------ commands
 
@@ -329,10 +320,19 @@ class SimulatorNode(Node):
         due = int((tick - self._first_tick_ns) / (self._period * 1e9)) - self._steps
         if self._publish_clock:
             due = 1  # on its own clock a late tick slows the plant time, not the plant
+        applied = []
         with self._lock:
-            u = self._input(self.now_ns())
+            policy = self._control_source == names.CONTROL_SOURCE_POLICY
+            u = self._zero if policy else self._input(self.now_ns())
             x = self._x
-            for _ in range(min(max(due, 1), MAX_CATCH_UP)):
+            stamp = self.now_ns() if self._x_stamp is None else self._x_stamp
+            for i in range(min(max(due, 1), MAX_CATCH_UP)):
+                if policy:  # the state's own stamp: the step the planner would answer
+                    state_ns = stamp + i * (self._dt_ns if self._publish_clock
+                                            else int(self._period * 1e9))
+                    u, _ = self._policy.command(x, state_ns)
+                    applied.append((state_ns, u))
+                self._u_applied = u
                 x = self._task.dynamics(x[None, :], u[None, :])[0]
                 if self._noise_chol is not None:
                     x = x + self._noise_chol @ self._rng.standard_normal(self._task.nx)
@@ -350,7 +350,11 @@ class SimulatorNode(Node):
             self._states_published += 1
             sequence = self._states_published
         now_ns = self.now_ns()
+        self._x_stamp = now_ns
         self._publish_clock_now()
+        if self._recorder is not None:
+            for state_ns, u in applied:
+                self._policy.record(self._recorder, u, state_ns, now_ns)
         msg = state_to_msg(self._task, x, now_ns)
         self._state_pub.publish(msg)
         if self._recorder is not None:
@@ -374,12 +378,14 @@ class SimulatorNode(Node):
                 'command_timeouts': self._timeouts,
                 'command_age': -1.0 if age is None else age,
                 'timed_out': self._timed_out or self._last_command_ns is None,
-                'input': [float(v) for v in self._input(now_ns)],
+                names.CONTROL_SOURCE: self._control_source,
+                'input': [float(v) for v in self._u_applied],
                 'state': [float(v) for v in self._x],
                 'nonfinite_steps': self._nonfinite,
                 'catch_up_steps': self._catch_up_steps,
                 'diagnostics_published': self._diagnostics_sent,
                 'process_noise': self._process_noise,
+                **self._policy.counters(),
             }
 
     def _publish_diagnostics(self) -> None:
@@ -394,7 +400,9 @@ class SimulatorNode(Node):
         values['bag_path'] = self._bag_path or ''
         if self._recorder is not None:
             values['recorded_messages'] = sum(self._recorder.message_counts().values())
-        if values['command_age'] < 0:
+        if self._control_source == names.CONTROL_SOURCE_POLICY:
+            level, text = self._policy.status()
+        elif values['command_age'] < 0:
             level, text = 'OK', 'no command yet: zero input'
         elif values['timed_out']:
             level, text = 'WARN', f'command timed out after {self._command_timeout:g} s: zero input'

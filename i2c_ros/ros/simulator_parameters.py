@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import tasks
+from i2c_ros import names, tasks
 from i2c_ros.layout import COMMAND_FORMATS
 from i2c_ros.options import Option
 from i2c_ros.ros import parameters, robot_description
@@ -83,6 +83,18 @@ SIMULATOR = (
            'planner_node in the same namespace.', read_only=True),
     Option('diagnostics_period', 1.0, 'Seconds between simulator statuses on /diagnostics.',
            0.05, 60.0, read_only=True),
+    Option(names.CONTROL_SOURCE, names.CONTROL_SOURCE_COMMAND, "What drives the plant: "
+           "'command' holds the latest command (each state answered by the planner), 'policy' "
+           "executes the latest message of the planner's policy topic at every plant step "
+           'with the plant\'s own state (docs/policy.md; the same input limits, zero effort '
+           'when stale).', choices=names.CONTROL_SOURCES, applies=AT_ONCE),
+    Option(names.POLICY_TIMEOUT, 0.5, 'With control_source policy: seconds after its start '
+           'stamp (the stamp of the state it was solved from) at which a policy gives zero '
+           'effort, as does one past its last step; 0: its steps alone.', 0.0, 3600.0,
+           applies=AT_ONCE),
+    Option(names.POLICY_FUTURE_TOLERANCE, 0.02, "Seconds that a policy's start stamp may lie "
+           "ahead of the plant's clock; a policy further ahead is refused (a bad stamp cannot "
+           'take control away).', 0.0, 60.0, applies=AT_ONCE),
     Option('real_time', True, 'Kept for older parameter files; no effect (the pace is '
            'time_scale).', read_only=True),
 )
@@ -119,6 +131,9 @@ class Settings:
     x0: np.ndarray
     wait_for_planner: bool
     diagnostics_period: float
+    control_source: str
+    policy_timeout: float
+    policy_future_tolerance: float
 
 
 def declare(node: Any) -> Settings:
@@ -151,7 +166,10 @@ def declare(node: Any) -> Settings:
                     command_timeout=float(values['command_timeout']),
                     bag_path=str(values['bag_path']), x0=x0,
                     wait_for_planner=bool(values['wait_for_planner']),
-                    diagnostics_period=float(values['diagnostics_period']))
+                    diagnostics_period=float(values['diagnostics_period']),
+                    control_source=str(values[names.CONTROL_SOURCE]),
+                    policy_timeout=float(values[names.POLICY_TIMEOUT]),
+                    policy_future_tolerance=float(values[names.POLICY_FUTURE_TOLERANCE]))
 
 
 __all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'SIMULATOR', 'Settings', 'TASK_DEFAULTS',

@@ -124,7 +124,7 @@ def test_start_up_errors_are_one_fatal_line(processes, tmp_path, node, args, rea
                             '-p', "bag_path:=''", *args], node, env={**os.environ, **env})
     assert proc.wait(timeout=60) == 1
     log = processes.log(proc)
-    lines = [ln for ln in log.splitlines() if ln.strip()]
+    lines = [ln for ln in log.splitlines() if ln.strip() and '[INFO]' not in ln]
     assert reason in log and 'Traceback' not in log, log
     assert len(lines) == 1 and '[FATAL]' in lines[0], log
 
