@@ -110,7 +110,8 @@ class PolicySource:
     def command(self, x: np.ndarray, stamp_ns: int) -> tuple[np.ndarray, str]:
         """The input (a new array) for the plant state ``x`` stamped ``stamp_ns``; the status.
 
-        Zero effort unless the executor's status is ``ok``.
+        Zero effort unless the executor's status is ``ok``; clipped to the plant's input
+        limits as well as the policy's (they differ when the planner's task does).
         """
         start, cpu = time.perf_counter_ns(), time.thread_time_ns()
         cmd = self.executor.command(x, stamp_ns)
@@ -131,7 +132,7 @@ class PolicySource:
         policy = self.executor.policy
         if policy is not None:
             self.age_ms.append((stamp_ns - policy.origin_ns) * 1e-6)
-        return cmd.u.copy(), cmd.status
+        return self.task.clip(cmd.u), cmd.status  # the plant's limits, as for commands
 
     def status(self) -> tuple[str, str]:
         """The level and text of the simulator's status while it executes policies."""
