@@ -3,9 +3,11 @@
 :class:`ControlSide` owns ``<planner>_control`` (a plain node in the planner's namespace,
 without parameter services or ``rosout``): the ``state`` subscription, ``command`` (in the
 configured :data:`~i2c_ros.layout.COMMAND_FORMATS`) and ``command_covariance``. Each state
-is read by joint name (:func:`~i2c_ros.layout.state_from_msg`), checked (finite, newer
-than the previous one, not older than ``max_state_age`` on the node clock) and answered at
-once from the current plan; a bad one is refused with a throttled warning and a counter.
+is read by joint name (:func:`~i2c_ros.layout.state_from_msg`), checked (finite; its stamp
+trusted by the rule of :mod:`i2c_ros.stamps`: set, not older than ``max_state_age`` and not
+ahead of the node clock by more than :func:`~i2c_ros.stamps.future_tolerance` of
+``state_timeout``, newer than the previous one) and answered at once from the current
+plan; a bad one is refused with a throttled warning and a counter and changes nothing.
 Its wait set holds one subscription, so a state is not held up behind the planning side's
 timers, services and replans (README, "Design"). Time is the planning node's clock (ROS
 time: sim time under ``use_sim_time``), read here without a ``/clock`` subscription of
@@ -40,6 +42,7 @@ from i2c_ros.ros.conversions import (
     covariance_to_msg,
 )
 from i2c_ros.ros.qos import COMMAND_QOS, STATE_SUBSCRIPTION_QOS, declare_overrides
+from i2c_ros.stamps import StampOrder, future_tolerance, untrusted
 from i2c_ros.tasks import Task
 
 Warn = Callable[[str, str], None]
@@ -91,7 +94,7 @@ class ControlSide:
         self.stale_plan: Plan | None = None
         self.latency_ms: deque[float] = deque(maxlen=2000)
         self.callback_ms: deque[float] = deque(maxlen=2000)
-        self.last_stamp = -1
+        self._order = StampOrder()
         self.last_state_ns = self.clock.now().nanoseconds
         self.newest: tuple[np.ndarray, int] | None = None
         self.timed_out = False
@@ -110,13 +113,13 @@ class ControlSide:
         except MessageError as err:
             return self.reject(str(err))
         stamp = stamp_to_ns(msg.header.stamp)
-        if stamp <= self.last_stamp:
-            return self.reject('state stamped before the previous one')
         now = self.clock.now().nanoseconds
-        age = (now - stamp) * 1e-9
-        if age > float(self.values['max_state_age']):
-            return self.reject(f'state is {age:.3f} s old')
-        self.last_stamp = stamp
+        future = future_tolerance(float(self.values['state_timeout']))
+        reason = (untrusted(stamp, now, float(self.values['max_state_age']), future)
+                  or self._order.refuse(stamp, now, future))
+        if reason:
+            return self.reject(f'state {reason}')
+        self._order.adopt(stamp)
         self.last_state_ns = now
         self.timed_out = False
         self.counters['states'] += 1
@@ -139,6 +142,11 @@ class ControlSide:
         self.callback_ms.append((done_ns - started_ns) * 1e-6)
         self.counters['commands'] += 1
         self.last_inside = action.inside
+
+    @property
+    def last_stamp(self) -> int:
+        """The stamp of the last accepted state (-1: none yet)."""
+        return self._order.last_ns
 
     def reject(self, reason: str) -> None:
         """Count a refused state and warn (throttled) with the reason."""

@@ -18,8 +18,11 @@ time (everyone's ROS time) runs slower instead.
 ``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
 are saturated to the input limits; bad ones (undecodable, wrong size, unknown joints,
-non-finite) are counted in ``rejected_commands``, logged with a throttled warning and
-otherwise ignored: they neither replace the held input nor renew the timeout.
+non-finite, or a stamp the rule of :mod:`i2c_ros.stamps` does not trust: older than
+``command_timeout`` or ahead of the node clock; 0 is "unstamped" and taken) are counted in
+``rejected_commands`` (those for their stamp also in ``untrusted_command_stamps``), logged
+with a throttled warning and otherwise ignored: they neither replace the held input nor
+renew the timeout, which runs from the receive time, never from a command's stamp.
 
 Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
 through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
@@ -69,13 +72,14 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import names, tasks
-from i2c_ros.layout import MessageError, command_from_msg
+from i2c_ros.layout import MessageError, command_from_msg, stamp_to_ns
 from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder, json_value
 from i2c_ros.ros.parameters import init_error
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
+from i2c_ros.stamps import future_tolerance, untrusted
 
 NODE_NAME = names.SIMULATOR_NODE
 DRAIN_SECONDS = 0.25
@@ -171,6 +175,7 @@ class SimulatorNode(Node):
         self._steps = 0
         self._accepted = 0
         self._rejected = 0
+        self._untrusted = 0
         self._saturated = 0
         self._timeouts = 0
         self._diagnostics_sent = 0
@@ -249,12 +254,21 @@ class SimulatorNode(Node):
             self._recorder.record(self._command_topic, self._command_type, data, info)
         now_ns = self.now_ns()
         try:
-            u = command_from_msg(self._task, deserialize_message(data, self._command_type))
+            msg = deserialize_message(data, self._command_type)
+            u = command_from_msg(self._task, msg)
         except MessageError as err:
             self._reject(str(err))
             return
         except Exception as err:  # noqa: BLE001 - any undecodable bytes are a bad command
             self._reject(f'undecodable command ({type(err).__name__}: {err})')
+            return
+        header = getattr(msg, 'header', None)
+        timeout = self._command_timeout
+        reason = None if header is None else untrusted(
+            stamp_to_ns(header.stamp), now_ns, timeout, future_tolerance(timeout), True)
+        if reason:
+            self._untrusted += 1
+            self._reject(f'command {reason}')
             return
         clipped = self._task.clip(u)
         with self._lock:
@@ -359,6 +373,7 @@ class SimulatorNode(Node):
                 'state_published': self._states_published,
                 'accepted_commands': self._accepted,
                 names.REJECTED_COMMANDS: self._rejected,
+                'untrusted_command_stamps': self._untrusted,
                 'saturated_commands': self._saturated,
                 'command_timeouts': self._timeouts,
                 'command_age': -1.0 if age is None else age,
