@@ -168,6 +168,7 @@ class ControlSide:
         """Publish the command ``u`` (and ``cov``) for the state ``x`` stamped ``stamp``."""
         with self._lock:
             self._last_u, self._last_x = u, x
+            self.counters['published_commands'] += 1
         if self.format == 'joint_state':
             self.pub_command.publish(command_to_msg(self.task, u, stamp, self.command_names))
         elif self.format == 'float64_array':

@@ -61,7 +61,7 @@ THROTTLE_S = 2.0
 STATE_POLLS = 4
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 COUNTERS = ('states', 'commands', 'rejected_states', 'replans', 'overruns', 'solver_failures',
-            'timeouts', 'non_finite_commands')
+            'timeouts', 'non_finite_commands', 'published_commands')
 
 
 class PlannerNode(LifecycleNode):
@@ -292,6 +292,7 @@ class PlannerNode(LifecycleNode):
             control.timed_out = True
             self.counters['timeouts'] += 1
             planner.reset()
+            control.stale_plan = planner.plan  # no command from it: wait for the cold plan
             control.newest = None
             self._status = ('WARN', f'no state for {idle:.2f} s: zero effort')
             self.publish_diagnostics()

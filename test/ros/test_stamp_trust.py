@@ -1,6 +1,7 @@
 """The stamp-trust rule (:mod:`i2c_ros.stamps`) over real DDS: no single message, whatever
 its stamp, takes control away for longer than ``state_timeout``; the simulator applies no
-stale command and inherits nothing from a command's stamp."""
+stale command and inherits nothing from a command's stamp; after its state timeout the
+planner sends no command from the plan of before it."""
 from __future__ import annotations
 
 import time
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from test_planner_node import PENDULUM, Client, start_planner
 from test_simulator_node import Peer
+from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros.layout import stamp_to_ns
 from i2c_ros.ros.conversions import command_to_msg, state_to_msg
@@ -84,3 +86,22 @@ def test_the_simulator_applies_no_stale_or_future_command(ros, processes, tmp_pa
     assert peer.status['rejected_commands'] == '2'
     assert processes.stop(proc) == 0
     assert 'Traceback' not in processes.log(proc)
+
+
+def test_after_a_state_timeout_no_command_comes_from_the_old_plan(ros, processes):
+    proc = start_planner(processes)
+    client = Client(ros)
+    plan_stamps: list[int] = []
+    ros.node.create_subscription(JointTrajectory, 'plan',
+                                 lambda m: plan_stamps.append(stamp_to_ns(m.header.stamp)), 10)
+    client.wait_ready(proc, processes)
+    client.drive(1.0)
+    ros.spin_for(1.0)  # no state: the timeout output (zero effort)
+    assert int(client.last_values()['timeouts']) == 1
+    resumed = time.time_ns()
+    client.drive(1.0)  # a new episode from the hanging state
+    answers = [stamp_to_ns(c.header.stamp) for c in client.commands
+               if stamp_to_ns(c.header.stamp) > resumed and any(c.effort)]
+    assert answers, 'no command after the timeout'
+    assert min(answers) >= min(s for s in plan_stamps if s > resumed)  # the cold plan's
+    assert processes.stop(proc) == 0
