@@ -13,7 +13,8 @@ from typing import NoReturn
 
 from i2c_ros.commands import CommandError
 
-COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')
+COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay',
+            'reliability')
 
 
 class Parser(argparse.ArgumentParser):

@@ -126,6 +126,8 @@ def soak_figures(s: Scan, samples: dict[str, list[tuple[float, float]]], duratio
         'round_trip_ms_p50': float(np.percentile(trip, 50)) if trip.size else None,
         'round_trip_ms_p99': float(np.percentile(trip, 99)) if trip.size else None,
         'round_trip_ms_max': float(trip.max()) if trip.size else None,
+        'states_answered': float(np.isin(s.state_stamp, s.command_stamp).mean())
+        if s.state_stamp.size else None,
         'planner': planner,
         'simulator': {k: summary.get(k) for k in (
             'steps', 'state_published', names.REJECTED_COMMANDS, 'untrusted_command_stamps',

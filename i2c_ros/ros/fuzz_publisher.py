@@ -36,6 +36,7 @@ from i2c_ros.ros.conversions import ns_to_stamp
 from i2c_ros.ros.qos import STATE_QOS
 
 CALL_TIMEOUT_S = 5.0
+DISCOVERY_S = 30.0
 COSTLY = {'horizon': 4, 'warmup_iterations': 2, 'iterations_per_replan': 2, 'replan_rate': 2,
           'open_loop_iterations': 2, 'process_noise': 10, 'plan_points': 2, 'command_points': 2}
 """Parameters whose in-range values set the amount of work: at most this many times the
@@ -95,8 +96,8 @@ def run_states(node: Node, count: int, seed: int, rate: float) -> dict[str, Any]
             'subscribers': pub.get_subscription_count()}
 
 
-def _call(node: Node, client: Any, request: Any) -> Any:
-    if not client.wait_for_service(timeout_sec=CALL_TIMEOUT_S):
+def _call(node: Node, client: Any, request: Any, wait_s: float = CALL_TIMEOUT_S) -> Any:
+    if not client.wait_for_service(timeout_sec=wait_s):
         return None
     future = client.call_async(request)
     rclpy.spin_until_future_complete(node, future, timeout_sec=CALL_TIMEOUT_S)
@@ -136,7 +137,7 @@ def _typed(kind: int, rng: random.Random, spec: dict[str, Any] | None) -> Parame
 def _specs(node: Node, target: str) -> dict[str, dict[str, Any]]:
     """The parameters of ``target``: type, range and value at start, by name."""
     listed = _call(node, node.create_client(ListParameters, f'{target}/list_parameters'),
-                   ListParameters.Request())
+                   ListParameters.Request(), DISCOVERY_S)
     found = [] if listed is None else list(listed.result.names)
     described = _call(node, node.create_client(DescribeParameters,
                                                f'{target}/describe_parameters'),

@@ -1,0 +1,232 @@
+"""``docs/results/reliability.md`` from the parts' JSON files, and each part's checks.
+
+Each part's figures are kept as ``<results>/reliability/<part>.json`` (with ``meta``: the
+command, the machine, the start and end time), so the parts can be run separately; the
+Markdown file is rebuilt from every JSON file present. :func:`checks` gives the pass/fail
+lines of one part (what the issue asks of it); the command exits non-zero when one fails.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+PARTS = ('soak', 'faults', 'twohosts', 'fuzz')
+
+
+def machine() -> str:
+    """The CPU model, the number of CPUs and the Python version."""
+    model = ''
+    try:
+        model = next((ln.split(':', 1)[1].strip() for ln in
+                      Path('/proc/cpuinfo').read_text().splitlines()
+                      if ln.startswith('model name')), '')
+    except OSError:
+        pass
+    return f'{os.cpu_count()} vCPU {model or platform.processor()}, Python ' \
+        f'{platform.python_version()}, {platform.system()} {platform.release()}'
+
+
+def meta(started: float) -> dict[str, str]:
+    """The ``meta`` record of a part run from ``started`` (``time.time()``) until now."""
+    fmt = '%Y-%m-%d %H:%M:%S UTC'
+    return {'command': 'i2c-ros ' + ' '.join(sys.argv[1:]) if sys.argv[0].endswith(
+        ('i2c-ros', 'cli.py')) else ' '.join(sys.argv), 'machine': machine(),
+        'started': time.strftime(fmt, time.gmtime(started)),
+        'finished': time.strftime(fmt, time.gmtime())}
+
+
+def _f(value: Any, digits: int = 2) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return 'n/a'
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    if isinstance(value, float):
+        return 'inf' if math.isinf(value) else f'{value:.{digits}f}'
+    return str(value)
+
+
+def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
+    """The pass/fail lines of one part's figures (module docstring)."""
+    if part == 'soak':
+        return [('bag counts equal what was published', bool(r['counts_equal'])),
+                ('clean exits, no traceback', all(c == 0 for c in r['exit_codes'].values())
+                 and r['tracebacks'] == 0),
+                ('no non-finite command', r['non_finite_commands_in_bag'] == 0)]
+    if part == 'faults':
+        st, pk, sk = r['stall'], r['planner_kill'], r['simulator_kill']
+        return [('stall: every stale command refused',
+                 st['stale_commands_refused'] >= st['stale_commands_arrived']),
+                ('stall: zero input while stalled', bool(st['zero_input_while_stalled'])),
+                ('stall: upright again', st['upright_again_after_resume_s'] is not None),
+                ('planner kill: zero effort within command_timeout',
+                 bool(pk['zero_within_command_timeout'])),
+                ('planner kill: zero held until the new planner',
+                 bool(pk['zero_held_until_new_planner'])),
+                ('planner kill: upright again', pk['kill_to_upright_s'] is not None),
+                ('simulator kill: bag read back to its last chunk',
+                 sk['bag_truncated'] and sk['bag_read_to_s_before_kill'] < 1.0),
+                ('simulator kill: planner timeout output',
+                 not math.isnan(sk['planner_timeout_output_after_s'])),
+                ('simulator kill: cold plan on the first new state',
+                 bool(sk['first_replan_cold'] and sk['first_replan_on_first_new_state'])),
+                ('simulator kill: no command from the old plan',
+                 sk['commands_from_the_old_plan'] == 0),
+                ('no traceback', r['tracebacks'] == 0)]
+    if part == 'twohosts':
+        return [(f"{run['condition']}: no crash", not run['crash']) for run in r['runs']] + [
+            ('namespaces removed', not r.get('namespaces_left'))]
+    live, files = r['live'], r['files']
+    rows = [('live: no non-finite command', live['non_finite_commands'] == 0),
+            ('live: nodes alive, clean exits', bool(live['nodes_alive_at_the_end']) and all(
+                c == 0 for c in live['exit_codes'].values())),
+            ('live: no traceback', live['tracebacks'] == 0),
+            ('live: no parameter call unanswered', live['params'].get('timeouts', 1) == 0)]
+    for name, row in files['by_command'].items():
+        rows.append((f'{name}: no crash, traceback, hang or non-finite output',
+                     row['tracebacks'] + row['hangs'] + row['crashes']
+                     + row['non_finite_outputs'] == 0))
+    return rows
+
+
+def _soak(r: dict[str, Any]) -> list[str]:
+    m = r['memory']
+    lines = [f"{r['task']}, {r['duration_s'] / 60:.1f} min of closed loop, recording.", '',
+             '| node | RSS at start (MiB) | RSS at end (MiB) | slope after the first minute '
+             '(MiB/h) | samples |', '|---|---|---|---|---|']
+    lines += [f"| {name} | {_f(v['start_mib'], 1)} | {_f(v['end_mib'], 1)} | "
+              f"{_f(v['slope_mib_per_h'], 2)} | {v['samples']} |" for name, v in m.items()]
+    lines += ['', 'Per minute: commands, the round trip p99 (bag: command log time minus the '
+              "stamp of the state it answers) and the planner's own latency p99 (state "
+              'received to command published, its last 2000 commands, at the end of the '
+              'minute):', '', '| minute | commands | round trip p99 (ms) | planner p99 (ms) |',
+              '|---|---|---|---|']
+    lines += [f"| {row['minute']} | {row['commands']} | {_f(row['round_trip_ms_p99'])} | "
+              f"{_f(row['planner_latency_ms_p99'])} |" for row in r['per_minute']]
+    p, s = r['planner'], r['simulator']
+    lines += ['', f"Round trip over the run: p50 {_f(r['round_trip_ms_p50'])} ms, p99 "
+              f"{_f(r['round_trip_ms_p99'])} ms, max {_f(r['round_trip_ms_max'])} ms; states "
+              f"answered by a command: {_f(100 * (r.get('states_answered') or 0), 2)} %.", '',
+              f"Planner: {p['replans']} replans, {p['overruns']} overruns (solve longer than "
+              f"the replan period), {p['solver_failures']} solver failures, {p['timeouts']} "
+              f"state timeouts, {p['rejected_states']} rejected states, "
+              f"{p['non_finite_commands']} non-finite commands replaced by zero. Simulator: "
+              f"{s['steps']} steps, {s['rejected_commands']} rejected commands, "
+              f"{s['catch_up_steps']} catch-up steps, {s['command_timeouts']} command "
+              'timeouts (one is expected at the end: the planner is stopped first).', '',
+              '| topic | published (the nodes\' counters) | in the bag |', '|---|---|---|']
+    lines += [f"| {k} | {_f(v)} | {r['recorded'][k]} |" for k, v in r['published'].items()]
+    return lines
+
+
+def _table(rows: dict[str, Any]) -> list[str]:
+    return ['| figure | value |', '|---|---|'] + [
+        f"| {k.replace('_', ' ')} | {_f(v)} |" for k, v in rows.items()]
+
+
+def _faults(r: dict[str, Any]) -> list[str]:
+    lines = [f"{r['task']}, command_timeout {r['command_timeout_s']} s, one closed loop "
+             'with the three faults in turn (times from the bags and logs).', '']
+    for key, title in (('stall', 'Planner stalled with SIGSTOP, then SIGCONT'),
+                       ('planner_kill', 'Planner killed with SIGKILL, a new one started'),
+                       ('simulator_kill', 'Simulator killed with SIGKILL while recording, '
+                        'a new one started')):
+        lines += [f'**{title}**', '', *_table(r[key]), '']
+    return lines
+
+
+def _twohosts(r: dict[str, Any]) -> list[str]:
+    lines = [f"{r['task']}, {r['duration_s']:.0f} s per condition; planner in one network "
+             'namespace, simulator in the other, joined by a veth pair; discovery env '
+             f"{r['discovery_env']}; {r.get('nft', '')}; {r.get('delay', '')}.", '']
+    if r['skipped']:
+        lines += ['Skipped: ' + '; '.join(r['skipped']), '']
+    lines += ['| link | start to stepping (s) | upright at end | time to upright (s) | cost | '
+              'command age p50 / p99 / max (ms) | states answered | control lost (s) | '
+              'crash |', '|---|---|---|---|---|---|---|---|---|']
+    for x in r['runs']:
+        lines.append(
+            f"| {x['condition']} | {_f(x['start_to_stepping_s'], 1)} | "
+            f"{_f(x.get('upright_at_end'))} | {_f(x.get('time_to_upright_s'))} | "
+            f"{_f(x.get('cost'), 0)} | {_f(x.get('command_age_ms_p50'), 1)} / "
+            f"{_f(x.get('command_age_ms_p99'), 1)} / {_f(x.get('command_age_ms_max'), 1)} | "
+            f"{_f(100 * x.get('states_answered', 0), 1)} % | {_f(x.get('control_lost_s'))} | "
+            f"{_f(x['crash'])} |")
+    return lines
+
+
+def _fuzz(r: dict[str, Any]) -> list[str]:
+    live, files = r['live'], r['files']
+    lines = [f"{r['task']} closed loop, seed {r['seed']}.", '', '**Live**', '',
+             *_table({'states sent': live['states'].get('sent'),
+                      'refused by the planner': live['states'].get('refused_by_planner'),
+                      'taken by the planner (valid by chance)':
+                      live['states'].get('taken_by_planner'),
+                      'control lost while states were fuzzed (s)':
+                      live['states'].get('control_lost_s'),
+                      'parameter sets': live['params'].get('sets'),
+                      'parameters accepted / refused': f"{live['params'].get('accepted')} / "
+                      f"{live['params'].get('refused')}",
+                      'parameter calls unanswered': live['params'].get('timeouts'),
+                      'control lost while parameters were fuzzed (s)':
+                      live['params'].get('control_lost_s'),
+                      'upright after the restore (s)':
+                      live['params'].get('upright_after_restore_s'),
+                      'non-finite commands': live['non_finite_commands'],
+                      'tracebacks': live['tracebacks'],
+                      'nodes alive at the end': live['nodes_alive_at_the_end'],
+                      'exit codes': live['exit_codes']}),
+             '', f"**Files**: {files['mutants']} mutated copies of the run's bag "
+             f"({files['kinds']}), {files['runs']} command runs, worker crashes "
+             f"{files['worker_crashes']}.", '',
+             '| command | runs | exit codes | tracebacks | hangs | non-finite outputs | '
+             'crashes |', '|---|---|---|---|---|---|---|']
+    lines += [f"| `{k}` | {v['runs']} | {v['exit_codes']} | {v['tracebacks']} | {v['hangs']} | "
+              f"{v['non_finite_outputs']} | {v['crashes']} |"
+              for k, v in files['by_command'].items()]
+    return lines
+
+
+def _loads(loads: list[str]) -> str:
+    """The load averages at the start and the end (and the highest 1-min one between)."""
+    if len(loads) <= 2:
+        return ' -> '.join(loads)
+    peak = max(loads, key=lambda text: float(text.split(',')[0]))
+    return f'{loads[0]} at the start, {loads[-1]} at the end, highest 1-min {peak}'
+
+
+RENDER = {'soak': _soak, 'faults': _faults, 'twohosts': _twohosts, 'fuzz': _fuzz}
+TITLES = {'soak': 'Soak', 'faults': 'Process faults', 'twohosts': 'Two hosts over a lossy link',
+          'fuzz': 'Fuzzed inputs'}
+
+
+def write(results_dir: Path) -> Path:
+    """Rebuild ``<results_dir>/reliability.md`` from the JSON files; return its path."""
+    lines = ['# Reliability figures', '',
+             'Written by `i2c-ros reliability` (i2c_ros/reliability/, README "Reliability"); '
+             'each part lists its command, machine and load average. Every figure is '
+             'measured by the harness from the nodes\' bags and logs.', '']
+    for part in PARTS:
+        path = results_dir / 'reliability' / f'{part}.json'
+        if not path.exists():
+            continue
+        r = json.loads(path.read_text())
+        info = r.get('meta', {})
+        lines += [f'## {TITLES[part]}', '',
+                  f"Command: `{info.get('command', '')}`; machine: {info.get('machine', '')}; "
+                  f"{info.get('started', '')} to {info.get('finished', '')}; load average "
+                  f"(1, 5, 15 min) {_loads(r.get('load_average', []))}.", '',
+                  *RENDER[part](r), '', 'Checks:', '']
+        lines += [f"- {'pass' if ok else 'FAIL'}: {text}" for text, ok in checks(part, r)]
+        lines.append('')
+    out = results_dir / 'reliability.md'
+    out.write_text('\n'.join(lines))
+    return out
+
+
+__all__ = ['PARTS', 'checks', 'machine', 'meta', 'write']
