@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rcl_interfaces.srv import GetParameters, ListParameters
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import GetParameters, GetParameterTypes, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile
@@ -110,11 +111,14 @@ class NodeRecorder:
         ``node_name`` is resolved in this node's namespace (``/robot1/planner_node``).
 
         Asks its parameter services without blocking; returns ``False`` (nothing recorded)
-        when the services are not there.
+        when the services are not there. Parameters without a value (declared by type
+        only, as the planner's ``joint_names`` when unset) are left out: rclpy answers a
+        ``get_parameters`` that names one of them with no values at all.
         """
         lister = self._node.create_client(ListParameters, f'{node_name}/list_parameters')
+        typer = self._node.create_client(GetParameterTypes, f'{node_name}/get_parameter_types')
         getter = self._node.create_client(GetParameters, f'{node_name}/get_parameters')
-        if not (lister.service_is_ready() and getter.service_is_ready()):
+        if not all(c.service_is_ready() for c in (lister, typer, getter)):
             return False
 
         def got(future: Future, names: list[str]) -> None:
@@ -124,11 +128,20 @@ class NodeRecorder:
             if record:
                 self.add_metadata(record_name, record)
 
+        def typed(future: Future, names: list[str]) -> None:
+            types = list(future.result().types) if future.result() else []
+            valued = [n for n, t in zip(names, types, strict=False)
+                      if t != ParameterType.PARAMETER_NOT_SET]
+            if valued:
+                pending = getter.call_async(GetParameters.Request(names=valued))
+                done: Callable[[Future], None] = partial(got, names=valued)
+                pending.add_done_callback(done)
+
         def listed(future: Future) -> None:
             names = list(future.result().result.names) if future.result() else []
             if names:
-                pending = getter.call_async(GetParameters.Request(names=names))
-                done: Callable[[Future], None] = partial(got, names=names)
+                pending = typer.call_async(GetParameterTypes.Request(names=names))
+                done: Callable[[Future], None] = partial(typed, names=names)
                 pending.add_done_callback(done)
 
         lister.call_async(ListParameters.Request()).add_done_callback(listed)
