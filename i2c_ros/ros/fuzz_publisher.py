@@ -142,12 +142,17 @@ def _specs(node: Node, target: str) -> dict[str, dict[str, Any]]:
     described = _call(node, node.create_client(DescribeParameters,
                                                f'{target}/describe_parameters'),
                       DescribeParameters.Request(names=found))
-    values = _call(node, node.create_client(GetParameters, f'{target}/get_parameters'),
-                   GetParameters.Request(names=found))
     specs: dict[str, dict[str, Any]] = {}
-    if described is None or values is None:
+    if described is None:
         return specs
-    for d, value in zip(described.descriptors, values.values, strict=False):
+    valued = [d.name for d in described.descriptors if d.type != ParameterType.PARAMETER_NOT_SET]
+    values = _call(node, node.create_client(GetParameters, f'{target}/get_parameters'),
+                   GetParameters.Request(names=valued))  # a name without a value: no answer
+    if values is None:
+        return specs
+    by_name = dict(zip(valued, values.values, strict=False))
+    for d in described.descriptors:
+        value = by_name.get(d.name, ParameterValue())
         spec: dict[str, Any] = {'type': d.type, 'read_only': d.read_only, 'value': value}
         if d.integer_range:
             spec['int_range'] = (d.integer_range[0].from_value, d.integer_range[0].to_value)
@@ -174,7 +179,7 @@ def run_params(node: Node, count: int, seed: int) -> dict[str, Any]:
                            'refused': 0, 'timeouts': 0,
                            'known': {t: len(s) for t, s in specs.items()}}
     changed: dict[str, set[str]] = {t: set() for t in targets}
-    kinds = list(range(1, 10))
+    kinds = list(range(0, 10))  # NOT_SET too
     for _ in range(count):
         target = rng.choice(targets)
         known = sorted(specs[target])
@@ -198,7 +203,8 @@ def run_params(node: Node, count: int, seed: int) -> dict[str, Any]:
     restore = 0
     for target in targets:
         back = [Parameter(name=n, value=specs[target][n]['value'])
-                for n in sorted(changed[target]) if n in specs[target]]
+                for n in sorted(changed[target]) if n in specs[target]
+                and specs[target][n]['value'].type != ParameterType.PARAMETER_NOT_SET]
         if back and _call(node, setters[target], SetParameters.Request(parameters=back)):
             restore += len(back)
     out['restored'] = restore

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from i2c_ros.bag.reader import open_bag
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 REPO = Path(__file__).resolve().parents[2]
 
@@ -38,6 +40,10 @@ def test_soak_smoke(tmp_path, ros_domain_id):
     assert r['published']['command'] == r['recorded']['command'] > 100
     assert r['memory']['planner']['start_mib'] > 50 and r['per_minute']
     assert r['planner']['overruns'] is not None
+    # the planner's parameters are in the bag (its unset joint_names once kept them out)
+    metadata = open_bag(tmp_path / 'work' / 'soak' / 'soak-pendulum.mcap').read_metadata()
+    recorded = metadata['i2c_ros.planner_parameters']
+    assert json.loads(recorded['horizon']) == 100 and json.loads(recorded['task']) == 'pendulum'
 
 
 def test_faults_smoke(tmp_path, ros_domain_id):
