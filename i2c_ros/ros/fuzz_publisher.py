@@ -27,7 +27,13 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
+from rcl_interfaces.srv import (
+    DescribeParameters,
+    GetParameters,
+    GetParameterTypes,
+    ListParameters,
+    SetParameters,
+)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -145,7 +151,11 @@ def _specs(node: Node, target: str) -> dict[str, dict[str, Any]]:
     specs: dict[str, dict[str, Any]] = {}
     if described is None:
         return specs
-    valued = [d.name for d in described.descriptors if d.type != ParameterType.PARAMETER_NOT_SET]
+    types = _call(node, node.create_client(GetParameterTypes,
+                                           f'{target}/get_parameter_types'),
+                  GetParameterTypes.Request(names=found))
+    valued = [name for name, t in zip(found, [] if types is None else types.types, strict=False)
+              if t != ParameterType.PARAMETER_NOT_SET]
     values = _call(node, node.create_client(GetParameters, f'{target}/get_parameters'),
                    GetParameters.Request(names=valued))  # a name without a value: no answer
     if values is None:
@@ -208,6 +218,7 @@ def run_params(node: Node, count: int, seed: int) -> dict[str, Any]:
         if back and _call(node, setters[target], SetParameters.Request(parameters=back)):
             restore += len(back)
     out['restored'] = restore
+    out['changed'] = {t: sorted(c) for t, c in changed.items()}
     return out
 
 
