@@ -75,6 +75,7 @@ from i2c_ros.bag.diagnostics import DiagnosticsTrack
 from i2c_ros.bag.reader import BagError, BagMessage, Warn, open_bag
 from i2c_ros.bag.recorded import (
     TaskFinder,
+    named_safely,
     parse_positive,
     planner_parameters,
     simulator_parameters,
@@ -226,6 +227,8 @@ class Analyzer:
             for record in (simulator_parameters(metadata), planner_parameters(metadata)):
                 name = record.get(names.TASK)
                 if isinstance(name, str) and name:
+                    if not named_safely(name) and self._recorded_task != name:
+                        self._warn(f'task {name!r} of the bag is an import path: not imported')
                     self._recorded_task = name
                     self.task = self._finder.find(name, record.get('task_args', ''))
                     if self.task is not None:

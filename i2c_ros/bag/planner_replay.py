@@ -38,7 +38,12 @@ from sensor_msgs.msg import JointState
 from i2c_ros import names, tasks
 from i2c_ros.bag.diagnostics import is_planner_status
 from i2c_ros.bag.reader import BagError, BagReader, Warn, normalize_topic, open_bag
-from i2c_ros.bag.recorded import planner_parameters, simulator_parameters, task_for_joints
+from i2c_ros.bag.recorded import (
+    named_safely,
+    planner_parameters,
+    simulator_parameters,
+    task_for_joints,
+)
 from i2c_ros.bag.ros_endpoint import RosEndpoint, check_rate, sleep_until
 from i2c_ros.layout import MessageError, command_from_msg, stamp_to_ns
 from i2c_ros.processes import ChildProcesses, DomainLock, private_ros_env, tail
@@ -233,9 +238,15 @@ def replay_planner(path: str | os.PathLike[str], rate: float = 1.0,
     params = _coerce(params)
     task_args = params.get('task_args', '')
     if not task_name and isinstance(recorded_task, str) and recorded_task:
+        if not named_safely(recorded_task):
+            raise ValueError(f'{path}: the bag names its task by an import path '
+                             f'({recorded_task!r}), which is never imported from a file; '
+                             f'pass --task {recorded_task} to run it')
         task_name = recorded_task
     elif task_name and task_name != recorded_task:
         task_args = ''
+    if task_name:  # the planner runs the task the user named, not only the bag's
+        params[names.TASK], params['task_args'] = task_name, task_args
     task = tasks.make(task_name, task_args if isinstance(task_args, str) else None) \
         if task_name else None
     if planner_command is None:

@@ -87,8 +87,11 @@ class TaskFinder:
     def find(self, name: str, task_args: object = '') -> Task | None:
         """The recorded task of a run, or ``None`` where it cannot be made here.
 
-        A plugin task whose module is not importable where the bag is analysed, say.
+        A plugin task whose module is not importable where the bag is analysed, say, or a
+        task named by an import path (:func:`named_safely`).
         """
+        if not named_safely(name):
+            return None
         try:
             return self.get(name, task_args if isinstance(task_args, str) else '')
         except tasks.TaskError:
@@ -107,6 +110,16 @@ class TaskFinder:
         return None
 
 
+def named_safely(name: str) -> bool:
+    """Whether a task named in a file (a bag's record) may be made: not an import path.
+
+    A built-in or an installed plugin (code the user installed) may; ``package.module:factory``
+    would import and call whatever the file names, so a bag's task given that way is made
+    only when the user names it (``--task``), never from the file alone.
+    """
+    return ':' not in name
+
+
 _FINDER = TaskFinder()
 
 
@@ -115,5 +128,5 @@ def task_for_joints(names: Iterable[str], actuated: bool) -> Task | None:
     return _FINDER.by_joints(names, actuated)
 
 
-__all__ = ['Metadata', 'TaskFinder', 'parse_float', 'parse_int', 'parse_positive',
+__all__ = ['Metadata', 'TaskFinder', 'named_safely', 'parse_float', 'parse_int', 'parse_positive',
            'parse_value', 'planner_parameters', 'simulator_parameters', 'task_for_joints']
