@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import names
+from i2c_ros import names, tasks
+from i2c_ros.bag.analyze import wrap_angle
 from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, load_average, tracebacks
 
@@ -49,6 +50,21 @@ def _first_status_time(s: Scan, name: str, key: str, value: str, start_ns: float
 def _zero_held(s: Scan, start_ns: float, end_ns: float) -> bool:
     held = _statuses(s, names.SIMULATOR_STATUS, start_ns, end_ns)
     return bool(held) and all(float(v.get('input', 'nan').split(',')[0]) == 0.0 for v in held)
+
+
+def _max_angle(s: Scan, task: str, start_ns: float, end_ns: float) -> float | None:
+    """The largest ``|theta|`` (upright coordinate, wrapped) logged in ``[start, end)``."""
+    index = tasks.make(task).upright_index
+    sel = (s.state_log >= start_ns) & (s.state_log < end_ns)
+    if index is None or not sel.any():
+        return None
+    return float(max(abs(wrap_angle(v)) for v in s.states[sel, index]))
+
+
+def _recovered(s: Scan, task: str, start_ns: float, control_ns: float) -> float | None:
+    """Seconds from ``start_ns`` until upright for good, counted from ``control_ns`` on."""
+    after = upright_from(s, task, int(control_ns)) if not math.isnan(control_ns) else None
+    return None if after is None else (control_ns - start_ns) * 1e-9 + after
 
 
 def _first_command_after(s: Scan, start_ns: float) -> float:
@@ -75,7 +91,8 @@ def stall_figures(s: Scan, stop_ns: int, cont_ns: int, timeout_s: float,
         'zero_input_while_stalled': _zero_held(s, zero_from, min(back, cont_ns)),
         'first_command_after_resume_s': (back - cont_ns) * 1e-9,
         'control_lost_s': answered_gap_s(s, stop_ns - 10**9, end_ns),
-        'upright_again_after_resume_s': upright_from(s, task, cont_ns),
+        'max_angle_rad_until_control_is_back': _max_angle(s, task, stop_ns, back),
+        'resume_to_upright_for_good_s': _recovered(s, task, cont_ns, back),
     }
 
 
@@ -93,7 +110,8 @@ def planner_kill_figures(s: Scan, kill_ns: int, restart_ns: int, timeout_s: floa
         'zero_held_until_new_planner': _zero_held(s, zero_ns, first),
         'restart_to_ready_s': (restart_ns - kill_ns) * 1e-9,
         'kill_to_first_command_s': (first - kill_ns) * 1e-9,
-        'kill_to_upright_s': upright_from(s, task, kill_ns),
+        'max_angle_rad_until_control_is_back': _max_angle(s, task, kill_ns, first),
+        'kill_to_upright_for_good_s': _recovered(s, task, kill_ns, first),
         'control_lost_s': answered_gap_s(s, kill_ns, end_ns),
     }
 
@@ -124,7 +142,7 @@ def simulator_kill_figures(s1: Scan, s2: Scan, kill_ns: int, restart_ns: int,
         and s2.plan_stamp[0] == first_stamp,
         'first_replan_cold': bool(replans and replans[0].values.get('cold_start') == 'true'),
         'commands_from_the_old_plan': old_plan,
-        'restart_to_upright_s': upright_from(s2, task, restart_ns),
+        'restart_to_upright_s': _recovered(s2, task, restart_ns, first_state),
     }
 
 
