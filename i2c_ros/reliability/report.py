@@ -104,10 +104,16 @@ def _soak(r: dict[str, Any]) -> list[str]:
     lines += ['', 'Per minute: commands, the round trip p99 (bag: command log time minus the '
               "stamp of the state it answers) and the planner's own latency p99 (state "
               'received to command published, its last 2000 commands, at the end of the '
-              'minute):', '', '| minute | commands | round trip p99 (ms) | planner p99 (ms) |',
-              '|---|---|---|---|']
-    lines += [f"| {row['minute']} | {row['commands']} | {_f(row['round_trip_ms_p99'])} | "
-              f"{_f(row['planner_latency_ms_p99'])} |" for row in r['per_minute']]
+              'minute; the load average when the harness printed its progress at about the '
+              'end of the minute):', '', '| minute | commands | round trip p99 (ms) | '
+              'planner p99 (ms) | load (1, 5, 15 min) |', '|---|---|---|---|---|']
+    loads = r['load_average']
+    whole = int(r['duration_s'] // 60)
+    lines += [f"| {row['minute']}{'' if row['minute'] <= whole else ' (part)'} | "
+              f"{row['commands']} | {_f(row['round_trip_ms_p99'])} | "
+              f"{_f(row['planner_latency_ms_p99'])} | "
+              f"{loads[row['minute']] if row['minute'] < len(loads) else ''} |"
+              for row in r['per_minute']]
     p, s = r['planner'], r['simulator']
     lines += ['', f"Round trip over the run: p50 {_f(r['round_trip_ms_p50'])} ms, p99 "
               f"{_f(r['round_trip_ms_p99'])} ms, max {_f(r['round_trip_ms_max'])} ms; states "
@@ -124,9 +130,17 @@ def _soak(r: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _label(key: str) -> str:
+    """``max_angle_rad_until_x`` -> ``max angle until x (rad)``; ``stall_s`` -> ``stall (s)``."""
+    words = key.split('_')
+    units = [w for w in words if w in ('s', 'rad', 'ms')]
+    text = ' '.join(w for w in words if w not in units)
+    return text + (f' ({units[0]})' if units else '')
+
+
 def _table(rows: dict[str, Any]) -> list[str]:
     return ['| figure | value |', '|---|---|'] + [
-        f"| {k.replace('_', ' ')} | {_f(v)} |" for k, v in rows.items()]
+        f'| {_label(k)} | {_f(v)} |' for k, v in rows.items()]
 
 
 def _faults(r: dict[str, Any]) -> list[str]:
@@ -137,6 +151,10 @@ def _faults(r: dict[str, Any]) -> list[str]:
                        ('simulator_kill', 'Simulator killed with SIGKILL while recording, '
                         'a new one started')):
         lines += [f'**{title}**', '', *_table(r[key]), '']
+        if key == 'stall' and r[key]['stale_commands_arrived'] == 0:
+            lines += ['No stale command reached the simulator in this run (the stopped planner '
+                      'sent nothing; what it had queued was refused); the refusal itself is '
+                      'tested in test/ros/test_stamp_trust.py.', '']
     return lines
 
 
