@@ -153,8 +153,8 @@ def _faults(r: dict[str, Any]) -> list[str]:
         lines += [f'**{title}**', '', *_table(r[key]), '']
         if key == 'stall' and r[key]['stale_commands_arrived'] == 0:
             lines += ['No stale command reached the simulator in this run (the stopped planner '
-                      'sent nothing; what it had queued was refused); the refusal itself is '
-                      'tested in test/ros/test_stamp_trust.py.', '']
+                      'sent nothing, and once resumed it answered fresh states); the refusal '
+                      'itself is tested in test/ros/test_stamp_trust.py.', '']
     return lines
 
 
