@@ -28,6 +28,7 @@ import numpy as np
 
 from i2c_ros import names, tasks
 from i2c_ros.bag.analyze import wrap_angle
+from i2c_ros.bag.recorded import simulator_parameters
 from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, load_average, tracebacks
 
@@ -191,7 +192,7 @@ def run_faults(work_dir: Path, domain_id: int, task: str = 'pendulum', settle_s:
         codes = loop.close()
     say('reading the bags back')
     s1, s2 = scan(bags[0], task), scan(bags[1], task)
-    timeout = 0.5
+    timeout = float(simulator_parameters(s1.metadata).get('command_timeout', 0.5))
     logs = loop.logs()
     planner_log = next((v for k, v in logs.items() if k == f'{names.PLANNER_NODE}-2'), '')
     return {
