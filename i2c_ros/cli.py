@@ -13,7 +13,8 @@ from typing import NoReturn
 
 from i2c_ros.commands import CommandError
 
-COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')
+COMMANDS = ('solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay',
+            'reliability')
 HIDDEN = ('readme',)
 """Commands for maintainers, not listed in ``i2c-ros --help``."""
 

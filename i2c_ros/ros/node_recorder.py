@@ -146,6 +146,15 @@ class NodeRecorder:
             done: Callable[[Future], None] = partial(got, names=names)
             pending.add_done_callback(done)
 
+        def typed(future: Future, names: list[str]) -> None:
+            types = list(future.result().types) if future.result() else []
+            valued = [n for n, t in zip(names, types, strict=False)
+                      if t != ParameterType.PARAMETER_NOT_SET]
+            if valued:
+                pending = getter.call_async(GetParameters.Request(names=valued))
+                done: Callable[[Future], None] = partial(got, names=valued)
+                pending.add_done_callback(done)
+
         def listed(future: Future) -> None:
             names = list(future.result().result.names) if future.result() else []
             if names:

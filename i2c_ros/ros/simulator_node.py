@@ -5,25 +5,24 @@ node advances the plant of the task with the held input and the plant noise::
 
     x <- f(x, u_held) + eta,   eta ~ N(0, process_noise * I)
 
-(``f`` clips ``u`` to the limits, method section 7) and publishes ``state``
-(``sensor_msgs/JointState`` stamped with the node clock, layout of :mod:`i2c_ros.layout`).
-With ``publish_clock`` it publishes ``/clock`` first and its time is the plant's
-(:mod:`i2c_ros.ros.simulator_parameters`). Plant time follows the wall clock: a late timer
-tick makes up the steps it missed (at most ``MAX_CATCH_UP``, with the held input, counted
-in ``catch_up_steps``) and publishes the state reached, so that a loaded machine slows the
-state rate, not the plant; on its own ``/clock`` a late tick is one step, and the plant
-time (everyone's ROS time) runs slower instead.
-
-With ``control_source: policy`` the input of each step comes instead from the latest
-``policy`` message, executed with the plant's state and its stamp
-(:mod:`i2c_ros.ros.policy_source`), and is recorded as ``applied_input``.
+(``f`` clips ``u``, method section 7) and publishes ``state`` (``sensor_msgs/JointState``
+stamped with the node clock, :mod:`i2c_ros.layout`); with ``publish_clock``, ``/clock``
+first, in the plant's time (:mod:`i2c_ros.ros.simulator_parameters`). A late timer tick
+makes up the steps it missed (at most ``MAX_CATCH_UP``, counted in ``catch_up_steps``), so
+a loaded machine slows the state rate, not the plant; on its own ``/clock`` a late tick is
+one step, and the plant time (everyone's ROS time) runs slower instead. With
+``control_source: policy`` each step's input comes from the latest ``policy`` message
+instead (:mod:`i2c_ros.ros.policy_source`), recorded as ``applied_input``.
 
 ``command`` (in ``command_format``: ``JointState`` effort on the actuated joints, a
 ``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
 are saturated to the input limits; bad ones (undecodable, wrong size, unknown joints,
-non-finite) are counted in ``rejected_commands``, logged with a throttled warning and
-otherwise ignored: they neither replace the held input nor renew the timeout.
+non-finite, or a stamp the rule of :mod:`i2c_ros.stamps` does not trust: older than
+``command_timeout`` or ahead of the node clock; 0 is "unstamped" and taken) are counted in
+``rejected_commands`` (those for their stamp also in ``untrusted_command_stamps``), logged
+with a throttled warning and otherwise ignored: they neither replace the held input nor
+renew the timeout, which runs from the receive time, never from a command's stamp.
 
 Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
 through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
@@ -33,10 +32,9 @@ with the metadata records ``i2c_ros.simulator_parameters`` (at start and after e
 ``i2c_ros.simulator_summary`` (counters, at close). The status ``simulator`` goes to
 ``/diagnostics`` every ``diagnostics_period`` seconds, and so into the bag.
 
-Topics are relative (``/diagnostics`` and ``/clock`` aside); the QoS of ``state``,
-``command``, ``policy`` and ``/clock`` can be overridden by the
-``qos_overrides.<topic>.<publisher|subscription>.<policy>`` parameters. SIGINT and SIGTERM
-stop the node cleanly (bag finalised, exit code 0).
+Topics are relative (``/diagnostics``, ``/clock`` aside), their QoS overridable
+(``qos_overrides.<topic>.<publisher|subscription>.<policy>``). SIGINT and SIGTERM stop
+the node cleanly (bag finalised, exit code 0).
 """
 from __future__ import annotations
 
@@ -66,7 +64,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import names, tasks
-from i2c_ros.layout import MessageError, command_from_msg
+from i2c_ros.layout import MessageError, command_from_msg, stamp_to_ns
 from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder
@@ -80,7 +78,8 @@ from i2c_ros.ros.parameters import (
 from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
-from i2c_ros.ros.simulator_record import parameter_record
+from i2c_ros.ros.simulator_record import command_status, parameter_record
+from i2c_ros.stamps import future_tolerance, untrusted
 
 NODE_NAME = names.SIMULATOR_NODE
 DRAIN_SECONDS = 0.25
@@ -130,9 +129,7 @@ class SimulatorNode(Node):
             self._record_parameters()
 
         self._command_topic = self.resolve_topic_name(names.COMMAND_TOPIC)
-        # rclpy calls a two-argument callback with (message, info); its annotation names
-        # only the one-argument form.
-        on_command: Any = self._on_command
+        on_command: Any = self._on_command  # rclpy calls it with (message, info)
         self._command_type = COMMAND_TYPES[self._command_format]
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
                                  RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
@@ -184,6 +181,7 @@ class SimulatorNode(Node):
         self._steps = 0
         self._accepted = 0
         self._rejected = 0
+        self._untrusted = 0
         self._saturated = 0
         self._timeouts = 0
         self._diagnostics_sent = 0
@@ -245,12 +243,21 @@ class SimulatorNode(Node):
             self._recorder.record(self._command_topic, self._command_type, data, info)
         now_ns = self.now_ns()
         try:
-            u = command_from_msg(self._task, deserialize_message(data, self._command_type))
+            msg = deserialize_message(data, self._command_type)
+            u = command_from_msg(self._task, msg)
         except MessageError as err:
             self._reject(str(err))
             return
         except Exception as err:  # noqa: BLE001 - any undecodable bytes are a bad command
             self._reject(f'undecodable command ({type(err).__name__}: {err})')
+            return
+        header = getattr(msg, 'header', None)
+        timeout = self._command_timeout
+        reason = None if header is None else untrusted(
+            stamp_to_ns(header.stamp), now_ns, timeout, future_tolerance(timeout), True)
+        if reason:
+            self._untrusted += 1
+            self._reject(f'command {reason}')
             return
         clipped = self._task.clip(u)
         with self._lock:
@@ -374,6 +381,7 @@ class SimulatorNode(Node):
                 'state_published': self._states_published,
                 'accepted_commands': self._accepted,
                 names.REJECTED_COMMANDS: self._rejected,
+                'untrusted_command_stamps': self._untrusted,
                 'saturated_commands': self._saturated,
                 'command_timeouts': self._timeouts,
                 'command_age': -1.0 if age is None else age,
@@ -400,16 +408,9 @@ class SimulatorNode(Node):
         values['bag_path'] = self._bag_path or ''
         if self._recorder is not None:
             values['recorded_messages'] = sum(self._recorder.message_counts().values())
-        if self._control_source == names.CONTROL_SOURCE_POLICY:
-            level, text = self._policy.status()
-        elif values['command_age'] < 0:
-            level, text = 'OK', 'no command yet: zero input'
-        elif values['timed_out']:
-            level, text = 'WARN', f'command timed out after {self._command_timeout:g} s: zero input'
-        else:
-            level, text = 'OK', 'holding command'
-        if values[names.REJECTED_COMMANDS]:
-            text += f"; {values[names.REJECTED_COMMANDS]} commands rejected"
+        level, text = (self._policy.status()
+                       if self._control_source == names.CONTROL_SOURCE_POLICY
+                       else command_status(values, self._command_timeout))
         with self._lock:
             self._diagnostics_sent += 1
         values['diagnostics_published'] = self._diagnostics_sent
@@ -418,8 +419,6 @@ class SimulatorNode(Node):
             self.now_ns()))
         if self._recorder is not None:
             self._recorder.flush_if_due()
-
-    # ------------------------------------------------------------------ shutdown
 
     @property
     def bag_path(self) -> str:
