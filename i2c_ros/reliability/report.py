@@ -3,7 +3,7 @@
 Each part's figures are kept as ``<results>/reliability/<part>.json`` (with ``meta``: the
 command, the machine, the start and end time), so the parts can be run separately; the
 Markdown file is rebuilt from every JSON file present. :func:`checks` gives the pass/fail
-lines of one part (what the issue asks of it); the command exits non-zero when one fails.
+lines of one part (what it must show); the command exits non-zero when one fails.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 14 over real rclpy and DDS: the planner's ``policy`` topic, the simulator's
+"""The policy path over real rclpy and DDS: the planner's ``policy`` topic, the simulator's
 ``control_source: policy``, and the planner's real-time control thread."""
 from __future__ import annotations
 

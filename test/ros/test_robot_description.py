@@ -1,4 +1,4 @@
-"""The robot from ``robot_description``: the latched topic and the parameter (issue 12).
+"""The robot from ``robot_description``: the latched topic and the parameter.
 
 The URDF is example-robot-data's double pendulum with its joints renamed (``shoulder``,
 ``elbow``), so a node that used the packaged robot instead of the one it was given would
