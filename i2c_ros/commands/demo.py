@@ -152,15 +152,14 @@ def _number(text: Any) -> float | None:
     return value if np.isfinite(value) else None
 
 
-def summarise(task: str, duration: float, bag: Path) -> dict[str, object]:
+def summarise(task: str, duration: float, bag: Path, task_args: str = '') -> dict[str, object]:
     """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`).
 
     ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle.
     """
-    from i2c_ros import tasks
     from i2c_ros.bag.analyze import analyze_bag, wrap_angle
 
-    analysis = analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None)
+    analysis = analyze_bag(bag, task_name=task, task_args=task_args)  # the user's, not the bag's
     s, series = analysis.summary, analysis.series
     upright: bool | None = None
     if series.states.size and series.angle_index is not None:
@@ -216,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
                   f'logs in {log_dir}) ...', file=sys.stderr)
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, args.param,
                                 log_dir, config, args.task_args)
-    result = summarise(args.task, args.duration, bag)
+    result = summarise(args.task, args.duration, bag, args.task_args)
     result['exit_codes'] = codes
     ok = all(c == 0 for c in codes.values())
     if ok:

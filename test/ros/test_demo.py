@@ -71,8 +71,9 @@ def test_demo_runs_a_user_task_from_its_module(tmp_path, ros_domain_id, monkeypa
     assert result['commands'] >= 0.95 * result['states'] > 80
     assert result['cost'] is not None and result['rejected_messages'] == 0
     monkeypatch.syspath_prepend(str(examples))
-    summary = analyze_bag(bag).summary
+    summary = analyze_bag(bag, task_name='point_mass:make_task').summary  # named by the user:
     assert summary['task'] == 'point_mass' and not summary['upright_defined']
+    assert any('import path' in w for w in analyze_bag(bag).summary['warnings'])  # not the bag
 
 
 def test_demo_shows_why_a_node_died(tmp_path, ros_domain_id):
