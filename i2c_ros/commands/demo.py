@@ -251,12 +251,14 @@ LATENCIES = (names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99,
 
 
 def analyse(task: str, bag: Path, task_args: str = '') -> Analysis:
-    """The analysis of the demo's bag (a built-in task by name, else the recorded one)."""
-    from i2c_ros import tasks
+    """The analysis of the demo's bag with the task the user named (``--task``).
+
+    The bag's recorded task is not made from the bag (opening a bag never runs code named
+    in it); here the user named it on the command line.
+    """
     from i2c_ros.bag.analyze import analyze_bag
 
-    return analyze_bag(bag, task_name=task if task in tasks.BUILTIN else None,
-                       task_args=task_args)
+    return analyze_bag(bag, task_name=task, task_args=task_args)
 
 
 def write_outputs(analysis: Analysis, bag: Path) -> dict[str, str]:
