@@ -10,7 +10,9 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import signal
 import sys
+import threading
 
 from i2c_ros.commands import CommandError
 
@@ -85,11 +87,18 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.planner_command or args.domain_id is not None:
         raise CommandError('--planner-command and --domain-id need --planner')
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         result = replay_bag(args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
-                            wait_s=args.wait, warn=_warn)
+                            wait_s=args.wait, warn=_warn, stop=stop)
     except BagError as err:
         raise CommandError(str(err)) from None
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    result.interrupted = result.interrupted or stop.is_set()
     if args.json:
         print(json.dumps(result.to_dict(), default=str))
     else:

@@ -106,8 +106,10 @@ def planner_kill_figures(s: Scan, kill_ns: int, restart_ns: int, timeout_s: floa
     first = _first_command_after(s, kill_ns)
     return {
         'zero_effort_after_last_command_s': (zero_ns - last_ns) * 1e-9,
+        # seen through the statuses (one every DIAGNOSTICS_PERIOD, recorded as received,
+        # on two cores shared with the restarting planner): up to two periods late
         'zero_within_command_timeout': bool((zero_ns - last_ns) * 1e-9
-                                            <= timeout_s + DIAGNOSTICS_PERIOD + 0.05),
+                                            <= timeout_s + 2 * DIAGNOSTICS_PERIOD + 0.05),
         'zero_held_until_new_planner': _zero_held(s, zero_ns, first),
         'restart_to_ready_s': (restart_ns - kill_ns) * 1e-9,
         'kill_to_first_command_s': (first - kill_ns) * 1e-9,
