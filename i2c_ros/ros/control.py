@@ -6,7 +6,10 @@ configured :data:`~i2c_ros.layout.COMMAND_FORMATS`) and ``command_covariance``. 
 is read by joint name (:func:`~i2c_ros.layout.state_from_msg`), checked (finite; its stamp
 trusted by the rule of :mod:`i2c_ros.stamps`: set, not older than ``max_state_age`` and not
 ahead of the node clock by more than :func:`~i2c_ros.stamps.future_tolerance` of
-``state_timeout``, newer than the previous one) and answered at once from the current
+``state_timeout``, under sim time by ``state_timeout`` itself: the node's ``/clock`` is
+updated on the planning thread and lags the plant's stamps by its delay times the time
+scale; no stamp can then hold control for longer than ``state_timeout``), newer than the
+previous one) and answered at once from the current
 plan; a bad one is refused with a throttled warning and a counter and changes nothing.
 Its wait set holds one subscription, so a state is not held up behind the planning side's
 timers, services and replans (README, "Design"). Time is the planning node's clock (ROS
@@ -25,7 +28,7 @@ from typing import Any
 
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.clock import Clock
+from rclpy.clock import Clock, ROSClock
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -118,7 +121,9 @@ class ControlSide:
             return self.reject(str(err))
         stamp = stamp_to_ns(msg.header.stamp)
         now = self.clock.now().nanoseconds
-        future = future_tolerance(float(self.values['state_timeout']))
+        timeout = float(self.values['state_timeout'])
+        sim_time = isinstance(self.clock, ROSClock) and self.clock.ros_time_is_active
+        future = timeout if sim_time else future_tolerance(timeout)
         reason = (untrusted(stamp, now, float(self.values['max_state_age']), future)
                   or self._order.refuse(stamp, now, future))
         if reason:
