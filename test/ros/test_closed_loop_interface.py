@@ -78,7 +78,10 @@ def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path
     assert 1.0 < stamps[0] and stamps[-1] < 60.0  # the plant's own time (from 1 s), not wall
     for run in (real, fast):
         assert run['upright'] is True and run['time_to_upright_s'] <= 5.0, (real, fast)
-        assert run['rejected_messages'] == 0
+    assert real['rejected_messages'] == 0
+    # At 4x a command 125 ms late on the wall is older than command_timeout (0.5 s of plant
+    # time) and refused as stale by the stamp rule: a few, not a pattern.
+    assert fast['rejected_messages'] <= 0.01 * fast['states'], fast
     assert real['replan_hz'] > 15.0
     assert fast['replan_hz'] > 8.0  # per second of plant time (sim time in the bag); CPU-bound
     assert fast['time_to_upright_s'] == pytest.approx(real['time_to_upright_s'], abs=1.5)
