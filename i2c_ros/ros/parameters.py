@@ -30,9 +30,7 @@ TASK_HELP = ('a built-in (pendulum, cartpole, double_pendulum, ur5_reach, ...), 
              '(method section 7)')
 """What a ``task`` parameter may name (both nodes)."""
 
-NODE = (
-    Option('task', 'pendulum', 'The task the planner controls: ' + TASK_HELP
-           + '. Loaded once at start-up.', read_only=True),
+TASK_SOURCE = (
     Option('task_args', '', 'Keyword arguments of the task factory, as YAML or JSON text '
            "(e.g. '{horizon: 80}'); empty for none.", read_only=True),
     Option('robot_description', '', 'The robot as URDF text (what robot_state_publisher '
@@ -40,9 +38,16 @@ NODE = (
            "double_pendulum): passed to the task as its urdf argument. Empty: the task's "
            'own robot, or for task urdf without urdf/robot in task_args the latched '
            'robot_description topic (i2c_ros/ros/robot_description.py).', read_only=True),
-    Option('robot_description_timeout', 10.0, 'Seconds the configure waits for the '
-           'robot_description topic (task urdf without a URDF given).', 0.1, 3600.0,
-           read_only=True),
+    Option('robot_description_timeout', 10.0, 'Seconds the node waits at start-up '
+           '(configure) for the robot_description topic (task urdf without a URDF given).',
+           0.1, 3600.0, read_only=True),
+)
+"""What both nodes build their task from, besides ``task``: declared the same in both."""
+
+NODE = (
+    Option('task', 'pendulum', 'The task the planner controls: ' + TASK_HELP
+           + '. Loaded once at start-up.', read_only=True),
+    *TASK_SOURCE,
     Option('replan_rate', 20.0, 'Replanning timer rate in Hz.', 0.5, 500.0),
     Option('replan_trigger', 'timer', "What starts a replan: the timer at replan_rate, or "
            "'state': a new state, polled at 4 x replan_rate and replanned at most at "

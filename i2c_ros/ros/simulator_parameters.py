@@ -41,15 +41,7 @@ AT_ONCE = 'at once'
 SIMULATOR = (
     Option('task', 'pendulum', 'Task whose plant is simulated: ' + parameters.TASK_HELP + '.',
            read_only=True),
-    Option('task_args', '', "Keyword arguments of the task factory as YAML or JSON text "
-           "(e.g. '{horizon: 80}'); empty for none.", read_only=True),
-    Option('robot_description', '', 'The robot as URDF text, for the URDF tasks (urdf, '
-           "ur5_reach, double_pendulum), as the planner's parameter of the same name; empty: "
-           "the task's own robot, or for task urdf without urdf/robot in task_args the "
-           'latched robot_description topic.', read_only=True),
-    Option('robot_description_timeout', 10.0, 'Seconds the start waits for the '
-           'robot_description topic (task urdf without a URDF given).', 0.1, 3600.0,
-           read_only=True),
+    *parameters.TASK_SOURCE,
     Option('mass_scale', 1.0, "Model mismatch of the plant (URDF tasks): every body's mass "
            'and inertia x this factor; the planner keeps the nominal robot. 1: none.', 0.01,
            100.0, read_only=True),
