@@ -73,6 +73,8 @@ class Analysis:
 
     summary: dict[str, Any]
     series: Series
+    task: Task | None = field(default=None, repr=False, compare=False)
+    """The task the analysis scored the run with (``None``: none known)."""
 
     def to_json(self, indent: int | None = None) -> str:
         """Return the summary as one JSON object (non-finite numbers become ``null``)."""

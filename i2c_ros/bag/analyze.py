@@ -447,7 +447,7 @@ class Analyzer:
             'simulator_parameters': simulator_parameters(self.metadata) or None,
             'warnings': [*reader_warnings, *self.warnings],
         }
-        return Analysis(summary=summary, series=self._series(task, bins))
+        return Analysis(summary=summary, series=self._series(task, bins), task=task)
 
     def _series(self, task: Task | None, bins: list[tuple[int, float]]) -> Series:
         s = Series(cost_per_second=bins, round_trip_ms_sample=self._round_trip.values())

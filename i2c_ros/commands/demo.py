@@ -224,7 +224,7 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     simulator = s.get('simulator_status') or {}
     goal: dict[str, object] = {}
     if series.states.size:
-        model = tasks.make(task, task_args or None)
+        model = analysis.task or tasks.make(task, task_args or None)
         goal = {**outcome.upright(model, series.state_t, series.states),
                 **outcome.reach(model, series.state_t, series.states)}
     if 'upright' in goal:
