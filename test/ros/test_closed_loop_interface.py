@@ -5,6 +5,7 @@ checks the pendulum upright from the states it hears.
 """
 from __future__ import annotations
 
+import json
 import time
 
 import pytest
@@ -18,6 +19,8 @@ from interface_helpers import (
 )
 from sensor_msgs.msg import JointState
 
+from i2c_ros import names
+from i2c_ros.bag.analyze import analyze_bag
 from i2c_ros.commands.demo import summarise
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -66,6 +69,14 @@ def _closed_loop(ros, processes, tmp_path, scale: float, seconds: float = 8.0):
     return summarise('pendulum', seconds, bag), wall, listen
 
 
+def _simulator_summary(bag):
+    """The simulator's counters at close (the bag's ``i2c_ros.simulator_summary``)."""
+    from i2c_ros.bag.reader import open_bag
+
+    record = open_bag(bag).read_metadata()[names.SIMULATOR_SUMMARY]
+    return {k: json.loads(v) for k, v in record.items()}
+
+
 def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path):
     real, real_wall, _ = _closed_loop(ros, processes, tmp_path, 1.0)
     fast, fast_wall, heard = _closed_loop(ros, processes, tmp_path, 4.0)
@@ -80,8 +91,11 @@ def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path
         assert run['upright'] is True and run['time_to_upright_s'] <= 5.0, (real, fast)
     assert real['rejected_messages'] == 0
     # At 4x a command 125 ms late on the wall is older than command_timeout (0.5 s of plant
-    # time) and refused as stale by the stamp rule: a few, not a pattern.
-    assert fast['rejected_messages'] <= 0.01 * fast['states'], fast
+    # time) and refused as stale by the stamp rule; nothing else may be refused.
+    bag = tmp_path / 'x4.mcap'
+    assert analyze_bag(bag).summary['rejected_states'] == 0
+    counts = _simulator_summary(bag)
+    assert counts['rejected_commands'] == counts['untrusted_command_stamps'], counts
     assert real['replan_hz'] > 15.0
     assert fast['replan_hz'] > 8.0  # per second of plant time (sim time in the bag); CPU-bound
     assert fast['time_to_upright_s'] == pytest.approx(real['time_to_upright_s'], abs=1.5)
