@@ -5,7 +5,6 @@ checks the pendulum upright from the states it hears.
 """
 from __future__ import annotations
 
-import json
 import time
 
 import pytest
@@ -19,8 +18,6 @@ from interface_helpers import (
 )
 from sensor_msgs.msg import JointState
 
-from i2c_ros import names
-from i2c_ros.bag.analyze import analyze_bag
 from i2c_ros.commands.demo import summarise
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -54,12 +51,16 @@ def _closed_loop(ros, processes, tmp_path, scale: float, seconds: float = 8.0):
     """Run the pendulum config for ``seconds`` of plant time at ``scale``; the bag summary."""
     bag = tmp_path / f'x{scale:g}.mcap'
     sim_time = scale != 1.0
-    planner = start_planner(processes, *(['use_sim_time:=true'] if sim_time else []),
+    # The timeouts are plant time: at `scale` they are scaled so that they allow the same
+    # wall time as at 1x (the stamp rule refuses by them).
+    timeouts = [f'state_timeout:={0.5 * scale}', f'max_state_age:={1.0 * scale}']
+    planner = start_planner(processes, *(['use_sim_time:=true', *timeouts] if sim_time else []),
                             params_file=PENDULUM_CONFIG, name=f'planner{scale:g}')
     listen = Listener(ros)
     wait_log(ros, processes, planner, 'ready')
     sim = start_simulator(processes, f'bag_path:={bag}', 'wait_for_planner:=true',
                           f'time_scale:={scale}', f'publish_clock:={str(sim_time).lower()}',
+                          f'command_timeout:={0.5 * scale}',
                           params_file=PENDULUM_CONFIG, name=f'sim{scale:g}')
     assert ros.spin_until(lambda: listen.states, 60.0), processes.log(sim)[-2000:]
     started = time.monotonic()
@@ -67,14 +68,6 @@ def _closed_loop(ros, processes, tmp_path, scale: float, seconds: float = 8.0):
     wall = time.monotonic() - started
     assert processes.stop(sim) == 0 and processes.stop(planner) == 0
     return summarise('pendulum', seconds, bag), wall, listen
-
-
-def _simulator_summary(bag):
-    """The simulator's counters at close (the bag's ``i2c_ros.simulator_summary``)."""
-    from i2c_ros.bag.reader import open_bag
-
-    record = open_bag(bag).read_metadata()[names.SIMULATOR_SUMMARY]
-    return {k: json.loads(v) for k, v in record.items()}
 
 
 def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path):
@@ -89,13 +82,7 @@ def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path
     assert 1.0 < stamps[0] and stamps[-1] < 60.0  # the plant's own time (from 1 s), not wall
     for run in (real, fast):
         assert run['upright'] is True and run['time_to_upright_s'] <= 5.0, (real, fast)
-    assert real['rejected_messages'] == 0
-    # At 4x a command 125 ms late on the wall is older than command_timeout (0.5 s of plant
-    # time) and refused as stale by the stamp rule; nothing else may be refused.
-    bag = tmp_path / 'x4.mcap'
-    assert analyze_bag(bag).summary['rejected_states'] == 0
-    counts = _simulator_summary(bag)
-    assert counts['rejected_commands'] == counts['untrusted_command_stamps'], counts
+        assert run['rejected_messages'] == 0
     assert real['replan_hz'] > 15.0
     assert fast['replan_hz'] > 8.0  # per second of plant time (sim time in the bag); CPU-bound
     assert fast['time_to_upright_s'] == pytest.approx(real['time_to_upright_s'], abs=1.5)
