@@ -31,8 +31,13 @@ def _draws(text: str) -> list[int]:
     return list(range(int(lo), int(hi or lo) + 1))
 
 
-def run(task: str, draws: list[int], options: dict[str, Any]) -> list[list[float]]:
-    """Per draw: linear p10, p90, expert p10, p90 (x1e3), expert gate-inside share."""
+def run(task: str, draws: list[int], options: dict[str, Any], check_seed: int | None = None
+        ) -> list[list[float]]:
+    """Per draw: linear p10, p90, expert p10, p90 (x1e3), expert gate-inside share.
+
+    With ``check_seed``, one more column: the expert p90 on 100 rollouts of another
+    rollout seed, which tells a robust policy from one whose p90 depends on the noise draw.
+    """
     rows = []
     for seed in draws:
         problem = tasks.make(task, seed=seed)
@@ -42,10 +47,15 @@ def run(task: str, draws: list[int], options: dict[str, Any]) -> list[list[float
         exp = rollout(problem, sol.policy.gated(True, GATE_P), n=100, seed=0)
         row = [*np.percentile(lin.costs, [10, 90]) / 1e3,
                *np.percentile(exp.costs, [10, 90]) / 1e3, float(exp.inside.mean())]
+        check = ''
+        if check_seed is not None:
+            other = rollout(problem, sol.policy.gated(True, GATE_P), n=100, seed=check_seed)
+            row.append(float(np.percentile(other.costs, 90)) / 1e3)
+            check = f', expert p90 {row[-1]:.2f} at rollout seed {check_seed}'
         rows.append(row)
         kept = sol.extras.get('schedule', {}).get('kept', '')
         print(f'draw {seed}: linear {row[0]:.2f} / {row[1]:.2f}, expert {row[2]:.2f} / '
-              f'{row[3]:.2f}, inside {100 * row[4]:.1f} % {kept}', flush=True)
+              f'{row[3]:.2f}, inside {100 * row[4]:.1f} %{check} {kept}', flush=True)
     return rows
 
 
@@ -62,16 +72,26 @@ def main(argv: list[str] | None = None) -> None:
                         help='p per step (the paper) instead of per trajectory')
     parser.add_argument('--open-loop-iterations', type=int,
                         default=OPTIONS['open_loop_iterations'].default)
+    parser.add_argument('--tempered-prior-scale', type=float,
+                        default=OPTIONS['tempered_prior_scale'].default)
+    parser.add_argument('--alpha', type=float, default=OPTIONS['alpha'].default,
+                        help="initial alpha; 0 means the task's")
+    parser.add_argument('--check-seed', type=int, default=None,
+                        help='also report the expert p90 at this rollout seed')
     parser.add_argument('--json', action='store_true')
     a = parser.parse_args(argv)
     options = {'schedule': a.schedule, 'execution_gate': a.execution_gate,
                'gate_per_trajectory': not a.per_step,
-               'open_loop_iterations': a.open_loop_iterations}
-    rows = np.array(run(a.task, _draws(a.draws), options))
+               'open_loop_iterations': a.open_loop_iterations,
+               'tempered_prior_scale': a.tempered_prior_scale}
+    if a.alpha > 0.0:
+        options['alpha'] = a.alpha
+    rows = np.array(run(a.task, _draws(a.draws), options, a.check_seed))
     med = np.median(rows, axis=0)
     print(f'median over draws {a.draws}: linear {med[0]:.2f} / {med[1]:.2f}, expert '
           f'{med[2]:.2f} / {med[3]:.2f}, inside {100 * med[4]:.1f} %; max expert p90 '
-          f'{rows[:, 3].max():.2f}')
+          f'{rows[:, 3].max():.2f}; p10 <= 12.85 on {int((rows[:, 2] <= 12.85).sum())} draws'
+          + (f'; p90 at the check seed {med[5]:.2f}' if a.check_seed is not None else ''))
     if a.json:
         print(json.dumps({'options': options, 'median': med.tolist(), 'rows': rows.tolist()}))
 
