@@ -70,7 +70,16 @@ def test_unsmoothed_terminal_reaches_the_solver():
     assert unsmoothed['expected_cost'] != pytest.approx(smoothed['expected_cost'], rel=1e-9)
 
 
+def test_the_schedule_reaches_the_solver_and_reports_what_it_kept():
+    plain = _json('--schedule', 'expert')
+    best = _json()
+    assert plain['schedule'] == plain['schedule_kept'] == 'expert'
+    assert best['schedule'] == 'best'
+    assert best['schedule_kept'] in {'expert', 'open_loop_first', 'tempered'}
+
+
 @pytest.mark.parametrize('args', [('solve', '--task', 'acrobot'),
+                                  ('solve', '--schedule', 'fastest'),
                                   ('solve', '--alpha-damping', '2'),
                                   ('solve', '--alpha-max', '-1'),
                                   ('solve', '--alpha', 'nan'),

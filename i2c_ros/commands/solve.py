@@ -26,7 +26,8 @@ OTHER_ITERATIONS = 100
 SOLVER_FLAGS = {'inference': '--inference', 'mode': '--mode', 'gate': '--gate',
                 'certainty_equivalent': '--ce/--stochastic', 'alpha': '--alpha',
                 'alpha_damping': '--alpha-damping', 'alpha_max': '--alpha-max',
-                'alpha_adaptive': '--freeze-alpha', 'smooth_terminal': '--unsmoothed-terminal'}
+                'alpha_adaptive': '--freeze-alpha', 'smooth_terminal': '--unsmoothed-terminal',
+                'schedule': '--schedule'}
 """The solver options of :mod:`i2c_ros.options` that ``solve`` sets, by their flags."""
 
 
@@ -69,6 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(parser, 'inference')
     _add(parser, 'mode')
     _add(parser, 'gate')
+    _add(parser, 'schedule')
     ce = parser.add_mutually_exclusive_group()
     default = OPTIONS['certainty_equivalent'].default
     ce.add_argument('--ce', dest='certainty_equivalent', action='store_true', default=default,
@@ -133,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
         'rollouts': args.rollouts, 'seed': args.seed, 'prior_seed': args.prior_seed,
         'smooth_terminal': solver.smooth_terminal, 'alpha0': solver.alpha0,
         'alpha_adaptive': solver.alpha_adaptive, 'alpha_damping': solver.alpha_damping,
-        'alpha_max': chosen.alpha_max,
+        'alpha_max': chosen.alpha_max, 'schedule': chosen.schedule,
+        'schedule_kept': sol.extras.get('schedule', {}).get('kept', chosen.schedule),
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
         'noiseless_rollout_cost': float(noiseless.costs[0]),
     }

@@ -14,15 +14,8 @@ one step, and the plant time (everyone's ROS time) runs slower instead. With
 ``control_source: policy`` each step's input comes from the latest ``policy`` message
 instead (:mod:`i2c_ros.ros.policy_source`), recorded as ``applied_input``.
 
-``command`` (in ``command_format``: ``JointState`` effort on the actuated joints, a
-``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
-``command_timeout`` seconds after the last valid command the input drops to zero. Commands
-are saturated to the input limits; bad ones (undecodable, wrong size, unknown joints,
-non-finite, or a stamp the rule of :mod:`i2c_ros.stamps` does not trust: older than
-``command_timeout`` or ahead of the node clock; 0 is "unstamped" and taken) are counted in
-``rejected_commands`` (those for their stamp also in ``untrusted_command_stamps``), logged
-with a throttled warning and otherwise ignored: they neither replace the held input nor
-renew the timeout, which runs from the receive time, never from a command's stamp.
+``command`` is held until the next one and drops to zero after ``command_timeout``
+(:mod:`i2c_ros.ros.command_source`, with what it refuses and counts).
 
 Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
 through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
@@ -56,7 +49,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -64,8 +56,8 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import names, tasks
-from i2c_ros.layout import MessageError, command_from_msg, stamp_to_ns
 from i2c_ros.ros import simulator_parameters
+from i2c_ros.ros.command_source import CommandSource
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder
 from i2c_ros.ros.parameter_help import print_help_if_asked
@@ -78,8 +70,7 @@ from i2c_ros.ros.parameters import (
 from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
-from i2c_ros.ros.simulator_record import command_status, parameter_record
-from i2c_ros.stamps import future_tolerance, untrusted
+from i2c_ros.ros.simulator_record import parameter_record
 
 NODE_NAME = names.SIMULATOR_NODE
 DRAIN_SECONDS = 0.25
@@ -131,6 +122,8 @@ class SimulatorNode(Node):
         self._command_topic = self.resolve_topic_name(names.COMMAND_TOPIC)
         on_command: Any = self._on_command  # rclpy calls it with (message, info)
         self._command_type = COMMAND_TYPES[self._command_format]
+        self._commands = CommandSource(self._task, self._command_type, self._command_timeout,
+                                       self.get_logger())
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
                                  RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
         self._policy.attach(self, self._recorder, self.now_ns)
@@ -175,15 +168,8 @@ class SimulatorNode(Node):
         self._rng = np.random.default_rng(self._seed)
         self._x = p.x0
         self._zero = np.zeros(p.task.nu)
-        self._u_held = self._u_applied = self._zero
-        self._last_command_ns: int | None = None
-        self._timed_out = False
+        self._u_applied = self._zero
         self._steps = 0
-        self._accepted = 0
-        self._rejected = 0
-        self._untrusted = 0
-        self._saturated = 0
-        self._timeouts = 0
         self._diagnostics_sent = 0
         self._nonfinite = 0
         self._rate_mark = (time.monotonic(), 0)
@@ -219,7 +205,7 @@ class SimulatorNode(Node):
                 if p.name == 'process_noise':
                     self._set_process_noise(float(p.value))
                 elif p.name == 'command_timeout':
-                    self._command_timeout = float(p.value)
+                    self._command_timeout = self._commands.command_timeout = float(p.value)
                 elif p.name == names.CONTROL_SOURCE:
                     self._control_source = str(p.value)
                 elif p.name == names.POLICY_TIMEOUT:
@@ -241,51 +227,7 @@ class SimulatorNode(Node):
     def _on_command(self, data: bytes, info: dict[str, Any]) -> None:
         if self._recorder is not None:
             self._recorder.record(self._command_topic, self._command_type, data, info)
-        now_ns = self.now_ns()
-        try:
-            msg = deserialize_message(data, self._command_type)
-            u = command_from_msg(self._task, msg)
-        except MessageError as err:
-            self._reject(str(err))
-            return
-        except Exception as err:  # noqa: BLE001 - any undecodable bytes are a bad command
-            self._reject(f'undecodable command ({type(err).__name__}: {err})')
-            return
-        header = getattr(msg, 'header', None)
-        timeout = self._command_timeout
-        reason = None if header is None else untrusted(
-            stamp_to_ns(header.stamp), now_ns, timeout, future_tolerance(timeout), True)
-        if reason:
-            self._untrusted += 1
-            self._reject(f'command {reason}')
-            return
-        clipped = self._task.clip(u)
-        with self._lock:
-            if not np.array_equal(clipped, u):
-                self._saturated += 1
-            self._u_held = clipped
-            self._last_command_ns = now_ns
-            self._timed_out = False
-            self._accepted += 1
-
-    def _reject(self, reason: str) -> None:
-        with self._lock:
-            self._rejected += 1
-        self.get_logger().warning(f'rejected command ({self._rejected} so far): {reason}',
-                                  throttle_duration_sec=1.0)
-
-    def _input(self, now_ns: int) -> np.ndarray:
-        """Return the held command, or zero before the first and after the timeout."""
-        if self._last_command_ns is None:
-            return self._zero
-        timeout = self._command_timeout
-        if timeout > 0 and now_ns - self._last_command_ns > timeout * 1e9:
-            if not self._timed_out:
-                self._timed_out = True
-                self._timeouts += 1
-                self.get_logger().info(f'no command for {timeout:g} s: input set to zero')
-            return self._zero
-        return self._u_held
+        self._commands.receive(data, self.now_ns())
 
     # ------------------------------------------------------------------ stepping
 
@@ -330,7 +272,7 @@ class SimulatorNode(Node):
         applied = []
         with self._lock:
             policy = self._control_source == names.CONTROL_SOURCE_POLICY
-            u = self._zero if policy else self._input(self.now_ns())
+            u = self._zero if policy else self._commands.command(self.now_ns())
             x = self._x
             stamp = self.now_ns() if self._x_stamp is None else self._x_stamp
             for i in range(min(max(due, 1), MAX_CATCH_UP)):
@@ -370,22 +312,14 @@ class SimulatorNode(Node):
 
     def counters(self) -> dict[str, Any]:
         """Return the simulator's counters and current input and state."""
-        now_ns = self.now_ns()
+        commands = self._commands.counters(self.now_ns())
         with self._lock:
-            age = (None if self._last_command_ns is None
-                   else (now_ns - self._last_command_ns) / 1e9)
             return {
                 'task': self._task.name,
                 'steps': self._steps,
                 'sim_time': self._steps * self._task.dt,
                 'state_published': self._states_published,
-                'accepted_commands': self._accepted,
-                names.REJECTED_COMMANDS: self._rejected,
-                'untrusted_command_stamps': self._untrusted,
-                'saturated_commands': self._saturated,
-                'command_timeouts': self._timeouts,
-                'command_age': -1.0 if age is None else age,
-                'timed_out': self._timed_out or self._last_command_ns is None,
+                **commands,
                 names.CONTROL_SOURCE: self._control_source,
                 'input': [float(v) for v in self._u_applied],
                 'state': [float(v) for v in self._x],
@@ -410,7 +344,7 @@ class SimulatorNode(Node):
             values['recorded_messages'] = sum(self._recorder.message_counts().values())
         level, text = (self._policy.status()
                        if self._control_source == names.CONTROL_SOURCE_POLICY
-                       else command_status(values, self._command_timeout))
+                       else self._commands.status(self.now_ns()))
         with self._lock:
             self._diagnostics_sent += 1
         values['diagnostics_published'] = self._diagnostics_sent

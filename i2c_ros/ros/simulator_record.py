@@ -1,4 +1,4 @@
-"""What the simulator says about itself: its parameter record and its command status.
+"""What the simulator records about itself: its parameter record.
 
 :func:`parameter_record` (``i2c_ros.simulator_parameters`` in the bag, for replay): every
 declared parameter (JSON-encoded values) and the run's constants
@@ -42,17 +42,4 @@ def parameter_record(node: Node, task: Task, step_period: float, command_format:
     return record
 
 
-def command_status(values: dict[str, Any], command_timeout: float) -> tuple[str, str]:
-    """Level and text of the status from the counters (``SimulatorNode.counters``)."""
-    if values['command_age'] < 0:
-        level, text = 'OK', 'no command yet: zero input'
-    elif values['timed_out']:
-        level, text = 'WARN', f'command timed out after {command_timeout:g} s: zero input'
-    else:
-        level, text = 'OK', 'holding command'
-    if values[names.REJECTED_COMMANDS]:
-        text += f'; {values[names.REJECTED_COMMANDS]} commands rejected'
-    return level, text
-
-
-__all__ = ['RECORDED_TOPICS', 'command_status', 'parameter_record']
+__all__ = ['RECORDED_TOPICS', 'parameter_record']
