@@ -47,7 +47,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2c_ros.baselines.derivatives import dynamics_jacobians, quadratize_cost
+from i2c_ros.baselines import gps_kernels as kernels
+from i2c_ros.baselines import gps_step
+from i2c_ros.baselines.derivatives import CostQuadratic, dynamics_jacobians, quadratize_cost
+from i2c_ros.baselines.gps_step import CHANGE_BOUNDS, KL_STEP, STEP_MULT_BOUNDS
 from i2c_ros.baselines.lqr import BaselineResult, deterministic_cost
 from i2c_ros.policy import Policy
 from i2c_ros.tasks.task import Task
@@ -101,7 +104,9 @@ def propagate(task: Task, ctrl: Controller, linearization: str = 'cubature',
 
     From ``N(x0, x0_cov)``: joint ``N(mu_s, S_s)`` under the controller, moments of the
     dynamics (cubature or Taylor), ``S_{x,t+1} = P + Sigma_eta``. Returns the marginals, the
-    local linear-Gaussian model about them and the cubature estimate of ``E[J]``.
+    local linear-Gaussian model about them and the cubature estimate of ``E[J]``. With a
+    compiled model the cubature pass runs compiled
+    (:func:`~i2c_ros.baselines.gps_kernels.propagate_cubature`), otherwise in numpy.
     """
     H, nx, nu = task.horizon, task.nx, task.nu
     n = nx + nu
@@ -113,9 +118,32 @@ def propagate(task: Task, ctrl: Controller, linearization: str = 'cubature',
     F = np.empty((H, nx, n))
     c = np.empty((H, nx))
     N = np.empty((H, nx, nx))
-    mu_x[0], S_x[0] = task.x0, task.x0_cov
     pts_all = np.empty((H, 2 * n, n))
-    for t in range(H):
+    out = (mu_x, S_x, mu_u, S_u, F, c, N, pts_all)
+    model = task.compiled
+    if linearization == 'cubature' and model is not None:
+        if not kernels.propagate_cubature(
+                model.dynamics, model.params, _c(ctrl.K), _c(ctrl.k), _c(ctrl.C), _c(task.x0),
+                _c(task.x0_cov), _c(noise), *out):
+            raise np.linalg.LinAlgError('GPS propagation: joint covariance not PD')
+    else:
+        _propagate_numpy(task, ctrl, linearization, np.asarray(noise, dtype=float), *out)
+    pts = pts_all.reshape(-1, n)
+    e = task.features(pts[:, :nx], pts[:, nx:]) - task.z_target
+    running = np.einsum('bi,ij,bj->', e, task.W, e) / (2 * n)
+    ptsT = _cubature(mu_x[H], S_x[H])
+    eT = task.phi_T(ptsT) - task.zT_target
+    terminal = np.einsum('bi,ij,bj->', eT, task.Qf, eT) / (2 * nx)
+    return Distribution(mu_x, S_x, mu_u, S_u, F, c, N, float(running + terminal))
+
+
+def _propagate_numpy(task: Task, ctrl: Controller, linearization: str, noise: np.ndarray,
+                     mu_x: np.ndarray, S_x: np.ndarray, mu_u: np.ndarray, S_u: np.ndarray,
+                     F: np.ndarray, c: np.ndarray, N: np.ndarray, pts_all: np.ndarray) -> None:
+    """The per-step loop of :func:`propagate` in numpy (Taylor, or no compiled model)."""
+    nx, n = task.nx, task.nx + task.nu
+    mu_x[0], S_x[0] = task.x0, task.x0_cov
+    for t in range(task.horizon):
         Kt = ctrl.K[t]
         mu_u[t] = Kt @ mu_x[t] + ctrl.k[t]
         Sxu = S_x[t] @ Kt.T
@@ -143,90 +171,42 @@ def propagate(task: Task, ctrl: Controller, linearization: str = 'cubature',
         F[t], c[t], N[t] = Ft, m - Ft @ mu_s, _sym(resid + noise)
         mu_x[t + 1] = m
         S_x[t + 1] = _sym(Ft @ S_s @ Ft.T + N[t])
-    pts = pts_all.reshape(-1, n)
-    e = task.features(pts[:, :nx], pts[:, nx:]) - task.z_target
-    running = np.einsum('bi,ij,bj->', e, task.W, e) / (2 * n)
-    ptsT = _cubature(mu_x[H], S_x[H])
-    eT = task.phi_T(ptsT) - task.zT_target
-    terminal = np.einsum('bi,ij,bj->', eT, task.Qf, eT) / (2 * nx)
-    return Distribution(mu_x, S_x, mu_u, S_u, F, c, N, float(running + terminal))
-
-
-def _backward(dist: Distribution, cq, prev: Controller, prev_Cinv: np.ndarray,
-              eta: float, entropy: float) -> Controller | None:
-    """Max-entropy LQG backward pass on cost ``J - eta log p^(u|x)`` (``None`` if not PD).
-
-    Absolute coordinates on the affine model ``x' = F s + c``; the cost's Gauss-Newton
-    quadratisation about the marginal means ``mu_s`` (Levine & Abbeel 2014, section 3.1).
-    """
-    H, nx, n = dist.F.shape
-    nu = n - nx
-    K = np.empty((H, nu, nx))
-    k = np.empty((H, nu))
-    C = np.empty((H, nu, nu))
-    V = cq.lxx_T
-    v = cq.lx_T - cq.lxx_T @ dist.mu_x[H]
-    for t in range(H - 1, -1, -1):
-        mu_s = np.concatenate([dist.mu_x[t], dist.mu_u[t]])
-        Hs = np.block([[cq.lxx[t], cq.lux[t].T], [cq.lux[t], cq.luu[t]]])
-        hs = np.concatenate([cq.lx[t], cq.lu[t]]) - Hs @ mu_s
-        Ci, Kp, kp = prev_Cinv[t], prev.K[t], prev.k[t]
-        CiK = Ci @ Kp
-        Hs = Hs + eta * np.block([[Kp.T @ CiK, -CiK.T], [-CiK, Ci]])
-        hs = hs + eta * np.concatenate([CiK.T @ kp, -Ci @ kp])
-        Ft = dist.F[t]
-        FV = Ft.T @ V
-        Qss = Hs + FV @ Ft
-        qs = hs + FV @ dist.c[t] + Ft.T @ v
-        Quu = _sym(Qss[nx:, nx:])
-        try:
-            L = np.linalg.cholesky(Quu)
-        except np.linalg.LinAlgError:
-            return None
-        Linv = np.linalg.inv(L)
-        Quu_inv = Linv.T @ Linv
-        Qux = Qss[nx:, :nx]
-        K[t] = -Quu_inv @ Qux
-        k[t] = -Quu_inv @ qs[nx:]
-        C[t] = _sym((eta + entropy) * Quu_inv)
-        V = _sym(Qss[:nx, :nx] + Qux.T @ K[t])
-        v = qs[:nx] + Qux.T @ k[t]
-    return Controller(K, k, C)
 
 
 def expected_kl(new: Controller, prev: Controller, prev_Cinv: np.ndarray, mu_x: np.ndarray,
                 S_x: np.ndarray) -> float:
     """``sum_t E_{N(mu_x,t, S_x,t)} KL(N(K x + k, C) || N(K^ x + k^, C^))`` in closed form."""
-    nu = new.k.shape[1]
-    H = new.k.shape[0]
-    D = new.K - prev.K
-    m = np.einsum('tij,tj->ti', D, mu_x[:H]) + new.k - prev.k
-    quad = np.einsum('ti,tij,tj->t', m, prev_Cinv, m)
-    spread = np.einsum('tai,tab,tbj,tji->t', D, prev_Cinv, D, S_x[:H])
-    trace = np.einsum('tij,tji->t', prev_Cinv, new.C)
-    logdet = np.linalg.slogdet(prev.C)[1] - np.linalg.slogdet(new.C)[1]
-    return float(0.5 * np.sum(trace - nu + logdet + quad + spread))
+    return float(kernels.expected_kl(
+        _c(new.K), _c(new.k), _c(new.C), np.linalg.slogdet(new.C)[1], _c(prev.K),
+        _c(prev.k), _c(prev_Cinv), np.linalg.slogdet(prev.C)[1], _c(mu_x), _c(S_x)))
 
 
-def _linear_marginals(dist: Distribution, ctrl: Controller, x0: np.ndarray,
-                      x0_cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """State marginals of ``ctrl`` on the local linear-Gaussian model of ``dist``."""
-    H, nx, n = dist.F.shape
-    mu = np.empty((H + 1, nx))
-    S = np.empty((H + 1, nx, nx))
-    mu[0], S[0] = x0, x0_cov
-    for t in range(H):
-        Ft = dist.F[t]
-        Fx, Fu = Ft[:, :nx], Ft[:, nx:]
-        Acl = Fx + Fu @ ctrl.K[t]
-        mu[t + 1] = Acl @ mu[t] + Fu @ ctrl.k[t] + dist.c[t]
-        S[t + 1] = _sym(Acl @ S[t] @ Acl.T + Fu @ ctrl.C[t] @ Fu.T + dist.N[t])
-    return mu, S
+def _c(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
+
+
+@dataclass(frozen=True)
+class DualStep:
+    """Outcome of :func:`kl_step`: the new controller and how the dual search found it.
+
+    ``kl`` its expected KL to the previous controller on the local model, ``eta`` the dual
+    variable, ``evaluations`` the number of dual evaluations; ``mu_x``, ``S_x`` its state
+    marginals on the local linear-Gaussian model and ``cost`` the cost quadratisation
+    used (the model's prediction, :func:`predicted_improvement`).
+    """
+
+    controller: Controller
+    kl: float
+    eta: float
+    evaluations: int
+    mu_x: np.ndarray
+    S_x: np.ndarray
+    cost: CostQuadratic
 
 
 def kl_step(task: Task, dist: Distribution, prev: Controller, epsilon: float, eta: float,
             kl_tol: float = 0.05, eta_min: float = 1e-10, eta_max: float = 1e16,
-            max_evals: int = 80, entropy: float = 1.0) -> tuple[Controller, float, float, int]:
+            max_evals: int = 80, entropy: float = 1.0) -> DualStep:
     """One KL-bounded LQG step: the new controller, its KL, the dual ``eta``, evaluations.
 
     ``KL(eta)`` decreases in ``eta`` (for ``entropy = 0`` it diverges as ``eta -> 0``,
@@ -234,27 +214,33 @@ def kl_step(task: Task, dist: Distribution, prev: Controller, epsilon: float, et
     10), then bisection of ``log eta`` until ``|KL - epsilon| <= kl_tol epsilon``. The
     returned controller is always feasible, ``KL <= epsilon (1 + kl_tol)``: the upper end
     of the bracket if the evaluation budget runs out, the ``eta_min`` solution if even
-    that stays inside the bound. ``entropy`` is the maximum-entropy weight ``nu``.
+    that stays inside the bound. ``entropy`` is the maximum-entropy weight ``nu``. Each
+    evaluation is one call of the compiled :func:`~i2c_ros.baselines.gps_kernels.dual_evaluation`.
     """
     cq = quadratize_cost(task, dist.mu_x, dist.mu_u)
     prev_Cinv = np.linalg.inv(prev.C)
+    H, nu, nx = prev.K.shape
+    fixed = (_c(dist.F), _c(dist.c), _c(dist.N), _c(dist.mu_x), _c(dist.mu_u), _c(cq.lx),
+             _c(cq.lu), _c(cq.lxx), _c(cq.luu), _c(cq.lux), _c(cq.lx_T), _c(cq.lxx_T),
+             _c(prev.K), _c(prev.k), _c(prev_Cinv), np.linalg.slogdet(prev.C)[1],
+             _c(task.x0), _c(task.x0_cov))
     evals = 0
+    Candidate = tuple[Controller, np.ndarray, np.ndarray]
 
-    def evaluate(e: float) -> tuple[Controller | None, float]:
+    def evaluate(e: float) -> tuple[Candidate | None, float]:
         nonlocal evals
         evals += 1
-        ctrl = _backward(dist, cq, prev, prev_Cinv, e, entropy)
-        if ctrl is None:
+        K, k, C = np.empty((H, nu, nx)), np.empty((H, nu)), np.empty((H, nu, nu))
+        mu, S = np.empty((H + 1, nx)), np.empty((H + 1, nx, nx))
+        kl = float(kernels.dual_evaluation(*fixed, float(e), float(entropy), K, k, C, mu, S))
+        if not np.isfinite(kl):
             return None, np.inf
-        mu, S = _linear_marginals(dist, ctrl, task.x0, task.x0_cov)
-        kl = expected_kl(ctrl, prev, prev_Cinv, mu, S)
-        return ctrl, kl if np.isfinite(kl) else np.inf
+        return (Controller(K, k, C), mu, S), kl
 
-    def found(ctrl: Controller | None, kl: float, eta: float
-              ) -> tuple[Controller, float, float, int]:
+    def found(ctrl: Candidate | None, kl: float, eta: float) -> DualStep:
         if ctrl is None:  # only with KL = inf, which no bound accepts
             raise RuntimeError('GPS dual search: accepted an infeasible step')
-        return ctrl, kl, eta, evals
+        return DualStep(ctrl[0], kl, eta, evals, ctrl[1], ctrl[2], cq)
 
     hi_bound = epsilon * (1.0 + kl_tol)
     lo_bound = epsilon * (1.0 - kl_tol)
@@ -310,10 +296,16 @@ class GPSResult(BaselineResult):
     ``eta``: the dual variable; ``expected_cost``: ``E[J]`` of the trajectory
     distribution (entry 0: the initial one; equal to ``cost_history``);
     ``deterministic_costs``: ``J`` of the mean policy's noiseless rollout;
+    ``epsilon``: the KL bound of each iteration; ``predicted_improvement``,
+    ``actual_improvement``: the objective's decrease per iteration on the local model and
+    after re-propagation (:mod:`gps_step`, also recorded with a fixed step);
     ``controller``: the final linear-Gaussian controller; ``distribution``: its marginals.
     """
 
     kl: list[float] | None = None
+    epsilon: list[float] | None = None
+    predicted_improvement: list[float] | None = None
+    actual_improvement: list[float] | None = None
     kl_propagated: list[float] | None = None
     eta: list[float] | None = None
     expected_cost: list[float] | None = None
@@ -330,28 +322,72 @@ def _policy(task: Task, ctrl: Controller, dist: Distribution) -> Policy:
                   u_max=np.array(task.u_max, dtype=float), expert=False)
 
 
-def gps(task: Task, epsilon: float = 10.0, max_iter: int = 100, tol: float = 1e-4,
+def noiseless_rollout(task: Task, ctrl: Controller, dist: Distribution
+                      ) -> tuple[float, np.ndarray, np.ndarray]:
+    """``J``, states and inputs of the mean policy ``clip(k + K x)`` without plant noise.
+
+    Compiled (:func:`~i2c_ros.baselines.gps_kernels.closed_loop_rollout`) with a compiled
+    model, else :func:`~i2c_ros.baselines.lqr.deterministic_cost`; the same rollout.
+    """
+    model = task.compiled
+    if model is None:
+        return deterministic_cost(task, _policy(task, ctrl, dist))
+    xs = np.empty((task.horizon + 1, task.nx))
+    us = np.empty((task.horizon, task.nu))
+    kernels.closed_loop_rollout(model.dynamics, model.params, _c(ctrl.K), _c(ctrl.k),
+                                _c(task.u_min), _c(task.u_max), _c(task.x0), xs, us)
+    return float(task.cost(xs, us)), xs, us
+
+
+def improvements(dist: Distribution, new_dist: Distribution, prev: Controller,
+                 step: DualStep, entropy: float) -> tuple[float, float]:
+    """Predicted and actual decrease of ``E[J] - nu sum_t H(p(u_t|x_t))`` by one step.
+
+    Predicted: the Laplace estimates (:func:`~i2c_ros.baselines.gps_step.laplace_cost`)
+    of the previous and the new controller on the local model the step was computed on;
+    actual: the cubature ``E[J]`` before and after re-propagation (:mod:`gps_step`).
+    """
+    new = step.controller
+    gain = entropy * (gps_step.entropy(new.C) - gps_step.entropy(prev.C))
+    before = gps_step.laplace_cost(step.cost, dist.mu_x, dist.mu_u, prev.K, prev.k, prev.C,
+                                   dist.mu_x, dist.S_x)
+    after = gps_step.laplace_cost(step.cost, dist.mu_x, dist.mu_u, new.K, new.k, new.C,
+                                  step.mu_x, step.S_x)
+    return before - after + gain, dist.expected_cost - new_dist.expected_cost + gain
+
+
+def gps(task: Task, epsilon: float | None = None, max_iter: int = 1000, tol: float = 1e-4,
         patience: int = 3, linearization: str = 'cubature', eta0: float = 1.0,
         kl_tol: float = 0.05, initial_cov: np.ndarray | None = None,
-        entropy: float = 10.0) -> GPSResult:
+        entropy: float = 10.0, step_rule: str = 'adaptive',
+        step_mult_bounds: tuple[float, float] = STEP_MULT_BOUNDS,
+        change_bounds: tuple[float, float] = CHANGE_BOUNDS) -> GPSResult:
     """Optimise the expected cost by KL-bounded linear-Gaussian steps (module docstring).
 
-    ``epsilon``: KL step size per iteration (whole trajectory, nats); ``entropy``: the
-    maximum-entropy weight ``nu`` (in units of ``J``). The default ``nu = 10`` is a
-    measured choice: with ``nu = 1`` (Levine & Koltun's unscaled temperature) 100
-    iterations end at ``J = 19.0e3`` on the pendulum and ``111.8e3`` on the cartpole
-    (``epsilon = 50``); with ``nu = 10`` at ``17.3e3`` and ``76.6e3``; ``nu = 100`` makes
-    the pendulum's expected cost erratic (inputs saturate under the wide controller).
-    Stops after
-    ``max_iter`` iterations or when the relative change of the expected cost stays below
-    ``tol`` for ``patience`` iterations (``converged``). ``initial_cov`` overrides the
-    initial controller covariance (default ``input_prior_cov``). The returned ``xs``,
-    ``us``, ``cost`` are the noiseless closed-loop rollout of the mean policy;
-    ``cost_history`` is the expected cost per iteration.
+    Step size: ``epsilon`` is the base KL bound per iteration (whole trajectory, nats),
+    default ``KL_STEP * H = 0.2 H`` (the GPS code base's ``kl_step``). ``step_rule =
+    'adaptive'`` (default) scales it every iteration by the multiplier of
+    :func:`~i2c_ros.baselines.gps_step.step_multiplier`, the ratio rule of Levine & Abbeel
+    2014 and their code (predicted against actual improvement, change per iteration in
+    ``change_bounds`` = [0.1, 5], multiplier in ``step_mult_bounds`` = [0.01, 10], the
+    code's values); ``'fixed'`` keeps ``epsilon`` for every iteration (the earlier
+    behaviour). ``entropy``: the maximum-entropy weight ``nu`` (in units of ``J``); the
+    default ``nu = 10`` was measured with the fixed step (``epsilon = 50``, 100
+    iterations: ``J = 19.0e3`` on the pendulum and ``111.8e3`` on the cartpole with
+    ``nu = 1``, 17.3e3 and 76.6e3 with ``nu = 10``; ``nu = 100`` made the pendulum's
+    expected cost erratic). Stopping test (``converged``): the relative change of the
+    expected cost stays below ``tol`` for ``patience`` consecutive iterations; ``max_iter``
+    is a cap the protocol's runs do not reach (docs/results/gps.md). ``initial_cov``
+    overrides the initial controller covariance (default ``input_prior_cov``). The
+    returned ``xs``, ``us``, ``cost`` are the noiseless closed-loop rollout of the mean
+    policy; ``cost_history`` is the expected cost per iteration.
     """
     if linearization not in ('cubature', 'taylor'):
         raise ValueError(f"linearization must be 'cubature' or 'taylor', got {linearization!r}")
-    if epsilon <= 0:
+    if step_rule not in ('adaptive', 'fixed'):
+        raise ValueError(f"step_rule must be 'adaptive' or 'fixed', got {step_rule!r}")
+    base = KL_STEP * task.horizon if epsilon is None else float(epsilon)
+    if base <= 0:
         raise ValueError(f'epsilon must be positive, got {epsilon}')
     start = time.perf_counter()
     H, nx, nu = task.horizon, task.nx, task.nu
@@ -360,38 +396,51 @@ def gps(task: Task, epsilon: float = 10.0, max_iter: int = 100, tol: float = 1e-
                       np.broadcast_to(np.atleast_2d(cov), (H, nu, nu)).copy())
     dist = propagate(task, ctrl, linearization)
     expected = [dist.expected_cost]
-    det = [deterministic_cost(task, _policy(task, ctrl, dist))[0]]
+    det = [noiseless_rollout(task, ctrl, dist)[0]]
     kls: list[float] = []
     kls_prop: list[float] = []
     etas: list[float] = []
     evals: list[int] = []
+    epsilons: list[float] = []
+    predicted: list[float] = []
+    actual: list[float] = []
     eta = float(eta0)
+    mult = 1.0
     converged = False
     small = 0
     iterations = 0
     for _ in range(max_iter):
         iterations += 1
-        new, kl, eta, n_eval = kl_step(task, dist, ctrl, epsilon, eta, kl_tol=kl_tol,
-                                       entropy=entropy)
+        bound = base * mult if step_rule == 'adaptive' else base
+        step = kl_step(task, dist, ctrl, bound, eta, kl_tol=kl_tol, entropy=entropy)
+        new, eta = step.controller, step.eta
         new_dist = propagate(task, new, linearization)
+        pred, act = improvements(dist, new_dist, ctrl, step, entropy)
+        predicted.append(pred)
+        actual.append(act)
+        if step_rule == 'adaptive':
+            mult = gps_step.step_multiplier(pred, act, mult, step_mult_bounds, change_bounds)
         kls_prop.append(expected_kl(new, ctrl, np.linalg.inv(ctrl.C), new_dist.mu_x,
                                     new_dist.S_x))
         ctrl, dist = new, new_dist
-        kls.append(kl)
+        kls.append(step.kl)
         etas.append(eta)
-        evals.append(n_eval)
+        evals.append(step.evaluations)
+        epsilons.append(bound)
         expected.append(dist.expected_cost)
-        det.append(deterministic_cost(task, _policy(task, ctrl, dist))[0])
+        det.append(noiseless_rollout(task, ctrl, dist)[0])
         change = abs(expected[-2] - expected[-1]) / max(abs(expected[-1]), 1e-12)
         small = small + 1 if change < tol else 0
         if small >= patience:
             converged = True
             break
     policy = _policy(task, ctrl, dist)
-    cost, xs, us = deterministic_cost(task, policy)
+    cost, xs, us = noiseless_rollout(task, ctrl, dist)
     return GPSResult(
         name='gps', policy=policy, xs=xs, us=us, cost=cost, cost_history=list(expected),
         iterations=iterations, converged=converged, wall_time=time.perf_counter() - start,
-        info={'dual_evaluations': evals, 'epsilon': epsilon, 'linearization': linearization},
+        info={'dual_evaluations': evals, 'epsilon': base, 'step_rule': step_rule,
+              'linearization': linearization},
         kl=kls, kl_propagated=kls_prop, eta=etas, expected_cost=list(expected),
+        epsilon=epsilons, predicted_improvement=predicted, actual_improvement=actual,
         deterministic_costs=det, controller=ctrl, distribution=dist)

@@ -5,6 +5,7 @@ import pytest
 from i2c_ros import tasks
 from i2c_ros.baselines import gps
 from i2c_ros.baselines.gps import Controller, expected_kl
+from i2c_ros.baselines.gps_step import step_multiplier
 
 KL_TOL = 0.05
 
@@ -12,12 +13,14 @@ KL_TOL = 0.05
 @pytest.fixture(scope='module')
 def pendulum_run():
     task = tasks.pendulum(horizon=30)
-    return task, gps(task, epsilon=5.0, max_iter=15, kl_tol=KL_TOL, entropy=1.0)
+    return task, gps(task, epsilon=5.0, max_iter=15, kl_tol=KL_TOL, entropy=1.0,
+                     step_rule='fixed')
 
 
 def test_gps_respects_kl_bound_every_iteration(pendulum_run):
     _, res = pendulum_run
     assert len(res.kl) == res.iterations == 15
+    assert res.epsilon == [5.0] * 15
     assert max(res.kl) <= 5.0 * (1 + KL_TOL)
     # the bound is active (the step is as large as allowed) in most iterations
     assert np.mean(np.array(res.kl) >= 5.0 * (1 - KL_TOL)) > 0.5
@@ -63,18 +66,52 @@ def test_gps_reaches_lqr_on_linear_gaussian_task():
         L.append(np.linalg.solve(0.1 + B.T @ P @ B, B.T @ P @ A))
         P = np.eye(2) + A.T @ P @ (A - B @ L[-1])
     L = np.array(L[::-1])
-    res = gps(task, epsilon=20.0, max_iter=40, tol=0.0)
+    res = gps(task, epsilon=20.0, max_iter=40, tol=0.0, step_rule='fixed')
     np.testing.assert_allclose(res.policy.K, -L, atol=2e-2 * np.abs(L).max())
     np.testing.assert_allclose(res.policy.k, 0.0, atol=1e-3)
     assert max(res.kl) <= 20.0 * (1 + KL_TOL)
+    # the adaptive step (default, base 0.2 H = 3) gets there too, in fewer iterations
+    adaptive = gps(task, max_iter=25, tol=0.0)
+    assert adaptive.epsilon[0] == pytest.approx(0.2 * H)
+    np.testing.assert_allclose(adaptive.policy.K, -L, atol=2e-2 * np.abs(L).max())
+    np.testing.assert_allclose(adaptive.policy.k, 0.0, atol=1e-3)
 
 
 def test_gps_taylor_linearisation_and_bad_options():
     task = tasks.pendulum(horizon=20)
-    res = gps(task, epsilon=3.0, max_iter=5, linearization='taylor')
+    res = gps(task, epsilon=3.0, max_iter=5, linearization='taylor', step_rule='fixed')
     assert max(res.kl) <= 3.0 * (1 + KL_TOL)
     assert res.expected_cost[-1] < res.expected_cost[0]
     with pytest.raises(ValueError, match='linearization'):
         gps(task, linearization='unscented')
     with pytest.raises(ValueError, match='epsilon'):
         gps(task, epsilon=0.0)
+    with pytest.raises(ValueError, match='step_rule'):
+        gps(task, step_rule='trust-region')
+
+
+def test_adaptive_step_follows_the_ratio_rule():
+    """Each bound is the previous one times the rule's factor of the recorded improvements."""
+    task = tasks.pendulum(horizon=40)
+    res = gps(task, max_iter=12, tol=0.0)
+    assert res.info['step_rule'] == 'adaptive'
+    assert res.epsilon[0] == pytest.approx(0.2 * 40)
+    mult = 1.0
+    for i in range(res.iterations - 1):
+        mult = step_multiplier(res.predicted_improvement[i], res.actual_improvement[i], mult)
+        assert res.epsilon[i + 1] == pytest.approx(0.2 * 40 * mult, rel=1e-12)
+    assert len(set(np.round(res.epsilon, 9))) > 1  # the step did change
+    assert all(kl <= eps * (1 + KL_TOL) for kl, eps in zip(res.kl, res.epsilon))
+
+
+def test_predicted_improvement_is_exact_on_a_linear_gaussian_task():
+    """Linear dynamics, quadratic cost, no limits: the local model is the task itself, so
+    the predicted and the actual improvement agree and the step grows (factor 5 capped)."""
+    A = np.array([[1.0, 0.1], [0.0, 1.0]])
+    B = np.array([[0.0], [0.1]])
+    task = tasks.linear_quadratic(A, B, np.eye(2), 0.1, 10 * np.eye(2), 15, [1.0, 0.0],
+                                  process_noise=1e-2, input_prior_cov=1.0)
+    res = gps(task, max_iter=3, tol=0.0)
+    np.testing.assert_allclose(res.predicted_improvement, res.actual_improvement,
+                               rtol=1e-6, atol=1e-8)
+    assert res.epsilon[1] == pytest.approx(5 * res.epsilon[0])
