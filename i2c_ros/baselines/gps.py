@@ -36,6 +36,13 @@ expected KL of the conditionals, ``E_{p(x_t)} KL(p(u|x_t) || p^(u|x_t))``); the 
 cost is the cubature estimate of ``E[J]`` under the marginals re-propagated through the
 nonlinear dynamics.
 
+Step size (:mod:`gps_step`): ``epsilon`` of iteration ``i`` is ``0.2 H m_i`` with the
+multiplier ``m_i`` adapted from the ratio of predicted to actual improvement (Levine &
+Abbeel 2014 and the GPS code base, with the code's constants); ``step_rule='fixed'``
+keeps one ``epsilon``. Stopping test: the relative change of ``E[J]`` below ``tol`` for
+``patience`` iterations. The passes over the horizon are compiled
+(:mod:`gps_kernels`).
+
 Initial distribution: ``K = 0``, ``k = input_prior_mean``, ``C = input_prior_cov`` (the
 input prior i2c starts from). The executed policy is the controller's mean ``k + K x``;
 its ``Sigma`` is ``C``.

@@ -151,7 +151,7 @@ def _forward(task: Task, xs: np.ndarray, us: np.ndarray, K: np.ndarray, k: np.nd
     return X, U, task.cost(X, U)
 
 
-def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 200, tol: float = 1e-7,
+def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 5000, tol: float = 1e-7,
          mu_init: float = 1.0, mu_min: float = 1e-6, mu_max: float = 1e10,
          mu_factor: float = 1.6, z_min: float = 0.0, grad_tol: float = 1e-7,
          patience: int = 3, alphas: np.ndarray = ALPHAS) -> BaselineResult:
@@ -166,6 +166,11 @@ def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 200, tol: fl
     ``|u| + 1``). ``patience > 1`` matters: from a symmetric start such as the hanging
     cartpole the Gauss-Newton model misses the negative curvature of ``cos(theta)`` at
     ``theta = pi`` and the first improvements are tiny but growing geometrically.
+    ``max_iter`` is a cap the protocol's runs do not reach: on input-prior draws 0..9
+    the stopping test fires after 25-60 iterations on the cartpole and 31-2561 on the
+    pendulum (six draws need 2000-2561 full Gauss-Newton steps, ``alpha = 1``, ``mu = 0``,
+    each improving ``J`` by a little more than ``tol``); the earlier cap of 200 stopped
+    those six unconverged (docs/results/gps.md, section "iLQR and T-PFC").
 
     The returned policy is ``u = u* + K (x - x*)`` with the box-DDP gains of a final
     backward pass about the optimum (clamped directions carry no feedback). ``info``

@@ -180,8 +180,12 @@ def tpfc(task: Task, us0: np.ndarray | None = None,
     own wall time and the LQR cost-to-go Hessians. IPOPT's default bound relaxation is
     switched off (``bound_relax_factor = 0``) so the returned inputs lie inside the limits
     exactly: on the swing-ups a ``1e-8`` overshoot, clipped by the plant, grows to
-    ``1e-2`` in the state by the end of the horizon. Raises ``ValueError`` for tasks it
-    cannot transcribe.
+    ``1e-2`` in the state by the end of the horizon. Stopping rule: IPOPT's own test
+    (``ipopt.tol = 1e-8``), interior-point step control as IPOPT's defaults, cap
+    ``ipopt.max_iter = 1000``, which the protocol's runs do not reach (input-prior draws
+    0..9: 282-378 iterations on the pendulum, 459-553 on the cartpole, every one
+    ``converged``, docs/results/gps.md). Raises ``ValueError`` for tasks it cannot
+    transcribe.
     """
     start = time.perf_counter()
     nlp, bounds = transcribe(task)

@@ -135,6 +135,7 @@ def markdown(table: DrawsTable) -> str:
                          f"{_fmt(cell['p90'])} | {cell['p10']['draw0']:.2f}, "
                          f"{cell['p90']['draw0']:.2f} | {p} | "
                          f"{100 * cell['success_rate']['median']:.0f} % | {gate} |")
+    lines += convergence_lines(table)
     m = machine_info()
     lines += ['', f'- command: `{table.command or "(Python API)"}`',
               f'- wall time: {table.seconds:.1f} s with {table.workers or "Ray"} workers; '
@@ -142,6 +143,23 @@ def markdown(table: DrawsTable) -> str:
               f'- i2c iterations: {s.iterations}; baseline options: '
               f"{s.baseline_options or 'defaults'}", '']
     return '\n'.join(lines)
+
+
+def convergence_lines(table: DrawsTable) -> list[str]:
+    """Per baseline cell: how many draws stopped by the solver's own test, and iterations."""
+    lines = []
+    for t, cols in table.summary().items():
+        for c in cols:
+            rows = [table.results[d][t][c] for d in table.draws if c in table.results[d][t]]
+            flags = [r.info.get('converged') for r in rows]
+            if SPECS[c].solver == 'i2c' or None in flags:
+                continue
+            its = [int(str(r.info['iterations'])) for r in rows]
+            lines.append(f'- {t}, {SPECS[c].label}: converged on {sum(map(bool, flags))} of '
+                         f'{len(rows)} draws, iterations median {int(np.median(its))} '
+                         f'[{min(its)}-{max(its)}], optimisation median '
+                         f'{np.median([r.opt_seconds for r in rows]):.1f} s')
+    return [''] + lines if lines else []
 
 
 def write(table: DrawsTable, out: Path) -> dict[str, Path]:
@@ -153,11 +171,14 @@ def write(table: DrawsTable, out: Path) -> dict[str, Path]:
     with paths['csv'].open('w', newline='') as fh:
         w = csv.writer(fh)
         w.writerow(['draw', 'task', 'column', 'p10', 'p50', 'p90', 'success_rate',
-                    'gate_inside', 'noiseless_cost'])
+                    'gate_inside', 'noiseless_cost', 'iterations', 'converged',
+                    'opt_seconds'])
         for d in table.draws:
             for t, cols in table.results[d].items():
                 for c, r in cols.items():
                     w.writerow([d, t, c, round(r.p10, 4), round(r.p50, 4), round(r.p90, 4),
                                 r.success_rate, round(r.gate_inside, 4),
-                                round(r.noiseless_cost / 1e3, 4)])
+                                round(r.noiseless_cost / 1e3, 4),
+                                r.info.get('iterations', ''), r.info.get('converged', ''),
+                                round(r.opt_seconds, 3)])
     return paths

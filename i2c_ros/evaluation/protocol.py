@@ -15,6 +15,13 @@ Columns (method section 8 and the paper's Table 1):
   executed with the time-varying linear controller ``u = k_t + K_t x``;
 - ``tpfc`` (CE, FF), ``ilqr`` (CE, FB), ``gps`` (S, FB): the baselines of
   :mod:`i2c_ros.baselines` with their documented defaults, executed with their policies.
+  Every iterative baseline runs under one rule: its own stopping test, an iteration cap
+  it does not reach on the protocol's draws and its documented step size or step
+  adaptation (T-PFC: IPOPT's test, cap 1000; iLQR: relative improvement below ``1e-7``,
+  line search, cap 5000; GPS: relative change of ``E[J]`` below ``1e-4``, the KL step
+  adapted by predicted against actual improvement, cap 1000), so
+  ``BASELINE_OPTIONS`` is empty and ``i2c-ros table1`` runs them converged
+  (docs/results/gps.md).
 
 S plans with the plant's process noise, CE without. i2c uses cubature, 200 EM iterations
 on the pendulum and 100 on the cartpole, and the solver's defaults otherwise (adaptive
@@ -71,6 +78,10 @@ PAPER: dict[str, dict[str, tuple[float, float]]] = {
 }
 """The paper's Table 1: (10th, 90th) cost percentiles in units of 1e3."""
 
+BASELINE_OPTIONS: dict[str, dict[str, object]] = {}
+"""Protocol options per baseline: none, every baseline runs with its own defaults (the
+rule above, written in each baseline's docstring)."""
+
 FLOOR = {'pendulum': 12.59, 'cartpole': 76.08}
 """Deterministic optimum of ``J`` under the input limits, x1e3 (method section 9)."""
 
@@ -125,7 +136,8 @@ class Settings:
     task_seed: int = TASK_SEED
     iterations: dict[str, int] = field(default_factory=lambda: dict(ITERATIONS))
     horizon: dict[str, int | None] = field(default_factory=dict)
-    baseline_options: dict[str, dict[str, object]] = field(default_factory=dict)
+    baseline_options: dict[str, dict[str, object]] = field(
+        default_factory=lambda: {k: dict(v) for k, v in BASELINE_OPTIONS.items()})
     quick: bool = False
 
     @classmethod
@@ -311,12 +323,21 @@ def run_column(task_name: str, column: str, settings: Settings | None = None) ->
     return run_columns(task_name, (column,), settings or Settings())[0]
 
 
+EXPECTED_SECONDS = {('ilqr', 'pendulum'): 20.0, ('ilqr', 'cartpole'): 4.0,
+                    ('gps', 'cartpole'): 3.5, ('tpfc', 'cartpole'): 3.0,
+                    ('gps', 'pendulum'): 1.2, ('i2c', 'cartpole'): 1.0,
+                    ('i2c', 'pendulum'): 0.4, ('tpfc', 'pendulum'): 0.3}
+"""Optimisation seconds per (solver, task), medians over input-prior draws 0..9 measured
+on 2 shared cores (docs/results/gps.md); iLQR on the pendulum needs 2000-2561 iterations
+on six of the ten draws."""
+
+
 def jobs(task_names: list[str] | tuple[str, ...],
          columns: list[str] | tuple[str, ...]) -> list[tuple[str, tuple[str, ...]]]:
     """``(task, columns)`` work items, one per optimisation, most expensive first.
 
-    The expected cost (measured: GPS and iLQR on the cartpole dominate) orders the items
-    so that a process pool finishes them with the least idle time.
+    The order follows :data:`EXPECTED_SECONDS` so that a process pool finishes them with
+    the least idle time.
     """
     check_names(task_names, columns)
     items: list[tuple[str, tuple[str, ...]]] = []
@@ -325,7 +346,5 @@ def jobs(task_names: list[str] | tuple[str, ...],
         for c in columns:
             groups.setdefault(SPECS[c].solve_key, []).append(c)
         items.extend((task, tuple(cs)) for cs in groups.values())
-    weight = {'gps': 10.0, 'ilqr': 3.0, 'tpfc': 1.5, 'i2c': 1.0}
-    scale = {'cartpole': 4.0, 'pendulum': 1.0}
-    items.sort(key=lambda it: -weight[SPECS[it[1][0]].solver] * scale.get(it[0], 1.0))
+    items.sort(key=lambda it: -EXPECTED_SECONDS.get((SPECS[it[1][0]].solver, it[0]), 1.0))
     return items

@@ -109,7 +109,7 @@ def test_jobs_share_one_optimisation_for_the_ce_expert_columns():
     items = protocol.jobs(TASKS, ALL_COLUMNS)
     assert len(items) == 2 * 9
     assert ('pendulum', ('i2c_CE_E', 'i2c_CE_E_linear')) in items
-    assert items[0] == ('cartpole', ('gps',))  # the longest job first
+    assert items[0] == ('pendulum', ('ilqr',))  # the longest job first
 
 
 @pytest.mark.parametrize('name', TASKS)
