@@ -384,7 +384,9 @@ def gps(task: Task, epsilon: float | None = None, max_iter: int = 1000, tol: flo
     ``nu = 1``, 17.3e3 and 76.6e3 with ``nu = 10``; ``nu = 100`` made the pendulum's
     expected cost erratic). Stopping test (``converged``): the relative change of the
     expected cost stays below ``tol`` for ``patience`` consecutive iterations; ``max_iter``
-    is a cap the protocol's runs do not reach (docs/results/gps.md). ``initial_cov``
+    is a cap the protocol's runs do not reach (input-prior draws 0..9: 52-417 iterations
+    on the pendulum, 30-148 on the cartpole, all converged, the step multiplier at its
+    floor 0.01 by then; docs/results/gps.md). ``initial_cov``
     overrides the initial controller covariance (default ``input_prior_cov``). The
     returned ``xs``, ``us``, ``cost`` are the noiseless closed-loop rollout of the mean
     policy; ``cost_history`` is the expected cost per iteration.

@@ -328,8 +328,8 @@ EXPECTED_SECONDS = {('ilqr', 'pendulum'): 20.0, ('ilqr', 'cartpole'): 4.0,
                     ('gps', 'pendulum'): 1.2, ('i2c', 'cartpole'): 1.0,
                     ('i2c', 'pendulum'): 0.4, ('tpfc', 'pendulum'): 0.3}
 """Optimisation seconds per (solver, task), medians over input-prior draws 0..9 measured
-on 2 shared cores (docs/results/gps.md); iLQR on the pendulum needs 2000-2561 iterations
-on six of the ten draws."""
+on 2 shared cores (docs/results/gps.md); iLQR on the pendulum needs 2002-2561 iterations
+on five of the ten draws."""
 
 
 def jobs(task_names: list[str] | tuple[str, ...],
