@@ -34,3 +34,26 @@ def test_a_small_sweep_on_a_local_ray_instance_equals_the_local_pool():
     for d in (0, 1):
         assert on_ray.results[d]['pendulum']['i2c_CE_FF'].p90 == pytest.approx(
             local.results[d]['pendulum']['i2c_CE_FF'].p90)
+
+
+def test_baseline_cells_report_convergence_and_iterations(tmp_path):
+    """The draws page says on how many draws each baseline's stopping test fired; the
+    CSV carries iterations, converged and seconds per draw."""
+    settings = Settings.quick_settings(rollouts=3)
+    settings.baseline_options['gps'] = {'max_iter': 300}
+    table = draws_table.run_draws(['pendulum'], ['gps', 'ilqr', 'i2c_CE_FF'], settings,
+                                  draws=2, workers=1, progress=False)
+    lines = draws_table.convergence_lines(table)
+    runs = {c: [table.results[d]['pendulum'][c] for d in (0, 1)] for c in ('gps', 'ilqr')}
+    gps_its = sorted(int(r.info['iterations']) for r in runs['gps'])
+    n_gps = sum(bool(r.info['converged']) for r in runs['gps'])
+    assert gps_its[0] < 300 and n_gps >= 1  # GPS stops by its own test
+    assert (f'- pendulum, GPS (S, FB): converged on {n_gps} of 2 draws, iterations median '
+            f'{int(sum(gps_its) / 2)} [{gps_its[0]}-{gps_its[1]}]') in '\n'.join(lines)
+    assert any('iLQR (CE, FB): converged on 0 of 2 draws, iterations median 5 [5-5]' in line
+               for line in lines)  # the quick cap of 5
+    assert not any('i2c' in line for line in lines)
+    rows = draws_table.write(table, tmp_path)['csv'].read_text().splitlines()
+    assert rows[0].endswith('iterations,converged,opt_seconds')
+    gps_rows = [r.split(',') for r in rows[1:] if ',gps,' in r]
+    assert sorted(int(r[9]) for r in gps_rows) == gps_its
