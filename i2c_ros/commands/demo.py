@@ -105,7 +105,7 @@ def _exited(name: str, proc: subprocess.Popen[bytes], log: Path) -> CommandError
                         + (f': {reason}' if reason else '') + f'; log: {log}')
 
 
-def _wait_for(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float,
+def wait_for_log(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float,
               status: Status | None = None, doing: str = '') -> None:
     """Wait until ``text`` appears in a node's log (it exits or times out: CommandError)."""
     start = time.monotonic()
@@ -178,7 +178,7 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
             node_command(names.PLANNER_NODE, cfg, by_node[names.PLANNER_NODE]),
             names.PLANNER_NODE)
         begun = time.monotonic()
-        _wait_for(planner, children.log_path(planner), 'ready', READY_TIMEOUT_S, status,
+        wait_for_log(planner, children.log_path(planner), 'ready', READY_TIMEOUT_S, status,
                   'planner: loading the task, compiling and solving cold')
         status.done(f'planner ready after {time.monotonic() - begun:.1f} s')
         simulator = children.start(
@@ -186,7 +186,7 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                          [f'bag_path:={bag}', 'wait_for_planner:=true',
                           *by_node[names.SIMULATOR_NODE]]),
             names.SIMULATOR_NODE)
-        _wait_for(simulator, children.log_path(simulator), 'planner matched', READY_TIMEOUT_S,
+        wait_for_log(simulator, children.log_path(simulator), 'planner matched', READY_TIMEOUT_S,
                   status, 'simulator: starting, waiting for the planner')
         status.done(f'closed loop running for {duration:g} s')
         end = time.monotonic() + duration

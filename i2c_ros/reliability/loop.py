@@ -18,7 +18,7 @@ from pathlib import Path
 
 from i2c_ros import names
 from i2c_ros.commands import CommandError
-from i2c_ros.commands.demo import _wait_for, node_command, ros_env, task_parameters
+from i2c_ros.commands.demo import node_command, ros_env, task_parameters, wait_for_log
 from i2c_ros.processes import ChildProcesses
 from i2c_ros.resources import config_path
 
@@ -93,7 +93,7 @@ class Loop:
         """Start a planner; with ``wait``, return once it is active (it warmed up)."""
         proc = self._start(names.PLANNER_NODE, params)
         if wait:
-            _wait_for(proc, self.children.log_path(proc), 'ready', READY_TIMEOUT_S)
+            wait_for_log(proc, self.children.log_path(proc), 'ready', READY_TIMEOUT_S)
         return proc
 
     def start_simulator(self, bag: Path | None, params: Sequence[str] = (),
@@ -103,7 +103,7 @@ class Loop:
                  *params]
         proc = self._start(names.SIMULATOR_NODE, extra)
         if wait_for_planner:
-            _wait_for(proc, self.children.log_path(proc), 'planner matched', READY_TIMEOUT_S)
+            wait_for_log(proc, self.children.log_path(proc), 'planner matched', READY_TIMEOUT_S)
         return proc
 
     def check_alive(self, *procs: subprocess.Popen[bytes]) -> None:
