@@ -78,6 +78,8 @@ MAX_CATCH_UP = 5
 """Plant steps one late timer tick may make up (zero-order hold on the held input)."""
 PARAMETER_FETCH_S = 5.0
 """How long the simulator looks for the planner's parameter services once matched."""
+RECORDING_MATCH_S = 2.0
+"""How long the first step waits for the recorder's subscriptions to match (recording)."""
 RECORDED_TOPICS: dict[str, type] = {
     names.COVARIANCE_TOPIC: Float64MultiArray,
     names.PLAN_TOPIC: JointTrajectory,
@@ -132,6 +134,7 @@ class SimulatorNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._first_tick_ns: int | None = None
+        self._matched_at: float | None = None
         self._fetch_until: float | None = None
         self._states_published = 0
         self._catch_up_steps = 0
@@ -247,8 +250,26 @@ class SimulatorNode(Node):
             self.get_logger().info('planner parameter services not found; not recorded')
 
     def _planner_matched(self) -> bool:
-        return (self._state_pub.get_subscription_count() > 0
-                and self.count_publishers(self._command_topic) > 0)
+        """The planner is matched: it takes ``state``, it publishes ``command``.
+
+        When recording, also every recorded topic's publishers known to the graph are
+        matched by this node's subscription (so the bag has the planner's first plan and
+        status), for at most ``RECORDING_MATCH_S`` after the first two: a publisher of
+        incompatible QoS must not hold the plant forever.
+        """
+        if not (self._state_pub.get_subscription_count() > 0
+                and self.count_publishers(self._command_topic) > 0):
+            self._matched_at = None
+            return False
+        if self._recorder is None:
+            return True
+        now = time.monotonic()
+        if self._matched_at is None:
+            self._matched_at = now
+        if now - self._matched_at > RECORDING_MATCH_S:
+            return True
+        return all(sub.get_publisher_count() >= self.count_publishers(sub.topic_name)
+                   for sub in self.subscriptions)
 
     def _publish_clock_now(self) -> None:
         if self._clock_pub is not None:
