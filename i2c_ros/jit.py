@@ -1,9 +1,10 @@
-"""Numba set-up for the compiled solver: three decorators and a cache that always works.
+"""Numba set-up for the compiled solver: four decorators and a cache that always works.
 
 Every compiled kernel of the package is decorated with :func:`kernel`
 (``numba.njit(cache=True, nogil=True)``) or, when it allocates nothing, :func:`leaf`
-(the same without reference counting); :func:`entry` makes a kernel whose leading
-arguments are first-class functions (a task's compiled model), compiled once for all.
+(the same without reference counting); :func:`inline` marks a helper inlined into its
+callers; :func:`entry` makes a kernel whose leading arguments are first-class functions
+(a task's compiled model), compiled once for all.
 ``nogil`` lets the ROS planner node solve in one thread while another one publishes
 commands (method section 9 on speed), and ``cache`` keeps the machine code between
 runs so that a node does not stall for the compilation. Numba stores that code next to
@@ -186,6 +187,18 @@ def leaf(fn: F) -> F:
     if _nrt_option_available():
         options['_nrt'] = False
     return cast(F, njit(**options)(fn))
+
+
+def inline(fn: F) -> F:
+    """A helper inlined into its callers at numba's IR level (``inline='always'``).
+
+    For the few lines that make an array view (such as a C-contiguous matrix over a work
+    buffer): a kernel without reference counting (:func:`leaf`) may not return a view it
+    made, but inlined code has no function boundary to return across.
+    """
+    from numba import njit
+
+    return cast(F, njit(inline='always', **_options())(fn))
 
 
 class Entry:

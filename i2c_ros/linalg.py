@@ -7,6 +7,13 @@ caller instead of allocating, and reports a non-positive-definite matrix through
 return value instead of raising (method section 2 asks for symmetrised,
 positive-definite covariances). Arguments may be views (``a[:k, :k]`` of a larger
 work buffer): only their shapes count.
+
+The solver's per-cell kernels solve with right-hand sides stored one unknown per row
+(:func:`lower_solve_rows`, :func:`upper_solve_rows`), so that every inner loop runs along
+a contiguous row and is vectorised, and form products four sums at a time
+(:func:`mul_abt`); each entry is computed with the same operations in the same order as
+by :func:`cho_solve_right` or a plain dot product (the same numbers, to the bit).
+:func:`matrix` gives such kernels C-contiguous matrices over a flat work buffer.
 """
 from __future__ import annotations
 
@@ -14,7 +21,7 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import kernel, leaf
+from i2c_ros.jit import inline, kernel, leaf
 
 
 @leaf
@@ -48,6 +55,83 @@ def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
         for i in range(j):
             out[i, j] = 0.0
     return True
+
+
+@inline
+def matrix(work: np.ndarray, slot: int, rows: int, cols: int) -> np.ndarray:
+    """A C-contiguous ``(rows, cols)`` view of row ``slot`` of the 2-D buffer ``work``."""
+    return work[slot, :rows * cols].reshape((rows, cols))
+
+
+@leaf
+def lower_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
+    """In place ``X <- L^-1 X`` for ``X (n, m)``: forward substitution, one row per unknown.
+
+    With ``X = B'`` on entry, ``X = (B L^-T)'`` on return: :func:`lower_solve_right`
+    transposed, with its operations in its order.
+    """
+    n, m = x.shape
+    for i in range(n):
+        d = low[i, i]
+        for r in range(m):
+            x[i, r] = x[i, r] / d
+        for k in range(i + 1, n):
+            f = low[k, i]
+            for r in range(m):
+                x[k, r] -= f * x[i, r]
+
+
+@leaf
+def upper_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
+    """In place ``X <- L^-T X`` for ``X (n, m)``: back substitution, one row per unknown.
+
+    After :func:`lower_solve_rows`, ``X' = B' (L L')^-1``: the transpose of
+    :func:`cho_solve_right`, with its operations in its order.
+    """
+    n, m = x.shape
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            f = low[k, i]
+            for r in range(m):
+                x[i, r] -= f * x[k, r]
+        d = low[i, i]
+        for r in range(m):
+            x[i, r] = x[i, r] / d
+
+
+@leaf
+def mul_abt(a: np.ndarray, b: np.ndarray, out: np.ndarray, upper: bool) -> None:
+    """``out = A B'`` (``upper``: only ``j >= i``), four output columns at a time.
+
+    Each entry is the plain sum ``sum_k a[i, k] b[j, k]`` in the order of ``k``; four
+    independent sums share the loads of row ``i`` and run side by side in the CPU.
+    """
+    rows, inner = a.shape
+    cols = b.shape[0]
+    for i in range(rows):
+        j = i if upper else 0
+        while j + 3 < cols:
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            s3 = 0.0
+            for k in range(inner):
+                x = a[i, k]
+                s0 += x * b[j, k]
+                s1 += x * b[j + 1, k]
+                s2 += x * b[j + 2, k]
+                s3 += x * b[j + 3, k]
+            out[i, j] = s0
+            out[i, j + 1] = s1
+            out[i, j + 2] = s2
+            out[i, j + 3] = s3
+            j += 4
+        while j < cols:
+            s = 0.0
+            for k in range(inner):
+                s += a[i, k] * b[j, k]
+            out[i, j] = s
+            j += 1
 
 
 @leaf

@@ -17,10 +17,12 @@ import numpy as np
 
 from i2c_ros.jit import kernel, leaf
 from i2c_ros.linalg import (
-    cho_solve_right,
     cholesky,
-    lower_solve_right,
+    lower_solve_rows,
+    matrix,
+    mul_abt,
     symmetrize,
+    upper_solve_rows,
     whitened_norm2,
 )
 from i2c_ros.solver.constants import EXPERT, FF, GATE_CHI2
@@ -30,9 +32,12 @@ WORK_SLOTS = 6
 
 @kernel
 def workspace(n: int, nz: int, nzt: int) -> np.ndarray:
-    """Scratch of the per-step kernels: ``WORK_SLOTS`` square slots of the largest size."""
-    d = max(n, nz, nzt, 1)
-    return np.empty((WORK_SLOTS, d, d))
+    """Scratch of the per-step kernels: ``WORK_SLOTS`` flat slots of the largest square.
+
+    A kernel takes C-contiguous matrices over them (:func:`i2c_ros.linalg.matrix`).
+    """
+    d = max(n, nz, nzt, 2)
+    return np.empty((WORK_SLOTS, d * d))
 
 
 @leaf
@@ -46,6 +51,7 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
     ``K = w Sb_ux Sb_x^-1``, ``m_u = mb_u + K (m_x - mb_x)``,
     ``S_u = Sb_u - K Sb_ux' + K S_x K'``, cross-covariance ``K S_x``; ``w = 1`` (FB), the
     chi-squared gate or the soft weight ``exp(-d'(Sb_x + S_x)^-1 d / 2)`` (expert).
+    ``K`` is kept transposed (``kt = K'``) so that its solves run along rows.
     """
     nx = mx.shape[0]
     n = pm.shape[0]
@@ -61,13 +67,17 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
                 S_s[i, j] = pS[i, j] if j >= nx else 0.0
                 S_s[j, i] = S_s[i, j]
         return 0.0
-    low = work[0, :nx, :nx]
+    low = matrix(work, 0, nx, nx)
     if not cholesky(pS[:nx, :nx], low):
         return -1.0
-    gain = work[1, :nu, :nx]
-    cho_solve_right(low, pS[nx:, :nx], gain)
-    d = work[2, 0, :nx]
-    y = work[2, 1, :nx]
+    kt = matrix(work, 1, nx, nu)
+    for i in range(nx):
+        for j in range(nu):
+            kt[i, j] = pS[nx + j, i]
+    lower_solve_rows(low, kt)
+    upper_solve_rows(low, kt)
+    d = work[2, :nx]
+    y = work[2, nx:2 * nx]
     for i in range(nx):
         d[i] = mx[i] - pm[i]
     w = 1.0
@@ -75,33 +85,34 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
         if gate == GATE_CHI2:
             w = 1.0 if whitened_norm2(low, d, y) <= thresh else 0.0
         else:
-            a = work[3, :nx, :nx]
+            a = matrix(work, 3, nx, nx)
             for i in range(nx):
                 for j in range(nx):
                     a[i, j] = pS[i, j] + Sx[i, j]
-            low2 = work[4, :nx, :nx]
+            low2 = matrix(work, 4, nx, nx)
             if not cholesky(a, low2):
                 return -1.0
             w = math.exp(-0.5 * whitened_norm2(low2, d, y))
-    ksx = work[3, :nu, :nx]
-    for i in range(nu):
-        for j in range(nx):
-            gain[i, j] *= w
+    for i in range(nx):
+        for j in range(nu):
+            kt[i, j] *= w
+    ksx = matrix(work, 3, nu, nx)
     for i in range(nu):
         s = pm[nx + i]
         for j in range(nx):
-            s += gain[i, j] * d[j]
+            s += kt[j, i] * d[j]
         m_s[nx + i] = s
         for j in range(nx):
-            s = 0.0
-            for k in range(nx):
-                s += gain[i, k] * Sx[k, j]
-            ksx[i, j] = s
+            ksx[i, j] = 0.0
+        for k in range(nx):
+            g = kt[k, i]
+            for j in range(nx):
+                ksx[i, j] += g * Sx[k, j]
     for i in range(nu):
         for j in range(nu):
             s = 0.0
             for k in range(nx):
-                s += ksx[i, k] * gain[j, k] - gain[i, k] * pS[nx + j, k]
+                s += ksx[i, k] * kt[k, j] - kt[k, i] * pS[nx + j, k]
             S_s[nx + i, nx + j] = pS[nx + i, nx + j] + s
         for j in range(nx):
             S_s[nx + i, j] = ksx[i, j]
@@ -140,23 +151,26 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
     ``G = C_sz (S_z + Sigma_xi)^-1`` with precision ``Sigma_xi^-1 = alpha W = Fa Fa'``,
     computed as ``C_sz Fa (I + Fa' S_z Fa)^-1 Fa'`` so that a singular ``W`` is fine.
     With ``I + Fa' S_z Fa = L L'`` and ``Y = C_sz Fa L^-T``: ``m' = m + Y L^-1 v`` and
-    ``S' = S - Y Y'`` (symmetric by construction, one triangular solve).
+    ``S' = S - Y Y'`` (symmetric by construction, one triangular solve); ``Y`` is kept
+    transposed (``yt``), so that the solve and both products run along its rows.
     ``sel`` from :func:`selection`: when ``Fa`` is a scaled selection, the products with
     ``Fa`` only touch its nonzeros (the same numbers as the dense products).
     """
     n = m.shape[0]
     nz, r = Fa.shape
-    cf = work[0, :n, :r]
-    b = work[2, :r, :r]
-    low = work[3, :r, :r]
-    xt = work[4, :n, :r]
-    v = work[5, 0, :r]
+    yt = matrix(work, 0, r, n)
+    b = matrix(work, 1, r, r)
+    low = matrix(work, 2, r, r)
+    y = matrix(work, 3, n, r)
+    acc = matrix(work, 4, n, n)
+    v = work[5, r:2 * r]
+    w = work[5, :r]
     if r > 0 and sel[0] >= 0:
         for c in range(r):
             kc = sel[c]
             fc = Fa[kc, c]
             for i in range(n):
-                cf[i, c] = Csz[i, kc] * fc
+                yt[c, i] = Csz[i, kc] * fc
             for a in range(c + 1):
                 ka = sel[a]
                 val = (1.0 if a == c else 0.0) + Fa[ka, a] * (Sz[ka, kc] * fc)
@@ -164,13 +178,13 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
                 b[c, a] = val
             v[c] = fc * (zstar[kc] - mz[kc])
     else:
-        szf = work[1, :nz, :r]
+        szf = matrix(work, 3, nz, r)
         for i in range(n):
             for c in range(r):
                 s = 0.0
                 for k in range(nz):
                     s += Csz[i, k] * Fa[k, c]
-                cf[i, c] = s
+                yt[c, i] = s
         for i in range(nz):
             for c in range(r):
                 s = 0.0
@@ -191,20 +205,20 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
             v[c] = s
     if not cholesky(b, low):
         return False
-    lower_solve_right(low, cf, xt)
-    w = work[5, 1, :r]
+    lower_solve_rows(low, yt)
     whitened_norm2(low, v, w)
     for i in range(n):
-        s = m[i]
+        m_out[i] = m[i]
         for c in range(r):
-            s += xt[i, c] * w[c]
-        m_out[i] = s
+            y[i, c] = yt[c, i]
+    for c in range(r):
+        wc = w[c]
+        for i in range(n):
+            m_out[i] += yt[c, i] * wc
+    mul_abt(y, y, acc, True)
     for i in range(n):
         for j in range(i, n):
-            s = 0.0
-            for c in range(r):
-                s += xt[i, c] * xt[j, c]
-            val = 0.5 * (S[i, j] + S[j, i]) - s
+            val = 0.5 * (S[i, j] + S[j, i]) - acc[i, j]
             S_out[i, j] = val
             S_out[j, i] = val
     return True
@@ -215,6 +229,7 @@ def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
             m_p: np.ndarray, S_p: np.ndarray, gain: np.ndarray, work: np.ndarray) -> bool:
     """``S_+ = P + Sigma_eta`` (symmetrised) and ``J = C_sx S_+^-1`` (method section 2, step 3)."""
     nx = my.shape[0]
+    n = Csy.shape[0]
     for i in range(nx):
         m_p[i] = my[i]
     for i in range(nx):
@@ -222,10 +237,18 @@ def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
             v = 0.5 * ((Syy[i, j] + Seta[i, j]) + (Syy[j, i] + Seta[j, i]))
             S_p[i, j] = v
             S_p[j, i] = v
-    low = work[0, :nx, :nx]
+    low = matrix(work, 0, nx, nx)
     if not cholesky(S_p, low):
         return False
-    cho_solve_right(low, Csy, gain)
+    gt = matrix(work, 1, nx, n)
+    for i in range(nx):
+        for j in range(n):
+            gt[i, j] = Csy[j, i]
+    lower_solve_rows(low, gt)
+    upper_solve_rows(low, gt)
+    for i in range(n):
+        for j in range(nx):
+            gain[i, j] = gt[j, i]
     return True
 
 
@@ -235,29 +258,24 @@ def rts_step(mf: np.ndarray, Sf: np.ndarray, gain: np.ndarray, mpred: np.ndarray
              Ss: np.ndarray, work: np.ndarray) -> None:
     """RTS smoother step: ``mp_s = m_s' + J (mp_x - m_+)``, ``Sp_s = S_s' + J (Sp_x - S_+) J'``."""
     n, nx = gain.shape
-    dm = work[0, 0, :nx]
-    D = work[1, :nx, :nx]
-    T = work[2, :n, :nx]
+    dm = work[0, :nx]
+    Dt = matrix(work, 1, nx, nx)
+    T = matrix(work, 2, n, nx)
+    acc = matrix(work, 3, n, n)
     for i in range(nx):
         dm[i] = mnext[i] - mpred[i]
         for j in range(nx):
-            D[i, j] = Snext[i, j] - Spred[i, j]
+            Dt[j, i] = Snext[i, j] - Spred[i, j]
     for i in range(n):
         s = 0.0
         for k in range(nx):
             s += gain[i, k] * dm[k]
         ms[i] = mf[i] + s
-        for j in range(nx):
-            s = 0.0
-            for k in range(nx):
-                s += gain[i, k] * D[k, j]
-            T[i, j] = s
+    mul_abt(gain, Dt, T, False)
+    mul_abt(T, gain, acc, True)
     for i in range(n):
         for j in range(i, n):
-            s = 0.0
-            for k in range(nx):
-                s += T[i, k] * gain[j, k]
-            val = 0.5 * (Sf[i, j] + Sf[j, i]) + s
+            val = 0.5 * (Sf[i, j] + Sf[j, i]) + acc[i, j]
             Ss[i, j] = val
             Ss[j, i] = val
 

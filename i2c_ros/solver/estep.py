@@ -19,7 +19,7 @@ import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments
 from i2c_ros.jit import entry, kernel, leaf
-from i2c_ros.linalg import all_finite
+from i2c_ros.linalg import all_finite, matrix
 from i2c_ros.solver.cells import (
     cost_update,
     expected_quadratic_of,
@@ -58,7 +58,7 @@ def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
     H, n = prior_m.shape
     nx = x0.shape[0]
     work = scr.work
-    low = work[0, :n, :n]
+    low = matrix(work, 0, n, n)
     mx = x0
     Sx = S0
     for t in range(H):
@@ -93,7 +93,8 @@ def terminal_update(model: Model, s: Settings, mx: np.ndarray, Sx: np.ndarray, c
                     mT: np.ndarray, ST: np.ndarray, scr: Scratch) -> bool:
     """Terminal-cost update of the prediction of ``x_H`` (method section 2, step 4)."""
     nx = mx.shape[0]
-    if not fill_points(s.rule, mx, Sx, s.prm, scr.ptx, scr.wm, scr.wc, scr.work[0, :nx, :nx]):
+    low = matrix(scr.work, 0, nx, nx)
+    if not fill_points(s.rule, mx, Sx, s.prm, scr.ptx, scr.wm, scr.wc, low):
         return False
     model.terminal_features(model.params, scr.ptx, scr.zt)
     moments(s.rule, mx, Sx, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt, scr.czt)
@@ -113,7 +114,7 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
     """
     H, n = out.ms.shape
     nx = out.mT.shape[0]
-    low = scr.work[0, :n, :n]
+    low = matrix(scr.work, 0, n, n)
     ok = True
     for t in range(H - 1, -1, -1):
         if t == H - 1:
@@ -136,7 +137,7 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
     terminal = 0.0
     if cost.Qf.shape[0] > 0:
         if fill_points(s.rule, out.mT, out.ST, s.prm, scr.ptx, scr.wm, scr.wc,
-                       scr.work[0, :nx, :nx]):
+                       matrix(scr.work, 0, nx, nx)):
             model.terminal_features(model.params, scr.ptx, scr.zt)
             moments(s.rule, out.mT, out.ST, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt,
                     scr.czt)

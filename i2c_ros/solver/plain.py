@@ -37,7 +37,7 @@ def _terminal_cost(phi_T: Features, s: Settings, mx: Array, Sx: Array, cost: Cos
     nptx = n_points(s.rule, nx)
     ptx, wmx, wcx = np.empty((nptx, nx)), np.empty(nptx), np.empty(nptx)
     mzt, szt, czt = np.empty(nzt), np.empty((nzt, nzt)), np.empty((nx, nzt))
-    if not fill_points(s.rule, mx, Sx, s.prm, ptx, wmx, wcx, work[0, :nx, :nx]):
+    if not fill_points(s.rule, mx, Sx, s.prm, ptx, wmx, wcx, work[0, :nx * nx].reshape(nx, nx)):
         return False
     zt = np.ascontiguousarray(phi_T(ptx), dtype=float)
     moments(s.rule, mx, Sx, ptx, zt, wmx, wcx, mzt, szt, czt)
@@ -53,7 +53,7 @@ def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Setti
     nx = x0.shape[0]
     nz = cost.F.shape[0]
     work = workspace(n, nz, cost.FT.shape[0])
-    low = work[0, :n, :n]
+    low = work[0, :n * n].reshape(n, n)
     sel = np.empty(cost.F.shape[1], np.int64)
     selection(cost.F, sel)
     npt = n_points(s.rule, n)
