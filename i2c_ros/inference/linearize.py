@@ -2,13 +2,14 @@
 
 The Jacobian at the mean comes from central differences over ``2n + 1`` points
 (``m + eps_i e_i``, ``m - eps_i e_i``, then ``m``): exact up to rounding for linear
-functions, so all rules agree on linear dynamics. Moments: ``y(m)``, ``J S J'``, ``S J'``.
+functions, so all rules agree on linear dynamics. Moments: ``y(m)``, ``J S J'``, ``S J'``
+(:func:`linearized_moments`; :func:`jacobian_moments` from a model's exact Jacobian).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from i2c_ros.jit import leaf
+from i2c_ros.jit import inline, leaf
 
 
 @leaf
@@ -60,6 +61,67 @@ def linearized_moments(S: np.ndarray, pts: np.ndarray, Y: np.ndarray, my: np.nda
             if jaj != 0.0:
                 for b in range(a, ny):
                     Syy[a, b] += jaj * Csy[j, b]
+    for a in range(ny):
+        for b in range(a + 1, ny):
+            Syy[b, a] = Syy[a, b]
+
+
+@inline
+def sparse_row_times(J: np.ndarray, k: int, cols: np.ndarray, M: np.ndarray, start: int,
+                     dst: np.ndarray) -> None:
+    """``dst[c] = sum_j J[k, j] M[j, c]`` for ``c >= start`` over the nonzeros of row ``k``.
+
+    Their columns go to the integer scratch ``cols``; the sums run in the order of ``j``,
+    four of them side by side.
+    """
+    count = 0
+    for j in range(J.shape[1]):
+        if J[k, j] != 0.0:
+            cols[count] = j
+            count += 1
+    c = start
+    end = dst.shape[0]
+    while c + 3 < end:
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        for q in range(count):
+            j = cols[q]
+            f = J[k, j]
+            s0 += f * M[j, c]
+            s1 += f * M[j, c + 1]
+            s2 += f * M[j, c + 2]
+            s3 += f * M[j, c + 3]
+        dst[c] = s0
+        dst[c + 1] = s1
+        dst[c + 2] = s2
+        dst[c + 3] = s3
+        c += 4
+    while c < end:
+        s = 0.0
+        for q in range(count):
+            j = cols[q]
+            s += J[k, j] * M[j, c]
+        dst[c] = s
+        c += 1
+
+
+@leaf
+def jacobian_moments(S: np.ndarray, J: np.ndarray, Syy: np.ndarray, Csy: np.ndarray,
+                     cols: np.ndarray) -> None:
+    """``Csy = S J'`` and ``Syy = J S J'`` (as ``J Csy``, mirrored) for an explicit ``J``.
+
+    Only the nonzeros of each row of ``J`` enter (:func:`sparse_row_times`, ``cols`` an
+    integer scratch of ``n``): the features' Jacobian is mostly exact zeros and an
+    identity. ``S`` is symmetric, so its rows stand for its columns and the loads are
+    contiguous. Each entry is the sum of :func:`linearized_moments`, in its order.
+    """
+    ny = J.shape[0]
+    for k in range(ny):
+        sparse_row_times(J, k, cols, S, 0, Csy[:, k])
+    for k in range(ny):
+        sparse_row_times(J, k, cols, Csy, k, Syy[k])
     for a in range(ny):
         for b in range(a + 1, ny):
             Syy[b, a] = Syy[a, b]

@@ -16,12 +16,13 @@ from i2c_ros.solver.constants import OK
 from i2c_ros.solver.estep import e_step
 from i2c_ros.solver.mstep import alpha_update
 from i2c_ros.solver.passes import AlphaRule, Cost, Model, Pass, Settings, Terminal, scratch
-from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE
+from i2c_ros.tasks.model import FUNCTION_TYPES
 
 
-@entry(DYNAMICS_TYPE, FEATURES_TYPE, FEATURES_TYPE)
+@entry(*FUNCTION_TYPES)
 def em_compiled(dynamics: object, features: object, terminal_features: object,
-                params: np.ndarray, s: Settings, x0: np.ndarray, S0: np.ndarray, cost: Cost,
+                dynamics_jacobian: object, features_jacobian: object, params: np.ndarray,
+                jacobians: bool, s: Settings, x0: np.ndarray, S0: np.ndarray, cost: Cost,
                 terminal: Terminal, betas: np.ndarray, alpha: float, rule: AlphaRule,
                 out: Pass, alphas: np.ndarray, costs: np.ndarray) -> tuple[int, int]:
     """``len(betas)`` EM iterations (method sections 2 and 5).
@@ -34,7 +35,8 @@ def em_compiled(dynamics: object, features: object, terminal_features: object,
     (expected cost under each posterior). Returns ``(status, iteration)``:
     ``(OK, len(betas))`` or the failing status and 1-based iteration.
     """
-    model = Model(dynamics, features, terminal_features, params)
+    model = Model(dynamics, features, terminal_features, dynamics_jacobian, features_jacobian,
+                  params, jacobians)
     iterations = betas.shape[0]
     H, n = out.ms.shape
     F, FT = cost.F, cost.FT

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2c_ros.inference.rules import fill_points, moments
+from i2c_ros.inference.linearize import jacobian_moments
+from i2c_ros.inference.rules import LINEARIZE, fill_points, moments
 from i2c_ros.jit import entry, kernel, leaf
 from i2c_ros.linalg import all_finite, matrix
 from i2c_ros.solver.cells import (
@@ -37,7 +38,7 @@ from i2c_ros.solver.constants import (
 )
 from i2c_ros.solver.passes import Cost, Model, Pass, Scratch, Settings, Terminal, scratch
 from i2c_ros.solver.terminal import fuse_target
-from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE
+from i2c_ros.tasks.model import FUNCTION_TYPES
 
 
 @leaf
@@ -51,6 +52,45 @@ def running_features(model: Model, nx: int, pts: np.ndarray, Z: np.ndarray) -> N
 
 
 @leaf
+def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.ndarray,
+                    scr: Scratch) -> bool:
+    """Moments ``(scr.mz, scr.Sz, scr.Csz)`` of ``z = [phi(x); u]`` under ``N(m, S)``.
+
+    By the rule's points (method section 3), or, for the linearisation of a model with
+    exact Jacobians, from ``phi(m_x)`` and ``dz/ds`` directly. False if ``S`` is not PD.
+    """
+    if s.rule == LINEARIZE and model.jacobians:
+        nphi = scr.mz.shape[0] - (m.shape[0] - nx)
+        model.features_jacobian(model.params, m[:nx], scr.mz[:nphi], scr.jz[:nphi, :nx])
+        for i in range(nx, m.shape[0]):
+            scr.mz[nphi + i - nx] = m[i]
+        jacobian_moments(S, scr.jz, scr.Sz, scr.Csz, scr.cols)
+        return True
+    if not fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
+                       matrix(scr.work, 0, m.shape[0], m.shape[0])):
+        return False
+    running_features(model, nx, scr.pts, scr.Z)
+    moments(s.rule, m, S, scr.pts, scr.Z, scr.wm, scr.wc, scr.mz, scr.Sz, scr.Csz)
+    return True
+
+
+@leaf
+def dynamics_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.ndarray,
+                     my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, scr: Scratch) -> bool:
+    """Moments of ``x' = f(x, u)`` under ``N(m, S)``, as :func:`feature_moments`."""
+    if s.rule == LINEARIZE and model.jacobians:
+        model.dynamics_jacobian(model.params, m, my, scr.jd)
+        jacobian_moments(S, scr.jd, Syy, Csy, scr.cols)
+        return True
+    if not fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
+                       matrix(scr.work, 0, m.shape[0], m.shape[0])):
+        return False
+    model.dynamics(model.params, scr.pts[:, :nx], scr.pts[:, nx:], scr.Y)
+    moments(s.rule, m, S, scr.pts, scr.Y, scr.wm, scr.wc, my, Syy, Csy)
+    return True
+
+
+@leaf
 def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
                   prior_m: np.ndarray, prior_S: np.ndarray, cost: Cost, out: Pass,
                   scr: Scratch) -> int:
@@ -58,7 +98,6 @@ def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
     H, n = prior_m.shape
     nx = x0.shape[0]
     work = scr.work
-    low = matrix(work, 0, n, n)
     mx = x0
     Sx = S0
     for t in range(H):
@@ -67,19 +106,14 @@ def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
         if w < 0.0:
             return NOT_PD
         out.weight[t] = w
-        if not fill_points(s.rule, scr.m_s, scr.S_s, s.prm, scr.pts, scr.wm, scr.wc, low):
+        if not feature_moments(model, s, nx, scr.m_s, scr.S_s, scr):
             return NOT_PD
-        running_features(model, nx, scr.pts, scr.Z)
-        moments(s.rule, scr.m_s, scr.S_s, scr.pts, scr.Z, scr.wm, scr.wc, scr.mz, scr.Sz,
-                scr.Csz)
         if not cost_update(scr.m_s, scr.S_s, scr.mz, scr.Sz, scr.Csz, cost.zstar, cost.F,
                            scr.sel, out.mf[t], out.Sf[t], work):
             return NOT_PD
-        if not fill_points(s.rule, out.mf[t], out.Sf[t], s.prm, scr.pts, scr.wm, scr.wc, low):
+        if not dynamics_moments(model, s, nx, out.mf[t], out.Sf[t], out.mpred[t], scr.P,
+                                scr.Csx, scr):
             return NOT_PD
-        model.dynamics(model.params, scr.pts[:, :nx], scr.pts[:, nx:], scr.Y)
-        moments(s.rule, out.mf[t], out.Sf[t], scr.pts, scr.Y, scr.wm, scr.wc, out.mpred[t],
-                scr.P, scr.Csx)
         if not predict(out.mpred[t], scr.P, scr.Csx, s.noise, out.mpred[t], out.Spred[t],
                        out.gain[t], work):
             return NOT_PD
@@ -114,7 +148,6 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
     """
     H, n = out.ms.shape
     nx = out.mT.shape[0]
-    low = matrix(scr.work, 0, n, n)
     ok = True
     for t in range(H - 1, -1, -1):
         if t == H - 1:
@@ -124,10 +157,7 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
             rts_step(out.mf[t], out.Sf[t], out.gain[t], out.mpred[t], out.Spred[t],
                      out.ms[t + 1, :nx], out.Ss[t + 1, :nx, :nx], out.ms[t], out.Ss[t],
                      scr.work)
-        if fill_points(s.rule, out.ms[t], out.Ss[t], s.prm, scr.pts, scr.wm, scr.wc, low):
-            running_features(model, nx, scr.pts, scr.Z)
-            moments(s.rule, out.ms[t], out.Ss[t], scr.pts, scr.Z, scr.wm, scr.wc, scr.mz,
-                    scr.Sz, scr.Csz)
+        if feature_moments(model, s, nx, out.ms[t], out.Ss[t], scr):
             scr.cells[t] = expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
         else:
             ok = False
@@ -180,9 +210,11 @@ def e_step(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray, prior_m: n
     return OK
 
 
-@entry(DYNAMICS_TYPE, FEATURES_TYPE, FEATURES_TYPE)
+@entry(*FUNCTION_TYPES)
 def forward_backward_compiled(dynamics: object, features: object, terminal_features: object,
-                              params: np.ndarray, s: Settings, x0: np.ndarray, S0: np.ndarray,
+                              dynamics_jacobian: object, features_jacobian: object,
+                              params: np.ndarray, jacobians: bool, s: Settings,
+                              x0: np.ndarray, S0: np.ndarray,
                               prior_m: np.ndarray, prior_S: np.ndarray, cost: Cost,
                               terminal: Terminal, beta: float, out: Pass,
                               expected: np.ndarray) -> int:
@@ -193,7 +225,8 @@ def forward_backward_compiled(dynamics: object, features: object, terminal_featu
     into ``expected = [running, terminal]`` (NaN when a posterior covariance is not
     positive definite).
     """
-    model = Model(dynamics, features, terminal_features, params)
+    model = Model(dynamics, features, terminal_features, dynamics_jacobian, features_jacobian,
+                  params, jacobians)
     H, n = prior_m.shape
     scr = scratch(s.rule, H, x0.shape[0], n, cost.F.shape[0], cost.FT.shape[0],
                   cost.F.shape[1], cost.FT.shape[1])

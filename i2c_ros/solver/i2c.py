@@ -312,7 +312,7 @@ class I2C:
             self.alpha_rule()
         for i in range(0, betas.size, COMPILED_CHUNK):
             j = min(i + COMPILED_CHUNK, betas.size)
-            status, it = em_compiled(*model.functions, model.params, settings, x0, S0, cost,
+            status, it = em_compiled(*model.arguments, settings, x0, S0, cost,
                                      terminal, betas[i:j], float(alphas[i]), rule, out,
                                      alphas[i:j + 1], costs[i:j])
             if status != constants.OK:

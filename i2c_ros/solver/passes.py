@@ -22,12 +22,18 @@ Array = np.ndarray
 
 
 class Model(NamedTuple):
-    """Dynamics and features of the compiled-model contract, with their parameters."""
+    """Dynamics, features and Jacobians of the compiled-model contract, their parameters.
+
+    ``jacobians``: whether the Jacobians are the model's (else stand-ins, not called).
+    """
 
     dynamics: Any
     features: Any
     terminal_features: Any
+    dynamics_jacobian: Any
+    features_jacobian: Any
     params: Array
+    jacobians: bool
 
 
 class Settings(NamedTuple):
@@ -116,17 +122,28 @@ class Scratch(NamedTuple):
     czt: Array
     sel: Array   # selection patterns of the running and terminal factors
     selt: Array
+    jd: Array    # the dynamics' Jacobian (nx, n) and that of z = [phi(x); u] (nz, n)
+    jz: Array
+    cols: Array  # (n,) integer scratch of the linearisation's moments
 
 
 @kernel
 def scratch(rule: int, H: int, nx: int, n: int, nz: int, nzt: int, r: int,
             rt: int) -> Scratch:
-    """The temporaries of a compiled pass, allocated once per solve."""
+    """The temporaries of a compiled pass, allocated once per solve.
+
+    ``jz`` holds the constant blocks of ``dz/ds`` (zero, and the identity of ``u``); the
+    features' Jacobian fills its upper left block.
+    """
     npt = n_points(rule, n)
     nptx = n_points(rule, nx)
+    jz = np.zeros((nz, n))
+    for i in range(n - nx):
+        jz[nz - (n - nx) + i, nx + i] = 1.0
     return Scratch(workspace(n, nz, nzt), np.empty((npt, n)), np.empty(npt), np.empty(npt),
                    np.empty((npt, nz)), np.empty((npt, nx)), np.empty(nz), np.empty((nz, nz)),
                    np.empty((n, nz)), np.empty(n), np.empty((n, n)), np.empty((nx, nx)),
                    np.empty((n, nx)), np.empty(H), np.empty((nptx, nx)),
                    np.empty((nptx, nzt)), np.empty(nzt), np.empty((nzt, nzt)),
-                   np.empty((nx, nzt)), np.empty(r, np.int64), np.empty(rt, np.int64))
+                   np.empty((nx, nzt)), np.empty(r, np.int64), np.empty(rt, np.int64),
+                   np.empty((nx, n)), jz, np.empty(n, np.int64))

@@ -73,7 +73,7 @@ def test_cost_update_selection_path_equals_the_dense_products():
 def _pass_inputs(solver, sol):
     task = solver.task
     c = task.compiled
-    return (*c.functions, c.params, solver.settings(), task.x0, task.x0_cov,
+    return (*c.arguments, solver.settings(), task.x0, task.x0_cov,
             sol.joint_mean.copy(), sol.joint_cov.copy(), solver.cost(sol.alpha),
             solver.terminal(), 0.5)
 
@@ -154,6 +154,8 @@ def test_linearized_moments_equal_the_explicit_jacobian():
     rng = np.random.default_rng(2)
     n, ny = 4, 3
     m, S = rng.standard_normal(n), _spd(rng, n)
+    S = 0.5 * (S + S.T)
+    from i2c_ros.inference.linearize import jacobian_moments
     from i2c_ros.inference.rules import make_points, moments, n_points
 
     rule = RULES['linearize']
@@ -168,6 +170,12 @@ def test_linearized_moments_equal_the_explicit_jacobian():
     h2 = np.diag(pts[:n]) - np.diag(pts[n:2 * n])
     J = ((Y[:n] - Y[n:2 * n]) / h2[:, None]).T
     np.testing.assert_array_equal(my, Y[2 * n])
+    np.testing.assert_allclose(Csy, S @ J.T, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(Syy, J @ S @ J.T, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(Syy, Syy.T)
+    J[1, 2] = 0.0
+    Csy, Syy = np.empty((n, ny)), np.empty((ny, ny))
+    jacobian_moments(S, np.ascontiguousarray(J), Syy, Csy, np.empty(n, np.int64))
     np.testing.assert_allclose(Csy, S @ J.T, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(Syy, J @ S @ J.T, rtol=1e-12, atol=1e-14)
     np.testing.assert_array_equal(Syy, Syy.T)

@@ -1,8 +1,9 @@
 """A compiled model from outside the package runs the compiled E-step without solver edits.
 
 The model contract of ``i2c_ros.tasks.model``: numba functions ``dynamics(p, x, u, out)``,
-``features(p, x, out)``, ``terminal_features(p, x, out)``. Here a damped pendulum with a
-drag term and its own feature map, written only in this file.
+``features(p, x, out)``, ``terminal_features(p, x, out)`` and, optionally, the exact
+Jacobians for the linearisation. Here a damped pendulum with a drag term and its own
+feature map, written only in this file.
 """
 import math
 from dataclasses import replace
@@ -77,3 +78,49 @@ def test_terminal_features_are_the_models_own():
     np.testing.assert_allclose(task.phi(x), np.stack([1.0 - np.cos(x[:, 0]), x[:, 1]], 1))
     with pytest.raises(ValueError, match='broadcast'):
         task.dynamics(np.zeros((3, 2)), np.zeros((2, 1)))
+
+
+@numba.njit(nogil=True)
+def drag_pendulum_jacobian(p, z, y, J):
+    dt, drag, lo, hi = p[0], p[1], p[2], p[3]
+    uc = min(max(z[2], lo), hi)
+    inside = 1.0 if lo < z[2] < hi else 0.0
+    thd = z[1] + dt * (9.81 * math.sin(z[0]) - drag * z[1] * abs(z[1]) + 3.0 * uc)
+    y[0] = z[0] + dt * thd
+    y[1] = thd
+    J[1, 0] = dt * 9.81 * math.cos(z[0])
+    J[1, 1] = 1.0 - dt * drag * 2.0 * abs(z[1])
+    J[1, 2] = dt * 3.0 * inside
+    J[0, 0] = 1.0 + dt * J[1, 0]
+    J[0, 1] = dt * J[1, 1]
+    J[0, 2] = dt * J[1, 2]
+
+
+@numba.njit(nogil=True)
+def drag_pendulum_features_jacobian(p, x, y, J):
+    y[0] = 1.0 - math.cos(x[0])
+    y[1] = x[1]
+    J[0, 0] = math.sin(x[0])
+    J[0, 1] = 0.0
+    J[1, 0] = 0.0
+    J[1, 1] = 1.0
+
+
+def test_a_user_models_jacobians_replace_the_stencil_of_the_linearisation():
+    task = _task()
+    c = task.compiled
+    exact = replace(task, compiled=CompiledModel(
+        c.dynamics, c.features, c.terminal_features, c.params, drag_pendulum_jacobian,
+        drag_pendulum_features_jacobian))
+    assert exact.compiled.jacobians and not c.jacobians
+    a = I2C(exact, inference='linearize', mode='expert').solve(iterations=8)
+    b = I2C(task, inference='linearize', mode='expert').solve(iterations=8)
+    np.testing.assert_allclose(a.joint_mean, b.joint_mean, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(a.joint_cov, b.joint_cov, rtol=1e-6, atol=1e-10)
+    assert not np.array_equal(a.joint_mean, b.joint_mean)
+    cub = I2C(exact, inference='cubature', mode='expert').solve(iterations=3)
+    ref = I2C(task, inference='cubature', mode='expert').solve(iterations=3)
+    np.testing.assert_array_equal(cub.joint_mean, ref.joint_mean)
+    with pytest.raises(ValueError, match='both'):
+        CompiledModel(c.dynamics, c.features, c.terminal_features, c.params,
+                      drag_pendulum_jacobian)

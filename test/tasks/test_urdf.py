@@ -131,6 +131,22 @@ def test_linearisation_stencil_gives_pinocchio_derivatives(compiled: bool) -> No
     dq[:, :n] += np.eye(n)
     np.testing.assert_allclose(J, np.vstack([dq, dv]), rtol=0, atol=1e-8)
     np.testing.assert_allclose(Y[-1], task.dynamics(m[None, :nx], m[None, nx:])[0], atol=1e-12)
+    if compiled:
+        c = task.compiled
+        assert c.jacobians
+        y, Jc = np.empty(nx), np.empty((nx, N))
+        c.dynamics_jacobian(c.params, m, y, Jc)
+        np.testing.assert_allclose(Jc, np.vstack([dq, dv]), rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(y, Y[-1])
+        nphi = task.phi(m[None, :nx]).shape[1]
+        y, Jf = np.empty(nphi), np.empty((nphi, nx))
+        c.features_jacobian(c.params, m[:nx], y, Jf)
+        np.testing.assert_array_equal(y, task.phi(m[None, :nx])[0])
+        np.testing.assert_array_equal(Jf[:nx], np.eye(nx))
+        h = 1e-6
+        fd = np.stack([(task.phi((m[:nx] + h * e)[None])[0] - task.phi((m[:nx] - h * e)[None])[0])
+                       / (2 * h) for e in np.eye(nx)], axis=1)
+        np.testing.assert_allclose(Jf, fd, rtol=0, atol=1e-8)
 
 
 def _one_line(error: pytest.ExceptionInfo[TaskError]) -> str:

@@ -21,6 +21,10 @@ The batch loop does two things per point:
   the cost of one Jacobian per stencil instead of ``2n`` evaluations. Other point sets
   (cubature, unscented) are evaluated point by point; a tangent value differs from the
   true one by ``O(1e-10)`` relative.
+
+With ``tangent`` the model also gives the contract's ``dynamics_jacobian`` and
+``features_jacobian`` (the same exact Jacobians at one point), so that the E-step's
+linearisation takes them directly and builds no stencil for the running cells.
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ from typing import Any
 import casadi as ca
 import numba
 
-from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE
+from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE, JACOBIAN_TYPE
 from i2c_ros.tasks.robots.symbolic import Expressions
 from i2c_ros.tasks.validation import TaskError
 
@@ -142,6 +146,20 @@ void i2c_features(const double* p, const double* x, long long xs0, long long xs1
     for (int i = 0; i < NPHI; ++i) out[b * os0 + i * os1] = y[i];
   }}
 }}
+
+/* g(z) and dg/dz at one z into y (NOUT) and J (NOUT, NIN), any strides */
+#define AT_ONE_POINT(name, eval, NIN, NOUT) \
+void name(const double* p, const double* z, long long zs, double* y, long long ys, \
+          double* J, long long js0, long long js1) {{ \
+  double c[NIN], fc[NOUT], Jc[NOUT * NIN]; \
+  for (int i = 0; i < NIN; ++i) c[i] = z[i * zs]; \
+  eval(c, p, fc, Jc); \
+  for (int i = 0; i < NOUT; ++i) y[i * ys] = fc[i]; \
+  for (int i = 0; i < NOUT; ++i) \
+    for (int k = 0; k < NIN; ++k) J[i * js0 + k * js1] = Jc[k * NOUT + i]; \
+}}
+AT_ONE_POINT(i2c_dynamics_jacobian, step_jac_eval, NZ, NX)
+AT_ONE_POINT(i2c_features_jacobian, phi_jac_eval, NX, NPHI)
 '''
 
 
@@ -229,13 +247,26 @@ def _options() -> dict[str, Any]:
     return options
 
 
-def contract_functions(library: Path, tangent: bool = True
-                       ) -> tuple[Callable[..., None], Callable[..., None], Any]:
-    """``(dynamics, features, handle)``: numba functions of the model contract.
+def _at_one_point(c_function: Any) -> Callable[..., None]:
+    """The contract's ``jacobian(p, z, y, J)`` around a C function of ``_WRAPPER``."""
+    c_function.argtypes = [_VP, _VP, _LL, _VP, _LL, _VP, _LL, _LL]
+    c_function.restype = None
 
-    They are compiled here for the E-step's signatures, and on demand for other array
-    types (not cached on disk: the addresses of the library's functions are frozen into
-    the machine code); ``handle`` keeps the library loaded.
+    def jacobian(p: Any, z: Any, y: Any, J: Any) -> None:
+        c_function(p.ctypes.data, z.ctypes.data, z.strides[0] // 8, y.ctypes.data,
+                   y.strides[0] // 8, J.ctypes.data, J.strides[0] // 8, J.strides[1] // 8)
+
+    return jacobian
+
+
+def contract_functions(library: Path, tangent: bool = True
+                       ) -> tuple[Callable[..., None], Callable[..., None], Callable[..., None],
+                                  Callable[..., None], Any]:
+    """``(dynamics, features, dynamics_jacobian, features_jacobian, handle)`` of the contract.
+
+    Numba functions, compiled here for the E-step's signatures, and on demand for other
+    array types (not cached on disk: the addresses of the library's functions are frozen
+    into the machine code); ``handle`` keeps the library loaded.
     """
     handle = ctypes.CDLL(str(library))
     c_dyn = handle.i2c_dynamics
@@ -245,6 +276,8 @@ def contract_functions(library: Path, tangent: bool = True
     c_phi.argtypes = [_VP, _VP, _LL, _LL, _VP, _LL, _LL, _LL, ctypes.c_int]
     c_phi.restype = None
     flag = 1 if tangent else 0
+    c_djac = handle.i2c_dynamics_jacobian
+    c_fjac = handle.i2c_features_jacobian
 
     def dynamics(p: Any, x: Any, u: Any, out: Any) -> None:
         c_dyn(p.ctypes.data, x.ctypes.data, x.strides[0] // 8, x.strides[1] // 8,
@@ -256,8 +289,11 @@ def contract_functions(library: Path, tangent: bool = True
               out.ctypes.data, out.strides[0] // 8, out.strides[1] // 8, x.shape[0], flag)
 
     options = _options()
-    compiled_dynamics = numba.njit(**options)(dynamics)
-    compiled_features = numba.njit(**options)(features)
-    compiled_dynamics.compile(DYNAMICS_TYPE.signature)
-    compiled_features.compile(FEATURES_TYPE.signature)
-    return compiled_dynamics, compiled_features, handle
+    compiled = []
+    for function, kind in ((dynamics, DYNAMICS_TYPE), (features, FEATURES_TYPE),
+                           (_at_one_point(c_djac), JACOBIAN_TYPE),
+                           (_at_one_point(c_fjac), JACOBIAN_TYPE)):
+        dispatcher = numba.njit(**options)(function)
+        dispatcher.compile(kind.signature)
+        compiled.append(dispatcher)
+    return compiled[0], compiled[1], compiled[2], compiled[3], handle

@@ -36,7 +36,7 @@ from i2c_ros.tasks.validation import TaskError
 
 Array = np.ndarray
 Vector = float | Sequence[float] | None
-_LIBRARIES: dict[tuple[str, bool], tuple[object, object, object]] = {}
+_LIBRARIES: dict[tuple[str, bool], tuple[object, ...]] = {}
 
 
 def _vector(name: str, value: Vector, n: int, default: Array, infinite: bool = False
@@ -104,8 +104,11 @@ def compiled_model(robot: Robot, actuated: list[int], point: tuple[int, Array] |
     key = (source, tangent)
     if key not in _LIBRARIES:
         _LIBRARIES[key] = contract_functions(build_library(source), tangent)
-    dynamics, features, _ = _LIBRARIES[key]
-    return CompiledModel(dynamics, features, features, params)
+    dynamics, features, dynamics_jacobian, features_jacobian, _ = _LIBRARIES[key]
+    if not tangent:
+        return CompiledModel(dynamics, features, features, params)
+    return CompiledModel(dynamics, features, features, params, dynamics_jacobian,
+                         features_jacobian)
 
 
 def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '',
@@ -129,7 +132,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     simulator: the planner keeps the nominal robot); ``input_prior_std`` is the input
     prior's standard deviation as a fraction of ``u_max``, its mean the gravity torque
     at ``q0``; ``v_max`` bounds the step's velocities (default: the URDF's velocity
-    limits where it has them); ``tangent`` answers linearisation stencils from the exact Jacobian.
+    limits where it has them); ``tangent`` answers linearisation stencils from the exact Jacobian
+    and gives the compiled model's Jacobians.
     """
     description = load_robot(urdf or robot)
     n = description.nj
