@@ -18,6 +18,7 @@ by :func:`cho_solve_right` or a plain dot product (the same numbers, to the bit)
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -57,10 +58,48 @@ def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
     return True
 
 
+def _c_matrix_intrinsic() -> Any:
+    """``c_matrix(flat, rows, cols)``: a C-contiguous 2-D view of a 1-D C array, no call.
+
+    Numba's ``reshape`` goes through a runtime helper (about 15 ns a view, a few views
+    per kernel call); this builds the view's shape and strides in line.
+    """
+    from numba.core import types
+    from numba.core.imputils import impl_ret_borrowed
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array, populate_array
+
+    @intrinsic
+    def c_matrix(typingctx: Any, flat: Any, rows: Any, cols: Any) -> Any:
+        result = types.Array(flat.dtype, 2, 'C')
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            source = make_array(signature.args[0])(context, builder, value=args[0])
+            view = make_array(result)(context, builder)
+            intp = context.get_value_type(types.intp)
+            r = context.cast(builder, args[1], signature.args[1], types.intp)
+            c = context.cast(builder, args[2], signature.args[2], types.intp)
+            item = intp(context.get_abi_sizeof(context.get_data_type(flat.dtype)))
+            populate_array(view, data=source.data, shape=[r, c],
+                           strides=[builder.mul(c, item), item], itemsize=item,
+                           meminfo=source.meminfo, parent=source.parent)
+            return impl_ret_borrowed(context, builder, result, view._getvalue())
+
+        return result(flat, rows, cols), codegen
+
+    return c_matrix
+
+
+c_matrix = _c_matrix_intrinsic()
+
+
 @inline
 def matrix(work: np.ndarray, slot: int, rows: int, cols: int) -> np.ndarray:
     """A C-contiguous ``(rows, cols)`` view of row ``slot`` of the 2-D buffer ``work``."""
-    return work[slot, :rows * cols].reshape((rows, cols))
+    flat = work[slot]
+    if rows * cols > flat.shape[0]:
+        raise ValueError('work slot too small')
+    return c_matrix(flat, rows, cols)
 
 
 @leaf

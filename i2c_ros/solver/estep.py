@@ -19,7 +19,7 @@ import numpy as np
 
 from i2c_ros.inference.linearize import jacobian_moments
 from i2c_ros.inference.rules import LINEARIZE, fill_points, moments
-from i2c_ros.jit import entry, kernel, leaf
+from i2c_ros.jit import entry, inline, kernel, leaf
 from i2c_ros.linalg import all_finite, matrix
 from i2c_ros.solver.cells import (
     cost_update,
@@ -51,7 +51,7 @@ def running_features(model: Model, nx: int, pts: np.ndarray, Z: np.ndarray) -> N
             Z[b, nphi + i] = pts[b, nx + i]
 
 
-@leaf
+@inline
 def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.ndarray,
                     scr: Scratch) -> bool:
     """Moments ``(scr.mz, scr.Sz, scr.Csz)`` of ``z = [phi(x); u]`` under ``N(m, S)``.
@@ -74,7 +74,7 @@ def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nda
     return True
 
 
-@leaf
+@inline
 def dynamics_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.ndarray,
                      my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, scr: Scratch) -> bool:
     """Moments of ``x' = f(x, u)`` under ``N(m, S)``, as :func:`feature_moments`."""

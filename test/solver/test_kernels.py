@@ -4,12 +4,21 @@ Fused M-step (expected cost in the compiled backward sweep) against ``mstep.expe
 the compiled EM loop against E-steps driven from Python; the controller read-out, the
 selection fast path of the cost update and the small linear algebra against numpy.
 """
+import numba
 import numpy as np
 import pytest
 
 from i2c_ros import I2C, tasks
 from i2c_ros.inference.rules import RULES
-from i2c_ros.linalg import cho_solve_right, cholesky, whitened_norm2
+from i2c_ros.linalg import (
+    cho_solve_right,
+    cholesky,
+    lower_solve_rows,
+    matrix,
+    mul_abt,
+    upper_solve_rows,
+    whitened_norm2,
+)
 from i2c_ros.solver import cells, constants, controller, estep
 from i2c_ros.solver.mstep import alpha_update, expected_cost
 from i2c_ros.solver.passes import Pass
@@ -39,6 +48,45 @@ def test_small_linear_algebra_matches_numpy():
         assert cholesky(A, view)
         np.testing.assert_array_equal(view, low)
     assert not cholesky(-np.eye(2), np.empty((2, 2)))
+
+
+@numba.njit
+def _fill_views(work, rows, cols):
+    a = matrix(work, 1, rows, cols)
+    for i in range(rows):
+        for j in range(cols):
+            a[i, j] = 10 * i + j
+    return a[rows - 1, cols - 1]
+
+
+def test_row_solves_and_products_equal_numpy_and_the_column_forms():
+    rng = np.random.default_rng(3)
+    n, m = 7, 5
+    A = _spd(rng, n)
+    low = np.empty((n, n))
+    assert cholesky(A, low)
+    B = rng.standard_normal((m, n))
+    X = B.T.copy()
+    lower_solve_rows(low, X)
+    upper_solve_rows(low, X)
+    ref = np.empty_like(B)
+    cho_solve_right(low, B, ref)
+    np.testing.assert_array_equal(X.T, ref)
+    np.testing.assert_allclose(X.T, np.linalg.solve(A, B.T).T, rtol=1e-10, atol=1e-12)
+    C = rng.standard_normal((n, m))
+    out = np.full((n, n), np.nan)
+    mul_abt(C, C, out, True)
+    np.testing.assert_allclose(np.triu(out), np.triu(C @ C.T), rtol=1e-13, atol=1e-14)
+    assert np.isnan(out[np.tril_indices(n, -1)]).all()
+    full = np.empty((n, 3))
+    mul_abt(C, C[:3], full, False)
+    np.testing.assert_allclose(full, C @ C[:3].T, rtol=1e-13, atol=1e-14)
+    work = cells.workspace(4, 3, 3)
+    assert _fill_views(work, 3, 4) == 23.0
+    np.testing.assert_array_equal(work[1, :12].reshape(3, 4), 10 * np.arange(3)[:, None]
+                                  + np.arange(4))
+    with pytest.raises(ValueError, match='too small'):
+        _fill_views(work, 5, 5)
 
 
 def test_cost_update_selection_path_equals_the_dense_products():
