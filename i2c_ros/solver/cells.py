@@ -102,12 +102,7 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
         for j in range(nx):
             s += kt[j, i] * d[j]
         m_s[nx + i] = s
-        for j in range(nx):
-            ksx[i, j] = 0.0
-        for k in range(nx):
-            g = kt[k, i]
-            for j in range(nx):
-                ksx[i, j] += g * Sx[k, j]
+    mul_abt(kt.T, Sx.T, ksx, False)
     for i in range(nu):
         for j in range(nu):
             s = 0.0

@@ -224,3 +224,16 @@ def test_double_pendulum_is_compiled_and_numpy_paths_agree() -> None:
     a = I2C(compiled, inference='cubature', mode='feedback').solve(iterations=3)
     b = I2C(plain, inference='cubature', mode='feedback').solve(iterations=3)
     np.testing.assert_allclose(a.policy.K, b.policy.K, rtol=1e-6, atol=1e-6)
+
+
+def test_host_flags_are_given_only_to_a_cpu_with_both_features(monkeypatch) -> None:
+    import llvmlite.binding as llvm
+
+    from i2c_ros.tasks.robots import native
+
+    monkeypatch.setattr(llvm, 'get_host_cpu_features', lambda: {'avx2': True, 'fma': True})
+    assert native.host_flags() == ('-mavx2', '-mfma')
+    monkeypatch.setattr(llvm, 'get_host_cpu_features', lambda: {'avx2': True, 'fma': False})
+    assert native.host_flags() == ()
+    monkeypatch.setattr(llvm, 'get_host_cpu_features', lambda: {})
+    assert native.host_flags() == ()
