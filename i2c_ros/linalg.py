@@ -102,7 +102,7 @@ def matrix(work: np.ndarray, slot: int, rows: int, cols: int) -> np.ndarray:
     return c_matrix(flat, rows, cols)
 
 
-@leaf
+@inline
 def lower_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
     """In place ``X <- L^-1 X`` for ``X (n, m)``: forward substitution, one row per unknown.
 
@@ -120,7 +120,7 @@ def lower_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
                 x[k, r] -= f * x[i, r]
 
 
-@leaf
+@inline
 def upper_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
     """In place ``X <- L^-T X`` for ``X (n, m)``: back substitution, one row per unknown.
 
@@ -138,7 +138,7 @@ def upper_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
             x[i, r] = x[i, r] / d
 
 
-@leaf
+@inline
 def mul_abt(a: np.ndarray, b: np.ndarray, out: np.ndarray, upper: bool) -> None:
     """``out = A B'`` (``upper``: only ``j >= i``), four output columns at a time.
 
