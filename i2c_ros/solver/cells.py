@@ -278,11 +278,17 @@ def rts_step(mf: np.ndarray, Sf: np.ndarray, gain: np.ndarray, mpred: np.ndarray
 @leaf
 def expected_quadratic_of(mz: np.ndarray, Sz: np.ndarray, W: np.ndarray,
                           zstar: np.ndarray) -> float:
-    """``tr(W E[(z - z*)(z - z*)'])`` from the moments ``(mz, Sz)`` of ``z`` (section 5)."""
+    """``tr(W E[(z - z*)(z - z*)'])`` from the moments ``(mz, Sz)`` of ``z`` (section 5).
+
+    The exact zeros of ``W`` (all but the diagonal for the built-in tasks) add nothing and
+    are skipped.
+    """
     nz = mz.shape[0]
     total = 0.0
     for i in range(nz):
         ei = mz[i] - zstar[i]
         for j in range(nz):
-            total += W[i, j] * (ei * (mz[j] - zstar[j]) + Sz[j, i])
+            w = W[i, j]
+            if w != 0.0:
+                total += w * (ei * (mz[j] - zstar[j]) + Sz[j, i])
     return total
