@@ -7,14 +7,22 @@ caller instead of allocating, and reports a non-positive-definite matrix through
 return value instead of raising (method section 2 asks for symmetrised,
 positive-definite covariances). Arguments may be views (``a[:k, :k]`` of a larger
 work buffer): only their shapes count.
+
+The solver's per-cell kernels solve with right-hand sides stored one unknown per row
+(:func:`lower_solve_rows`, :func:`upper_solve_rows`), so that every inner loop runs along
+a contiguous row and is vectorised, and form products four sums at a time
+(:func:`mul_abt`); each entry is computed with the same operations in the same order as
+by :func:`cho_solve_right` or a plain dot product (the same numbers, to the bit).
+:func:`matrix` gives such kernels C-contiguous matrices over a flat work buffer.
 """
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from i2c_ros.jit import kernel, leaf
+from i2c_ros.jit import inline, kernel, leaf
 
 
 @leaf
@@ -48,6 +56,121 @@ def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
         for i in range(j):
             out[i, j] = 0.0
     return True
+
+
+def _c_matrix_intrinsic() -> Any:
+    """``c_matrix(flat, rows, cols)``: a C-contiguous 2-D view of a 1-D C array, no call.
+
+    Numba's ``reshape`` goes through a runtime helper (about 15 ns a view, a few views
+    per kernel call); this builds the view's shape and strides in line.
+    """
+    from numba.core import types
+    from numba.core.imputils import impl_ret_borrowed
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array, populate_array
+
+    @intrinsic
+    def c_matrix(typingctx: Any, flat: Any, rows: Any, cols: Any) -> Any:
+        result = types.Array(flat.dtype, 2, 'C')
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            source = make_array(signature.args[0])(context, builder, value=args[0])
+            view = make_array(result)(context, builder)
+            intp = context.get_value_type(types.intp)
+            r = context.cast(builder, args[1], signature.args[1], types.intp)
+            c = context.cast(builder, args[2], signature.args[2], types.intp)
+            item = intp(context.get_abi_sizeof(context.get_data_type(flat.dtype)))
+            populate_array(view, data=source.data, shape=[r, c],
+                           strides=[builder.mul(c, item), item], itemsize=item,
+                           meminfo=source.meminfo, parent=source.parent)
+            return impl_ret_borrowed(context, builder, result, view._getvalue())
+
+        return result(flat, rows, cols), codegen
+
+    return c_matrix
+
+
+c_matrix = _c_matrix_intrinsic()
+
+
+@inline
+def matrix(work: np.ndarray, slot: int, rows: int, cols: int) -> np.ndarray:
+    """A C-contiguous ``(rows, cols)`` view of row ``slot`` of the 2-D buffer ``work``."""
+    flat = work[slot]
+    if rows * cols > flat.shape[0]:
+        raise ValueError('work slot too small')
+    return c_matrix(flat, rows, cols)
+
+
+@inline
+def lower_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
+    """In place ``X <- L^-1 X`` for ``X (n, m)``: forward substitution, one row per unknown.
+
+    With ``X = B'`` on entry, ``X = (B L^-T)'`` on return: :func:`lower_solve_right`
+    transposed, with its operations in its order.
+    """
+    n, m = x.shape
+    for i in range(n):
+        d = low[i, i]
+        for r in range(m):
+            x[i, r] = x[i, r] / d
+        for k in range(i + 1, n):
+            f = low[k, i]
+            for r in range(m):
+                x[k, r] -= f * x[i, r]
+
+
+@inline
+def upper_solve_rows(low: np.ndarray, x: np.ndarray) -> None:
+    """In place ``X <- L^-T X`` for ``X (n, m)``: back substitution, one row per unknown.
+
+    After :func:`lower_solve_rows`, ``X' = B' (L L')^-1``: the transpose of
+    :func:`cho_solve_right`, with its operations in its order.
+    """
+    n, m = x.shape
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            f = low[k, i]
+            for r in range(m):
+                x[i, r] -= f * x[k, r]
+        d = low[i, i]
+        for r in range(m):
+            x[i, r] = x[i, r] / d
+
+
+@inline
+def mul_abt(a: np.ndarray, b: np.ndarray, out: np.ndarray, upper: bool) -> None:
+    """``out = A B'`` (``upper``: only ``j >= i``), four output columns at a time.
+
+    Each entry is the plain sum ``sum_k a[i, k] b[j, k]`` in the order of ``k``; four
+    independent sums share the loads of row ``i`` and run side by side in the CPU.
+    """
+    rows, inner = a.shape
+    cols = b.shape[0]
+    for i in range(rows):
+        j = i if upper else 0
+        while j + 3 < cols:
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            s3 = 0.0
+            for k in range(inner):
+                x = a[i, k]
+                s0 += x * b[j, k]
+                s1 += x * b[j + 1, k]
+                s2 += x * b[j + 2, k]
+                s3 += x * b[j + 3, k]
+            out[i, j] = s0
+            out[i, j + 1] = s1
+            out[i, j + 2] = s2
+            out[i, j + 3] = s3
+            j += 4
+        while j < cols:
+            s = 0.0
+            for k in range(inner):
+                s += a[i, k] * b[j, k]
+            out[i, j] = s
+            j += 1
 
 
 @leaf

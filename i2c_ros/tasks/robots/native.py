@@ -21,6 +21,10 @@ The batch loop does two things per point:
   the cost of one Jacobian per stencil instead of ``2n`` evaluations. Other point sets
   (cubature, unscented) are evaluated point by point; a tangent value differs from the
   true one by ``O(1e-10)`` relative.
+
+With ``tangent`` the model also gives the contract's ``dynamics_jacobian`` and
+``features_jacobian`` (the same exact Jacobians at one point), so that the E-step's
+linearisation takes them directly and builds no stencil for the running cells.
 """
 from __future__ import annotations
 
@@ -37,11 +41,12 @@ from typing import Any
 import casadi as ca
 import numba
 
-from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE
+from i2c_ros.tasks.model import DYNAMICS_TYPE, FEATURES_TYPE, JACOBIAN_TYPE
 from i2c_ros.tasks.robots.symbolic import Expressions
 from i2c_ros.tasks.validation import TaskError
 
 CFLAGS = ('-O3', '-shared', '-fPIC')
+HOST_FLAGS = {'avx2': '-mavx2', 'fma': '-mfma'}
 TANGENT_TOL = 1e-5
 
 _WRAPPER = r'''
@@ -142,6 +147,20 @@ void i2c_features(const double* p, const double* x, long long xs0, long long xs1
     for (int i = 0; i < NPHI; ++i) out[b * os0 + i * os1] = y[i];
   }}
 }}
+
+/* g(z) and dg/dz at one z into y (NOUT) and J (NOUT, NIN), any strides */
+#define AT_ONE_POINT(name, eval, NIN, NOUT) \
+void name(const double* p, const double* z, long long zs, double* y, long long ys, \
+          double* J, long long js0, long long js1) {{ \
+  double c[NIN], fc[NOUT], Jc[NOUT * NIN]; \
+  for (int i = 0; i < NIN; ++i) c[i] = z[i * zs]; \
+  eval(c, p, fc, Jc); \
+  for (int i = 0; i < NOUT; ++i) y[i * ys] = fc[i]; \
+  for (int i = 0; i < NOUT; ++i) \
+    for (int k = 0; k < NIN; ++k) J[i * js0 + k * js1] = Jc[k * NOUT + i]; \
+}}
+AT_ONE_POINT(i2c_dynamics_jacobian, step_jac_eval, NZ, NX)
+AT_ONE_POINT(i2c_features_jacobian, phi_jac_eval, NX, NPHI)
 '''
 
 
@@ -192,13 +211,30 @@ def c_source(e: Expressions) -> str:
         nx=e.x.numel(), nu=e.u.numel(), nphi=e.features.numel(), tol=TANGENT_TOL, **sizes)
 
 
+def host_flags() -> tuple[str, ...]:
+    """``-mavx2 -mfma`` when this CPU has both (as numba's own code uses them), else none.
+
+    The generated scalar code then uses the three-operand encodings and fused
+    multiply-adds: the step's Jacobian 25 % faster on an AMD EPYC (5.1 -> 3.8 us).
+    The flags are part of the library's hash, so that a cache shared with a CPU without
+    them never serves it there.
+    """
+    import llvmlite.binding as llvm  # type: ignore[import-untyped]
+
+    features = llvm.get_host_cpu_features()
+    if all(features.get(name, False) for name in HOST_FLAGS):
+        return tuple(HOST_FLAGS.values())
+    return ()
+
+
 def build_library(source: str) -> Path:
-    """The shared library of ``source``, compiled once and cached by its hash."""
+    """The shared library of ``source``, compiled once and cached by its hash and flags."""
     cc = compiler()
     if cc is None:
         raise TaskError('the compiled URDF model needs a C compiler (cc, gcc or $CC); '
                         "install one, or pass compiled=False for Pinocchio's Python path")
-    digest = hashlib.sha256((source + ' '.join(CFLAGS)).encode()).hexdigest()[:20]
+    flags = (*CFLAGS, *host_flags())
+    digest = hashlib.sha256((source + ' '.join(flags)).encode()).hexdigest()[:20]
     directory = cache_dir()
     library = directory / f'i2c_urdf_{digest}.so'
     if library.is_file():
@@ -207,7 +243,7 @@ def build_library(source: str) -> Path:
         c_file = Path(tmp) / 'model.c'
         c_file.write_text(source, encoding='utf-8')
         target = Path(tmp) / 'model.so'
-        run = subprocess.run([cc, *CFLAGS, '-o', str(target), str(c_file), '-lm'],
+        run = subprocess.run([cc, *flags, '-o', str(target), str(c_file), '-lm'],
                              capture_output=True, text=True, check=False)
         if run.returncode != 0:
             first = (run.stderr.strip().splitlines() or ['no output'])[0]
@@ -229,13 +265,26 @@ def _options() -> dict[str, Any]:
     return options
 
 
-def contract_functions(library: Path, tangent: bool = True
-                       ) -> tuple[Callable[..., None], Callable[..., None], Any]:
-    """``(dynamics, features, handle)``: numba functions of the model contract.
+def _at_one_point(c_function: Any) -> Callable[..., None]:
+    """The contract's ``jacobian(p, z, y, J)`` around a C function of ``_WRAPPER``."""
+    c_function.argtypes = [_VP, _VP, _LL, _VP, _LL, _VP, _LL, _LL]
+    c_function.restype = None
 
-    They are compiled here for the E-step's signatures, and on demand for other array
-    types (not cached on disk: the addresses of the library's functions are frozen into
-    the machine code); ``handle`` keeps the library loaded.
+    def jacobian(p: Any, z: Any, y: Any, J: Any) -> None:
+        c_function(p.ctypes.data, z.ctypes.data, z.strides[0] // 8, y.ctypes.data,
+                   y.strides[0] // 8, J.ctypes.data, J.strides[0] // 8, J.strides[1] // 8)
+
+    return jacobian
+
+
+def contract_functions(library: Path, tangent: bool = True
+                       ) -> tuple[Callable[..., None], Callable[..., None], Callable[..., None],
+                                  Callable[..., None], Any]:
+    """``(dynamics, features, dynamics_jacobian, features_jacobian, handle)`` of the contract.
+
+    Numba functions, compiled here for the E-step's signatures, and on demand for other
+    array types (not cached on disk: the addresses of the library's functions are frozen
+    into the machine code); ``handle`` keeps the library loaded.
     """
     handle = ctypes.CDLL(str(library))
     c_dyn = handle.i2c_dynamics
@@ -245,6 +294,8 @@ def contract_functions(library: Path, tangent: bool = True
     c_phi.argtypes = [_VP, _VP, _LL, _LL, _VP, _LL, _LL, _LL, ctypes.c_int]
     c_phi.restype = None
     flag = 1 if tangent else 0
+    c_djac = handle.i2c_dynamics_jacobian
+    c_fjac = handle.i2c_features_jacobian
 
     def dynamics(p: Any, x: Any, u: Any, out: Any) -> None:
         c_dyn(p.ctypes.data, x.ctypes.data, x.strides[0] // 8, x.strides[1] // 8,
@@ -256,8 +307,11 @@ def contract_functions(library: Path, tangent: bool = True
               out.ctypes.data, out.strides[0] // 8, out.strides[1] // 8, x.shape[0], flag)
 
     options = _options()
-    compiled_dynamics = numba.njit(**options)(dynamics)
-    compiled_features = numba.njit(**options)(features)
-    compiled_dynamics.compile(DYNAMICS_TYPE.signature)
-    compiled_features.compile(FEATURES_TYPE.signature)
-    return compiled_dynamics, compiled_features, handle
+    compiled = []
+    for function, kind in ((dynamics, DYNAMICS_TYPE), (features, FEATURES_TYPE),
+                           (_at_one_point(c_djac), JACOBIAN_TYPE),
+                           (_at_one_point(c_fjac), JACOBIAN_TYPE)):
+        dispatcher = numba.njit(**options)(function)
+        dispatcher.compile(kind.signature)
+        compiled.append(dispatcher)
+    return compiled[0], compiled[1], compiled[2], compiled[3], handle
