@@ -9,7 +9,8 @@ node advances the plant of the task with the held input and the plant noise::
 stamped with the node clock, :mod:`i2c_ros.layout`); with ``publish_clock``, ``/clock``
 first, in the plant's time (:mod:`i2c_ros.ros.simulator_parameters`). A late timer tick
 makes up the steps it missed (at most ``MAX_CATCH_UP``, counted in ``catch_up_steps``), so
-a loaded machine slows the state rate, not the plant; on its own ``/clock`` a late tick is
+a loaded machine slows the state rate, not the plant (the first step waits for an
+on-time tick, so the first two states are a period apart); on its own ``/clock`` a late tick is
 one step, and the plant time (everyone's ROS time) runs slower instead. With
 ``control_source: policy`` each step's input comes from the latest ``policy`` message
 instead (:mod:`i2c_ros.ros.policy_source`), recorded as ``applied_input``.
@@ -286,6 +287,9 @@ class SimulatorNode(Node):
         self._fetch_planner_parameters()
         tick = time.monotonic_ns()
         if self._first_tick_ns is None:
+            until = self._step_timer.time_until_next_call()
+            if until is not None and until < self._period * 0.5e9:
+                return  # a late call, the next one imminent: the plant starts on that one
             self._first_tick_ns = tick - int(self._period * 1e9)
         due = int((tick - self._first_tick_ns) / (self._period * 1e9)) - self._steps
         if self._publish_clock:

@@ -267,6 +267,7 @@ def test_cartpole_bag_after_sigterm(ros, processes, tmp_path: Path) -> None:
     log_times = [s[0] for s in by_topic['/state']]
     period = (log_times[-1] - log_times[0]) * 1e-9 / (len(log_times) - 1)
     assert period == pytest.approx(CARTPOLE.dt, rel=0.35)
+    assert (log_times[1] - log_times[0]) * 1e-9 > 0.5 * CARTPOLE.dt  # no late first step
     params = {k: json.loads(v) for k, v in metadata['i2c_ros.simulator_parameters'].items()}
     assert (params['task'], params['command_timeout']) == ('cartpole', 2.0)
     assert counters['process_noise'] == 1e-6
