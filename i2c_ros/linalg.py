@@ -71,6 +71,8 @@ def _c_matrix_intrinsic() -> Any:
 
     @intrinsic
     def c_matrix(typingctx: Any, flat: Any, rows: Any, cols: Any) -> Any:
+        if not isinstance(flat, types.Array) or flat.ndim != 1 or flat.layout != 'C':
+            return None  # only a C-contiguous vector has the strides built below
         result = types.Array(flat.dtype, 2, 'C')
 
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:

@@ -20,8 +20,8 @@ Columns (method section 8 and the paper's Table 1):
   adaptation (T-PFC: IPOPT's test, cap 1000; iLQR: relative improvement below ``1e-7``,
   line search, cap 5000; GPS: relative change of ``E[J]`` below ``1e-4``, the KL step
   adapted by predicted against actual improvement, cap 1000), so
-  ``BASELINE_OPTIONS`` is empty and ``i2c-ros table1`` runs them converged
-  (docs/results/gps.md).
+  ``BASELINE_OPTIONS`` is empty and ``i2c-ros table1`` runs each until its stopping test
+  ends it (for GPS a stall at its smallest step, docs/results/gps.md).
 
 S plans with the plant's process noise, CE without. i2c uses cubature, 200 EM iterations
 on the pendulum and 100 on the cartpole, and the solver's defaults otherwise (adaptive

@@ -136,6 +136,7 @@ class SimulatorNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._first_tick_ns: int | None = None
         self._matched_at: float | None = None
+        self._start_deferred = False
         self._fetch_until: float | None = None
         self._states_published = 0
         self._catch_up_steps = 0
@@ -288,8 +289,9 @@ class SimulatorNode(Node):
         tick = time.monotonic_ns()
         if self._first_tick_ns is None:
             until = self._step_timer.time_until_next_call()
-            if until is not None and until < self._period * 0.5e9:
-                return  # a late call, the next one imminent: the plant starts on that one
+            if not self._start_deferred and until is not None and until < self._period * 0.5e9:
+                self._start_deferred = True  # once: a late call, the next one imminent
+                return
             self._first_tick_ns = tick - int(self._period * 1e9)
         due = int((tick - self._first_tick_ns) / (self._period * 1e9)) - self._steps
         if self._publish_clock:

@@ -101,7 +101,7 @@ class Pass(NamedTuple):
 class Scratch(NamedTuple):
     """Every temporary of a compiled pass (see :func:`scratch`)."""
 
-    work: Array  # (WORK_SLOTS, d, d) of the per-cell kernels
+    work: Array  # (WORK_SLOTS, d * d) of the per-cell kernels (linalg.matrix views)
     pts: Array   # joint points and their mean and covariance weights
     wm: Array
     wc: Array

@@ -51,9 +51,10 @@ def test_bad_commands_neither_replace_nor_renew(source: CommandSource) -> None:
     assert counts['rejected_commands'] == 3
     assert counts['untrusted_command_stamps'] == 1
     assert np.array_equal(source.command(NOW + S // 10), [0.3])
-    # the timeout runs from the last valid command, not from the refused ones
-    assert np.array_equal(source.command(NOW + 6 * S // 10), [0.0])
-    assert source.status(NOW + 6 * S // 10)[1].endswith('; 3 commands rejected')
+    # the timeout runs from the last valid command, not from the refused ones (their
+    # receive time + 0.5 s is still ahead)
+    assert np.array_equal(source.command(NOW + 55 * S // 100), [0.0])
+    assert source.status(NOW + 55 * S // 100)[1].endswith('; 3 commands rejected')
 
 
 def test_a_timeout_is_counted_once_and_a_new_command_ends_it(source: CommandSource) -> None:

@@ -212,16 +212,20 @@ def c_source(e: Expressions) -> str:
 
 
 def host_flags() -> tuple[str, ...]:
-    """``-mavx2 -mfma`` when this CPU has both (as numba's own code uses them), else none.
+    """``-mavx2 -mfma`` when this CPU has both, else none (also when LLVM cannot tell).
 
     The generated scalar code then uses the three-operand encodings and fused
     multiply-adds: the step's Jacobian 25 % faster on an AMD EPYC (5.1 -> 3.8 us).
     The flags are part of the library's hash, so that a cache shared with a CPU without
-    them never serves it there.
+    them never serves it there. With fused multiply-adds the results depend on the CPU at
+    the level of rounding (about 1e-12 relative).
     """
     import llvmlite.binding as llvm  # type: ignore[import-untyped]
 
-    features = llvm.get_host_cpu_features()
+    try:
+        features = llvm.get_host_cpu_features()
+    except RuntimeError:
+        return ()
     if all(features.get(name, False) for name in HOST_FLAGS):
         return tuple(HOST_FLAGS.values())
     return ()
