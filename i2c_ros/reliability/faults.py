@@ -131,7 +131,11 @@ def simulator_kill_figures(s1: Scan, s2: Scan, kill_ns: int, restart_ns: int,
     before = int(s1.last_status(names.PLANNER_STATUS).get('replans', 0))
     replans = [st for st in s2.statuses if st.name.endswith(names.PLANNER_STATUS)
                and int(st.values.get('replans', 0)) > before]
-    first_plan_ns = float(replans[0].t * 1e9) if replans else math.inf
+    # the start of the first replan after the restart: its status time minus its solve
+    # time (the state path answers from the new plan as soon as it is installed, which can
+    # be a few ms before the status is published)
+    first_plan_ns = (float(replans[0].t * 1e9) - 1e6 * float(replans[0].values.get(
+        'solve_ms', 0.0)) if replans else math.inf)
     answers = np.isin(s2.command_stamp, s2.state_stamp)  # not the timeout's zero output
     old_plan = int(np.sum(answers & (s2.command_log < first_plan_ns)))
     return {
