@@ -127,7 +127,6 @@ def simulator_kill_figures(s1: Scan, s2: Scan, kill_ns: int, restart_ns: int,
     timeouts = [float(m.group(1)) * 1e9 for m in TIMEOUT_LINE.finditer(planner_log)]
     timeout_ns = next((t for t in timeouts if t > kill_ns), math.nan)
     first_state = float(s2.state_log[0]) if s2.state_log.size else math.nan
-    first_stamp = int(s2.state_stamp[0]) if s2.state_stamp.size else -1
     before = int(s1.last_status(names.PLANNER_STATUS).get('replans', 0))
     replans = [st for st in s2.statuses if st.name.endswith(names.PLANNER_STATUS)
                and int(st.values.get('replans', 0)) > before]
@@ -145,8 +144,10 @@ def simulator_kill_figures(s1: Scan, s2: Scan, kill_ns: int, restart_ns: int,
         'planner_timeout_output_after_s': (timeout_ns - kill_ns) * 1e-9,
         'first_answer_after_first_state_s': (
             float(s2.command_log[answers][0]) - first_state) * 1e-9 if answers.any() else None,
-        'first_replan_on_first_new_state': bool(s2.plan_stamp)
-        and s2.plan_stamp[0] == first_stamp,
+        # a state of the new plant: which of them reached the planner first depends on when
+        # its subscription matched the new publisher, which the bag cannot see
+        'first_replan_on_a_new_state': bool(s2.plan_stamp)
+        and s2.plan_stamp[0] in set(int(v) for v in s2.state_stamp),
         'first_replan_cold': bool(replans and replans[0].values.get('cold_start') == 'true'),
         'commands_from_the_old_plan': old_plan,
         'restart_to_upright_s': _recovered(s2, task, restart_ns, first_state),

@@ -73,8 +73,8 @@ def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
                  sk['bag_truncated'] and sk['bag_read_to_s_before_kill'] < 1.0),
                 ('simulator kill: planner timeout output',
                  not math.isnan(sk['planner_timeout_output_after_s'])),
-                ('simulator kill: cold plan on the first new state',
-                 bool(sk['first_replan_cold'] and sk['first_replan_on_first_new_state'])),
+                ('simulator kill: cold plan on a state of the new plant',
+                 bool(sk['first_replan_cold'] and sk['first_replan_on_a_new_state'])),
                 ('simulator kill: no command from the old plan',
                  sk['commands_from_the_old_plan'] == 0),
                 ('no traceback', r['tracebacks'] == 0)]
