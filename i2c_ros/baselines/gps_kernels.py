@@ -20,30 +20,10 @@ from collections.abc import Callable
 import numpy as np
 
 from i2c_ros.jit import entry, kernel
+from i2c_ros.linalg import cholesky
 from i2c_ros.tasks.model import DYNAMICS_TYPE
 
 JITTER = 1e-12
-
-
-@kernel
-def _cholesky(A: np.ndarray, L: np.ndarray) -> bool:
-    """Lower Cholesky factor of ``A`` into ``L``; ``False`` if ``A`` is not PD."""
-    n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for p in range(j):
-            s -= L[j, p] * L[j, p]
-        if not s > 0.0:
-            return False
-        L[j, j] = np.sqrt(s)
-        for i in range(j + 1, n):
-            r = A[i, j]
-            for p in range(j):
-                r -= L[i, p] * L[j, p]
-            L[i, j] = r / L[j, j]
-        for i in range(j):
-            L[i, j] = 0.0
-    return True
 
 
 @kernel
@@ -108,7 +88,7 @@ def backward_pass(F: np.ndarray, c: np.ndarray, mu_x: np.ndarray, mu_u: np.ndarr
         Qss = Hs + FV @ Ft
         qs = hs + FV @ c[t] + Ft.T @ v
         Quu = 0.5 * (Qss[nx:, nx:] + Qss[nx:, nx:].T)
-        if not _cholesky(Quu, L):
+        if not cholesky(Quu, L):
             return False
         Quu_inv = _chol_inverse(L)
         Qux = np.ascontiguousarray(Qss[nx:, :nx])
@@ -226,7 +206,7 @@ def propagate_cubature(dynamics: Callable[[np.ndarray, np.ndarray, np.ndarray, n
         S_s[nx:, :nx] = Sxu.T
         S_s[nx:, nx:] = S_u[t]
         sym = 0.5 * (S_s + S_s.T) + JITTER * eye
-        if not _cholesky(sym, low):
+        if not cholesky(sym, low):
             return False
         pts = pts_all[t]
         for p in range(n):

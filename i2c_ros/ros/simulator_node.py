@@ -124,9 +124,7 @@ class SimulatorNode(Node):
 
         self._command_topic = self.resolve_topic_name(names.COMMAND_TOPIC)
         on_command: Any = self._on_command  # rclpy calls it with (message, info)
-        self._command_type = COMMAND_TYPES[self._command_format]
-        self._commands = CommandSource(self._task, self._command_type, self._command_timeout,
-                                       self.get_logger())
+        self._command_type = self._commands.command_type
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
                                  RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
         self._policy.attach(self, self._recorder, self.now_ns)
@@ -158,7 +156,6 @@ class SimulatorNode(Node):
         self._task: tasks.Task = p.task
         self._task_noise = p.task_noise
         self._seed = p.seed
-        self._command_timeout = p.command_timeout
         self._bag_path = p.bag_path
         self._wait_for_planner = p.wait_for_planner
         self._diagnostics_period = p.diagnostics_period
@@ -167,6 +164,8 @@ class SimulatorNode(Node):
         self._set_process_noise(p.process_noise)
         self._control_source = p.control_source
         self._policy = PolicySource(p.task, p.policy_timeout, p.policy_future_tolerance)
+        self._commands = CommandSource(self._task, COMMAND_TYPES[p.command_format],
+                                       p.command_timeout, self.get_logger())
         self._x_stamp: int | None = None
         self._period: float = p.task.dt / p.time_scale
         self._dt_ns = int(round(p.task.dt * 1e9))
@@ -210,7 +209,7 @@ class SimulatorNode(Node):
                 if p.name == 'process_noise':
                     self._set_process_noise(float(p.value))
                 elif p.name == 'command_timeout':
-                    self._command_timeout = self._commands.command_timeout = float(p.value)
+                    self._commands.command_timeout = float(p.value)
                 elif p.name == names.CONTROL_SOURCE:
                     self._control_source = str(p.value)
                 elif p.name == names.POLICY_TIMEOUT:
