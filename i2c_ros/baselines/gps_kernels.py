@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from i2c_ros.inference.cubature import cubature_points
 from i2c_ros.jit import entry, kernel
 from i2c_ros.linalg import cholesky
 from i2c_ros.tasks.model import DYNAMICS_TYPE
@@ -189,7 +190,8 @@ def propagate_cubature(dynamics: Callable[[np.ndarray, np.ndarray, np.ndarray, n
     mu_s = np.empty(n)
     low = np.zeros((n, n))
     y = np.empty((npt, nx))
-    scale = np.sqrt(n)
+    wm = np.empty(npt)
+    wc = np.empty(npt)
     eye = np.eye(n)
     mu_x[0] = x0
     S_x[0] = x0_cov
@@ -205,14 +207,9 @@ def propagate_cubature(dynamics: Callable[[np.ndarray, np.ndarray, np.ndarray, n
         S_s[:nx, nx:] = Sxu
         S_s[nx:, :nx] = Sxu.T
         S_s[nx:, nx:] = S_u[t]
-        sym = 0.5 * (S_s + S_s.T) + JITTER * eye
-        if not cholesky(sym, low):
-            return False
         pts = pts_all[t]
-        for p in range(n):
-            for i in range(n):
-                pts[p, i] = mu_s[i] + scale * low[i, p]
-                pts[n + p, i] = mu_s[i] - scale * low[i, p]
+        if not cubature_points(mu_s, 0.5 * (S_s + S_s.T) + JITTER * eye, pts, wm, wc, low):
+            return False
         dynamics(params, pts[:, :nx], pts[:, nx:], y)
         m = np.zeros(nx)
         for b in range(npt):

@@ -26,13 +26,12 @@ distribution leaves the gate at some step is at most ``H (1 - p_step) = 1 - p``.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 
+from i2c_ros.inference.cubature import cubature_points
 from i2c_ros.jit import entry
-from i2c_ros.linalg import cholesky
 from i2c_ros.tasks.model import DYNAMICS_TYPE
 
 Array = np.ndarray
@@ -90,9 +89,10 @@ def induced_compiled(dynamics: Callable[[Array, Array, Array, Array], None], par
     y = np.empty((npt, nx))
     low = np.empty((nx, nx))
     a = np.empty((nx, nx))
+    wm = np.empty(npt)
+    wc = np.empty(npt)
     m = x0.copy()
     C = x0_cov.copy()
-    scale = math.sqrt(nx)
     for t in range(H):
         means[t] = m
         covs[t] = C
@@ -103,12 +103,8 @@ def induced_compiled(dynamics: Callable[[Array, Array, Array, Array], None], par
             for j in range(nx):
                 a[i, j] = C[i, j]
             a[i, i] += 1e-12 * max(1.0, trace)
-        if not cholesky(a, low):
+        if not cubature_points(m, a, pts, wm, wc, low):
             return False
-        for p in range(nx):
-            for i in range(nx):
-                pts[p, i] = m[i] + scale * low[i, p]
-                pts[nx + p, i] = m[i] - scale * low[i, p]
         for b in range(npt):
             for i in range(nu):
                 s = k[t, i]
