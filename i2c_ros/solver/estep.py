@@ -15,6 +15,8 @@ compiled EM loop (:mod:`i2c_ros.solver.em`) repeats with its temporaries allocat
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from i2c_ros.inference.linearize import jacobian_moments
@@ -36,6 +38,11 @@ from i2c_ros.solver.constants import (
     TERMINAL_COST_UNSMOOTHED,
     TERMINAL_TARGET,
 )
+from i2c_ros.solver.jacobian_cost import (
+    expected_cost_rows,
+    row_pattern,
+    sequential_cost_update,
+)
 from i2c_ros.solver.passes import Cost, Model, Pass, Scratch, Settings, Terminal, scratch
 from i2c_ros.solver.terminal import fuse_target
 from i2c_ros.tasks.model import FUNCTION_TYPES
@@ -52,20 +59,28 @@ def running_features(model: Model, nx: int, pts: np.ndarray, Z: np.ndarray) -> N
 
 
 @inline
+def exact_linearization(model: Model, s: Settings) -> bool:
+    """Whether the cells linearise with the model's own Jacobians (method section 3)."""
+    return s.rule == LINEARIZE and model.jacobians
+
+
+@inline
+def features_at_mean(model: Model, nx: int, m: np.ndarray, scr: Scratch) -> None:
+    """``scr.mz = z(m)`` and ``scr.jz = dz/ds`` at ``m`` from the model, with its pattern."""
+    nphi = scr.mz.shape[0] - (m.shape[0] - nx)
+    model.features_jacobian(model.params, m[:nx], scr.mz[:nphi], scr.jz[:nphi, :nx])
+    for i in range(nx, m.shape[0]):
+        scr.mz[nphi + i - nx] = m[i]
+    row_pattern(scr.jz, scr.jcount, scr.jcols)
+
+
+@inline
 def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.ndarray,
                     scr: Scratch) -> bool:
     """Moments ``(scr.mz, scr.Sz, scr.Csz)`` of ``z = [phi(x); u]`` under ``N(m, S)``.
 
-    By the rule's points (method section 3), or, for the linearisation of a model with
-    exact Jacobians, from ``phi(m_x)`` and ``dz/ds`` directly. False if ``S`` is not PD.
+    By the rule's points (method section 3). False if ``S`` is not PD.
     """
-    if s.rule == LINEARIZE and model.jacobians:
-        nphi = scr.mz.shape[0] - (m.shape[0] - nx)
-        model.features_jacobian(model.params, m[:nx], scr.mz[:nphi], scr.jz[:nphi, :nx])
-        for i in range(nx, m.shape[0]):
-            scr.mz[nphi + i - nx] = m[i]
-        jacobian_moments(S, scr.jz, scr.Sz, scr.Csz, scr.cols)
-        return True
     if not fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
                        matrix(scr.work, 0, m.shape[0], m.shape[0])):
         return False
@@ -75,10 +90,49 @@ def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nda
 
 
 @inline
+def cost_cell(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray, S: np.ndarray,
+              m_out: np.ndarray, S_out: np.ndarray, scr: Scratch) -> bool:
+    """The cost update of a cell (method section 2, step 2); False if not PD.
+
+    With the model's Jacobians, the rows of the linearised observation one at a time
+    (:mod:`i2c_ros.solver.jacobian_cost`); else from the features' moments.
+    """
+    if exact_linearization(model, s):
+        features_at_mean(model, nx, m, scr)
+        return sequential_cost_update(m, S, scr.mz, scr.jz, scr.jcount, scr.jcols,
+                                      cost.zstar, cost.F, scr.sel, m_out, S_out, scr.cols,
+                                      scr.work)
+    if not feature_moments(model, s, nx, m, S, scr):
+        return False
+    return cost_update(m, S, scr.mz, scr.Sz, scr.Csz, cost.zstar, cost.F, scr.sel, m_out,
+                       S_out, scr.work)
+
+
+@inline
+def cell_expected_cost(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray,
+                       S: np.ndarray, scr: Scratch) -> float:
+    """The M-step's expected running cost of a cell under ``N(m, S)`` (section 5).
+
+    NaN if ``S`` is not PD.
+    """
+    if exact_linearization(model, s):
+        features_at_mean(model, nx, m, scr)
+        return expected_cost_rows(scr.mz, scr.jz, scr.jcount, scr.jcols, S, cost.W,
+                                  cost.zstar)
+    if not feature_moments(model, s, nx, m, S, scr):
+        return np.nan
+    return expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
+
+
+@inline
 def dynamics_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.ndarray,
                      my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, scr: Scratch) -> bool:
-    """Moments of ``x' = f(x, u)`` under ``N(m, S)``, as :func:`feature_moments`."""
-    if s.rule == LINEARIZE and model.jacobians:
+    """Moments of ``x' = f(x, u)`` under ``N(m, S)``.
+
+    From the model's Jacobian (:func:`exact_linearization`) or by the rule's points, as
+    :func:`feature_moments`.
+    """
+    if exact_linearization(model, s):
         model.dynamics_jacobian(model.params, m, my, scr.jd)
         jacobian_moments(S, scr.jd, Syy, Csy, scr.cols)
         return True
@@ -106,10 +160,7 @@ def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
         if w < 0.0:
             return NOT_PD
         out.weight[t] = w
-        if not feature_moments(model, s, nx, scr.m_s, scr.S_s, scr):
-            return NOT_PD
-        if not cost_update(scr.m_s, scr.S_s, scr.mz, scr.Sz, scr.Csz, cost.zstar, cost.F,
-                           scr.sel, out.mf[t], out.Sf[t], work):
+        if not cost_cell(model, s, nx, cost, scr.m_s, scr.S_s, out.mf[t], out.Sf[t], scr):
             return NOT_PD
         if not dynamics_moments(model, s, nx, out.mf[t], out.Sf[t], out.mpred[t], scr.P,
                                 scr.Csx, scr):
@@ -157,9 +208,8 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
             rts_step(out.mf[t], out.Sf[t], out.gain[t], out.mpred[t], out.Spred[t],
                      out.ms[t + 1, :nx], out.Ss[t + 1, :nx, :nx], out.ms[t], out.Ss[t],
                      scr.work)
-        if feature_moments(model, s, nx, out.ms[t], out.Ss[t], scr):
-            scr.cells[t] = expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
-        else:
+        scr.cells[t] = cell_expected_cost(model, s, nx, cost, out.ms[t], out.Ss[t], scr)
+        if math.isnan(scr.cells[t]):
             ok = False
     running = 0.0
     for t in range(H):

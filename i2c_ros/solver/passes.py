@@ -124,7 +124,9 @@ class Scratch(NamedTuple):
     selt: Array
     jd: Array    # the dynamics' Jacobian (nx, n) and that of z = [phi(x); u] (nz, n)
     jz: Array
-    cols: Array  # (n,) integer scratch of the linearisation's moments
+    cols: Array  # (n,) integer scratch of the linearisation's moments and cost rows
+    jcount: Array  # nonzero pattern of jz (jacobian_cost.row_pattern)
+    jcols: Array
 
 
 @kernel
@@ -146,4 +148,5 @@ def scratch(rule: int, H: int, nx: int, n: int, nz: int, nzt: int, r: int,
                    np.empty((n, nx)), np.empty(H), np.empty((nptx, nx)),
                    np.empty((nptx, nzt)), np.empty(nzt), np.empty((nzt, nzt)),
                    np.empty((nx, nzt)), np.empty(r, np.int64), np.empty(rt, np.int64),
-                   np.empty((nx, n)), jz, np.empty(n, np.int64))
+                   np.empty((nx, n)), jz, np.empty(n, np.int64), np.empty(nz, np.int64),
+                   np.empty((nz, n), np.int64))
