@@ -1,11 +1,29 @@
 #!/usr/bin/env bash
-# Run the whole test suite in .venv. pytest's exit code 5 ("no tests collected") is a failure.
+# Run the test suite in .venv. With no arguments: the tests that start no ROS nodes on every
+# core (pytest-xdist), then the tests marked `ros` one at a time, since their timing checks
+# assume nothing else runs beside their nodes. With arguments: one pytest run of those.
+# pytest's exit code 5 ("no tests collected") is a failure.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-.venv/bin/python -m pytest "$@"
-rc=$?
-if [ "$rc" = 5 ]; then
-  echo "error: pytest collected no tests" >&2
-  exit 1
+run() {
+  .venv/bin/python -m pytest "$@"
+  local rc=$?
+  if [ "$rc" = 5 ]; then
+    echo "error: pytest collected no tests ($*)" >&2
+    return 1
+  fi
+  return "$rc"
+}
+if [ "$#" -gt 0 ]; then
+  run "$@"
+  exit $?
 fi
-exit "$rc"
+workers=${I2C_ROS_TEST_WORKERS:-$(nproc)}
+run -m "not ros" -n "$workers"
+first=$?
+run -m ros
+second=$?
+if [ "$first" != 0 ]; then
+  exit "$first"
+fi
+exit "$second"

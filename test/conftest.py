@@ -2,7 +2,9 @@
 
 Domain ids come from :class:`i2c_ros.processes.DomainLock` (100-230, one exclusive
 ``flock`` per id), the same locks the demo and the replay take, so concurrent test runs,
-demos and replays never share a domain.
+demos and replays never share a domain. A test that takes a domain starts ROS nodes, so
+it is marked ``ros`` whether or not its module says so: the suite runs those one at a
+time, after the others (``scripts/run-tests.sh``).
 """
 from collections.abc import Callable, Iterator
 
@@ -11,6 +13,15 @@ import pytest
 
 from i2c_ros import tasks
 from i2c_ros.processes import CLEARED_VARIABLES, DomainError, DomainLock, private_ros_env
+
+DOMAIN_FIXTURES = ('lock_domain', 'ros_domain_id', 'ros_domain_ids')
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark every test that takes a ROS domain (it starts nodes) as ``ros``."""
+    for item in items:
+        if any(name in getattr(item, 'fixturenames', ()) for name in DOMAIN_FIXTURES):
+            item.add_marker(pytest.mark.ros)
 
 
 @pytest.fixture
