@@ -15,7 +15,8 @@ import. Importing this module first picks a writable directory: an existing
 writable; else ``$XDG_CACHE_HOME/i2c_ros/numba/<key>`` (default
 ``~/.cache/i2c_ros/numba/<key>``, ``<key>`` from the package's path); else
 ``<tmp>/i2c_ros-numba-<uid>/<key>``. It also drops cached code compiled from older
-kernel sources (:func:`drop_stale_cache`).
+kernel sources (:func:`drop_stale_cache`) and makes numba's cache files safe for
+processes that compile at the same time (:func:`lock_cache_files`).
 """
 from __future__ import annotations
 
@@ -144,7 +145,48 @@ def configure_cache() -> Path | None:
     return chosen
 
 
+def lock_cache_files() -> bool:
+    """Make numba's cache index and data files consistent across processes; True if done.
+
+    Numba saves a new entry as: read the index, pick the first free data file number,
+    write the index, write the data file. Two processes saving different signatures of
+    one kernel at once (two test workers, or a planner and a simulator on a cold cache)
+    can pick the same number, and the index can then name the other signature's machine
+    code, which a later load would run. Here every save holds an exclusive ``flock`` on
+    ``<index>.lock`` from reading the index to writing the data, and every load a shared
+    one, so an index and its data files are only seen together. Without ``fcntl`` (not a
+    POSIX system) numba's own behaviour stays.
+    """
+    try:
+        import fcntl
+
+        from numba.core.caching import IndexDataCacheFile
+    except ImportError:
+        return False
+    if getattr(IndexDataCacheFile, '_i2c_ros_locked', False):
+        return True
+    save, load = IndexDataCacheFile.save, IndexDataCacheFile.load
+
+    def locked(method: Callable[..., Any], mode: int) -> Callable[..., Any]:
+        @functools.wraps(method)
+        def call(self: Any, *args: Any) -> Any:
+            try:
+                handle = open(self._index_path + '.lock', 'a+b')
+            except OSError:
+                return method(self, *args)
+            with handle:
+                fcntl.flock(handle, mode)
+                return method(self, *args)
+        return call
+
+    IndexDataCacheFile.save = locked(save, fcntl.LOCK_EX)  # type: ignore[method-assign]
+    IndexDataCacheFile.load = locked(load, fcntl.LOCK_SH)  # type: ignore[method-assign]
+    IndexDataCacheFile._i2c_ros_locked = True  # type: ignore[attr-defined]
+    return True
+
+
 CACHE_DIR = configure_cache()
+CACHE_FILES_LOCKED = lock_cache_files()
 F = TypeVar('F', bound=Callable[..., Any])
 warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
 

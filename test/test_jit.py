@@ -112,3 +112,28 @@ def test_stale_cache_in_a_chosen_directory_is_dropped(tmp_path):
     assert jit.drop_stale_cache(pkg, cache)
     assert not entry.exists() and (cache / jit.FINGERPRINT_FILE).is_file()
     assert not jit.drop_stale_cache(pkg, cache)
+
+
+def test_concurrent_cache_saves_keep_every_entry_with_its_own_data(tmp_path):
+    """Eight threads saving 25 signatures each into one kernel's cache: every entry loads its
+    own data (numba's unlocked save loses or mixes most of them here: the index is read and
+    written around each save)."""
+    import threading
+
+    from numba.core.caching import IndexDataCacheFile
+
+    assert jit.CACHE_FILES_LOCKED and IndexDataCacheFile._i2c_ros_locked
+    cache = IndexDataCacheFile(str(tmp_path), 'kernel-1.py311', 'stamp')
+
+    def save(worker):
+        for i in range(25):
+            cache.save((worker, i), ('data', worker, i))
+
+    threads = [threading.Thread(target=save, args=(w,)) for w in range(8)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    loaded = {(w, i): cache.load((w, i)) for w in range(8) for i in range(25)}
+    assert all(value == ('data', *key) for key, value in loaded.items())
+    assert len(list(tmp_path.glob('kernel-1.py311.*.nbc'))) == 200

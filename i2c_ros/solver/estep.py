@@ -2,11 +2,13 @@
 
 Forward filter, for ``t = 0..H-1`` with incoming state message ``N(m_x, S_x)``: the joint
 prior of the mode, the cost update and the dynamics prediction (the per-cell kernels of
-:mod:`i2c_ros.solver.cells`). Terminal: the prediction of ``x_H`` is kept apart from its
-posterior (terminal-cost update, or covariance-control fusion, :mod:`.terminal`).
-Backward: Rauch-Tung-Striebel from the terminal posterior, fused with the M-step's
-expected cost (section 5); ``TERMINAL_COST_UNSMOOTHED`` starts it from the prediction
-instead, as the research code's quadrature path does (section 2, step 4), for ablations.
+:mod:`i2c_ros.solver.cells`; for a model linearised with its own Jacobians, the cost update
+and expected cost of :mod:`i2c_ros.solver.jacobian_cost`). Terminal: the prediction of
+``x_H`` is kept apart from its posterior (terminal-cost update, or covariance-control
+fusion, :mod:`.terminal`). Backward: Rauch-Tung-Striebel from the terminal posterior, fused
+with the M-step's expected cost (section 5); ``TERMINAL_COST_UNSMOOTHED`` starts it from the
+prediction instead, as the research code's quadrature path does (section 2, step 4), for
+ablations.
 
 The model enters as first-class functions (:mod:`i2c_ros.tasks.model`), so this code is
 compiled and cached once for every model; :func:`forward_backward_compiled` is the
@@ -92,10 +94,11 @@ def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nda
 @inline
 def cost_cell(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray, S: np.ndarray,
               m_out: np.ndarray, S_out: np.ndarray, scr: Scratch) -> bool:
-    """The cost update of a cell (method section 2, step 2); False if not PD.
+    """The cost update of a cell (method section 2, step 2); False on a failed pivot.
 
     With the model's Jacobians, the rows of the linearised observation one at a time
-    (:mod:`i2c_ros.solver.jacobian_cost`); else from the features' moments.
+    (:mod:`i2c_ros.solver.jacobian_cost`); else from the features' moments (False also
+    when ``S`` is not PD for the rule's points).
     """
     if exact_linearization(model, s):
         features_at_mean(model, nx, m, scr)
@@ -113,7 +116,8 @@ def cell_expected_cost(model: Model, s: Settings, nx: int, cost: Cost, m: np.nda
                        S: np.ndarray, scr: Scratch) -> float:
     """The M-step's expected running cost of a cell under ``N(m, S)`` (section 5).
 
-    NaN if ``S`` is not PD.
+    NaN if the rule's points need a factor of ``S`` and it is not PD (the exact
+    linearisation needs none), or if the features are not finite.
     """
     if exact_linearization(model, s):
         features_at_mean(model, nx, m, scr)

@@ -47,7 +47,10 @@ def sequential_cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, J: np.n
     row ``c`` is ``Fa[sel[c], c]`` times row ``sel[c]`` of ``J``; else it is formed
     densely. ``S_out`` stays exactly symmetric
     (each downdate ``p_i p_j`` is the same product on both sides). False if a row's
-    ``1 + h' S h`` is not positive (``S`` not positive semi-definite).
+    ``1 + h' S h`` is not positive, which an ``S`` that is far from positive
+    semi-definite gives (these are the pivots of the batch update's ``I + H S H'``, whose
+    factorisation fails in the same case); a mildly indefinite ``S`` can pass, as in the
+    batch update. ``m_out`` may be ``m``.
     """
     n = m.shape[0]
     nz, r = Fa.shape
