@@ -19,8 +19,6 @@ Figures, each the median over ``runs`` repetitions:
 """
 from __future__ import annotations
 
-import os
-import platform
 import statistics
 import sys
 import time
@@ -30,6 +28,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from i2c_ros.machine import describe
 
 if TYPE_CHECKING:
     from i2c_ros.receding_horizon import RecedingHorizon, ReplanResult
@@ -68,36 +68,13 @@ def median(values: Sequence[float]) -> float:
     return float(statistics.median(values))
 
 
-def cpu_model() -> str:
-    """The CPU model from ``/proc/cpuinfo`` (else :func:`platform.processor`)."""
-    try:
-        with open('/proc/cpuinfo', encoding='utf-8') as f:
-            for line in f:
-                if line.startswith('model name'):
-                    return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or 'unknown'
-
-
-def load_average() -> list[float]:
-    """1, 5 and 15 minute load averages (empty where the OS has none)."""
-    try:
-        return [round(v, 2) for v in os.getloadavg()]
-    except (AttributeError, OSError):
-        return []
-
-
 def machine_info() -> dict[str, object]:
-    """CPU, cores, versions and load: what a figure needs to be read."""
+    """The machine, load, date and commit (:func:`i2c_ros.machine.describe`), with numba."""
     import numba
 
     from i2c_ros.jit import cache_location
 
-    return {'cpu': cpu_model(), 'cores': os.cpu_count(), 'platform': platform.platform(),
-            'python': sys.version.split()[0], 'numpy': np.__version__,
-            'numba': numba.__version__, 'load_average': load_average(),
-            'numba_cache': cache_location()}
+    return {**describe(), 'numba': numba.__version__, 'numba_cache': cache_location()}
 
 
 def ms_per_iteration(task: Task, inference: str, runs: int, iterations: int,
@@ -441,6 +418,7 @@ def format_report(r: dict) -> str:
     s = r['settings']
     lines = [f"i2c speed ({m['cpu']}, {m['cores']} cores, load {m['load_average']}; "
              f"python {m['python']}, numpy {m['numpy']}, numba {m['numba']})",
+             f"i2c_ros {m['i2c_ros']}, commit {m['commit'] or 'unknown'}, {m['date_utc']}",
              f"medians over {s['runs']} runs of {s['iterations']} EM iterations, mode expert",
              '',
              f"{'task':10s} {'inference':10s} {'ms/iter':>9s} {'authors':>9s} {'speed-up':>9s}"]

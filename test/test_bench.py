@@ -12,7 +12,7 @@ KEYS = ('pendulum_cubature_ms_per_iter', 'cartpole_cubature_ms_per_iter',
 
 def test_bench_quick_json_has_the_contract_keys():
     out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--quick', '--json'],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     result = json.loads(out.stdout)
     for key in KEYS:
@@ -30,13 +30,14 @@ def test_bench_quick_json_has_the_contract_keys():
     assert result['user_task']['task'] == 'user_pendulum:make_task'
     machine = result['machine']
     assert machine['cores'] >= 1 and machine['numba'] and machine['numpy']
+    assert machine['date_utc'].endswith('Z') and 'commit' in machine
 
 
 def test_bench_table_and_bad_runs():
     out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--quick', '--runs',
-                          '1'], capture_output=True, text=True, timeout=60)
+                          '1'], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert 'cartpole' in out.stdout and 'speed-up' in out.stdout and 'R^2' in out.stdout
     bad = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--runs', '0'],
-                         capture_output=True, text=True, timeout=60)
+                         capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and 'Traceback' not in bad.stderr

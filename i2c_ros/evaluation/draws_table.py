@@ -139,7 +139,8 @@ def markdown(table: DrawsTable) -> str:
     m = machine_info()
     lines += ['', f'- command: `{table.command or "(Python API)"}`',
               f'- wall time: {table.seconds:.1f} s with {table.workers or "Ray"} workers; '
-              f"machine: nproc {m['nproc']}, {m['cpu']}",
+              f"machine: nproc {m['nproc']}, {m['cpu']}; written {m['date_utc']}, "
+              f"commit {m['commit']}",
               f'- i2c iterations: {s.iterations}; baseline options: '
               f"{s.baseline_options or 'defaults'}", '']
     return '\n'.join(lines)

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import csv
 import os
-import platform
 import sys
 import time
 from collections.abc import Callable
@@ -37,6 +36,7 @@ from i2c_ros.evaluation.protocol import (
     jobs,
     run_columns,
 )
+from i2c_ros.machine import describe, load_text
 
 OPEN_LOOP = ('i2c_S_FF', 'i2c_CE_FF', 'tpfc')
 """The open-loop-optimised columns (FF), for the target on the 10th percentile."""
@@ -71,21 +71,12 @@ class Table:
 
 
 def machine_info() -> dict[str, str]:
-    """``nproc``, the CPU model of ``/proc/cpuinfo``, the load average, Python, platform."""
-    model = platform.processor() or 'unknown'
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        load = ', '.join(f'{v:.2f}' for v in os.getloadavg())
-    except OSError:
-        load = 'unknown'
-    return {'nproc': str(os.cpu_count()), 'cpu': model, 'load_average': load,
-            'python': platform.python_version(), 'platform': platform.platform()}
+    """``nproc``, CPU, load, Python, platform, date and commit (:mod:`i2c_ros.machine`)."""
+    info = describe()
+    return {'nproc': str(info['cores']), 'cpu': str(info['cpu']),
+            'load_average': load_text(), 'python': str(info['python']),
+            'platform': str(info['platform']), 'date_utc': str(info['date_utc']),
+            'commit': str(info['commit'] or 'unknown')}
 
 
 class Progress:
@@ -249,6 +240,7 @@ def markdown(table: Table) -> str:
               f"- machine: nproc {m.get('nproc')}, {m.get('cpu')}, load average "
               f"{m.get('load_average')} at start, {m.get('load_average_end')} at the end",
               f"- Python {m.get('python')} on {m.get('platform')}",
+              f"- started {m.get('date_utc')}, commit {m.get('commit')}",
               f'- i2c iterations: {s.iterations}; horizons: '
               f"{s.horizon or 'the tasks defaults'}; baseline options: "
               f"{s.baseline_options or 'defaults'}", '']

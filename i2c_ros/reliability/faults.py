@@ -29,8 +29,9 @@ import numpy as np
 from i2c_ros import names, tasks
 from i2c_ros.bag.analyze import wrap_angle
 from i2c_ros.bag.recorded import simulator_parameters
+from i2c_ros.machine import load_text
 from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
-from i2c_ros.reliability.loop import Loop, Progress, load_average, tracebacks
+from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 
 DIAGNOSTICS_PERIOD = 0.1
 TIMEOUT_LINE = re.compile(r'\[(\d+\.\d+)\] \[[^\]]*planner_node\]: no state for')
@@ -162,7 +163,7 @@ def run_faults(work_dir: Path, domain_id: int, task: str = 'pendulum', settle_s:
     bags = [work_dir / f'faults-{task}-1.mcap', work_dir / f'faults-{task}-2.mcap']
     sim_params = [f'diagnostics_period:={DIAGNOSTICS_PERIOD}']
     marks: dict[str, int] = {}
-    load = [load_average()]
+    load = [load_text()]
     try:
         say(f'starting {task}; load {load[0]}')
         planner = loop.start_planner()
@@ -194,7 +195,7 @@ def run_faults(work_dir: Path, domain_id: int, task: str = 'pendulum', settle_s:
         sim = loop.start_simulator(bags[1], sim_params)
         time.sleep(settle_s)
         loop.check_alive(planner, sim)
-        load.append(load_average())
+        load.append(load_text())
     finally:
         codes = loop.close()
     say('reading the bags back')

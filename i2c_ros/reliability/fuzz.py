@@ -31,8 +31,9 @@ from pathlib import Path
 from typing import Any
 
 from i2c_ros import names
+from i2c_ros.machine import load_text
 from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
-from i2c_ros.reliability.loop import Loop, Progress, load_average, tracebacks
+from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.mutate import mutants
 
 JOB_TIMEOUT_S = 60.0
@@ -179,13 +180,13 @@ def run_fuzz(work_dir: Path, domain_id: int, task: str = 'pendulum', states: int
              quiet: bool = False) -> dict[str, Any]:
     """Both parts (module docstring); returns the figures."""
     say = Progress('fuzz', quiet)
-    load = [load_average()]
+    load = [load_text()]
     say(f'live part: {task} closed loop; load {load[0]}')
     live, bag = run_live(work_dir, domain_id, task, states, rate, param_sets, settle_s, seed,
                          say)
     loop_env = Loop(task, domain_id, work_dir / 'logs').children.env
     files = run_files(work_dir, bag, loop_env, mutant_count, replays, seed, say)
-    load.append(load_average())
+    load.append(load_text())
     return {'task': task, 'seed': seed, 'load_average': load, 'live': live, 'files': files}
 
 

@@ -52,12 +52,6 @@ def rss_mb(pid: int) -> float | None:
     return None
 
 
-def load_average() -> str:
-    """The 1, 5 and 15 minute load averages as ``uptime`` prints them."""
-    one, five, fifteen = os.getloadavg()
-    return f'{one:.2f}, {five:.2f}, {fifteen:.2f}'
-
-
 class Loop:
     """Planner and simulator processes of ``task`` on ``domain_id`` (module docstring).
 
@@ -139,4 +133,4 @@ def tracebacks(logs: Mapping[str, str]) -> int:
     return sum(text.count('Traceback (most recent call last)') for text in logs.values())
 
 
-__all__ = ['Loop', 'Progress', 'load_average', 'rss_mb', 'tracebacks']
+__all__ = ['Loop', 'Progress', 'rss_mb', 'tracebacks']

@@ -16,19 +16,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from i2c_ros.machine import commit, cpu_model
+
 PARTS = ('soak', 'faults', 'twohosts', 'fuzz')
 
 
 def machine() -> str:
     """The CPU model, the number of CPUs and the Python version."""
-    model = ''
-    try:
-        model = next((ln.split(':', 1)[1].strip() for ln in
-                      Path('/proc/cpuinfo').read_text().splitlines()
-                      if ln.startswith('model name')), '')
-    except OSError:
-        pass
-    return f'{os.cpu_count()} vCPU {model or platform.processor()}, Python ' \
+    return f'{os.cpu_count()} vCPU {cpu_model()}, Python ' \
         f'{platform.python_version()}, {platform.system()} {platform.release()}'
 
 
@@ -38,7 +33,7 @@ def meta(started: float) -> dict[str, str]:
     return {'command': 'i2c-ros ' + ' '.join(sys.argv[1:]) if sys.argv[0].endswith(
         ('i2c-ros', 'cli.py')) else ' '.join(sys.argv), 'machine': machine(),
         'started': time.strftime(fmt, time.gmtime(started)),
-        'finished': time.strftime(fmt, time.gmtime())}
+        'finished': time.strftime(fmt, time.gmtime()), 'commit': str(commit() or 'unknown')}
 
 
 def _f(value: Any, digits: int = 2) -> str:
@@ -237,7 +232,8 @@ def write(results_dir: Path) -> Path:
         info = r.get('meta', {})
         lines += [f'## {TITLES[part]}', '',
                   f"Command: `{info.get('command', '')}`; machine: {info.get('machine', '')}; "
-                  f"{info.get('started', '')} to {info.get('finished', '')}; load average "
+                  f"{info.get('started', '')} to {info.get('finished', '')}"
+                  f"{'; commit ' + info['commit'] if 'commit' in info else ''}; load average "
                   f"(1, 5, 15 min) {_loads(r.get('load_average', []))}.", '',
                   *RENDER[part](r), '', 'Checks:', '']
         lines += [f"- {'pass' if ok else 'FAIL'}: {text}" for text, ok in checks(part, r)]

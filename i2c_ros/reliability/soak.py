@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 
 from i2c_ros import names
+from i2c_ros.machine import load_text
 from i2c_ros.reliability.bagscan import Scan, as_dict, scan
-from i2c_ros.reliability.loop import Loop, Progress, load_average, rss_mb, tracebacks
+from i2c_ros.reliability.loop import Loop, Progress, rss_mb, tracebacks
 
 SAMPLE_S = 5.0
 PLANNER_COUNTERS = ('replans', 'overruns', 'solver_failures', 'timeouts', 'rejected_states',
@@ -68,7 +69,7 @@ def run_soak(duration_s: float, work_dir: Path, domain_id: int, task: str = 'car
     loop = Loop(task, domain_id, work_dir / 'logs')
     bag = work_dir / f'soak-{task}.mcap'
     samples: dict[str, list[tuple[float, float]]] = {'planner': [], 'simulator': []}
-    loads: list[str] = [load_average()]
+    loads: list[str] = [load_text()]
     codes: dict[str, int | None] = {}
     try:
         say(f'starting {task} (the planner compiles and solves cold); load {loads[0]}')
@@ -86,13 +87,13 @@ def run_soak(duration_s: float, work_dir: Path, domain_id: int, task: str = 'car
                         samples[name].append((now - start, value))
                 next_sample += min(SAMPLE_S, duration_s / 10)
             if now >= next_report:
-                loads.append(load_average())
+                loads.append(load_text())
                 say(f'{now - start:.0f}/{duration_s:.0f} s: RSS planner '
                     f"{samples['planner'][-1][1]:.0f} MiB, simulator "
                     f"{samples['simulator'][-1][1]:.0f} MiB; load {loads[-1]}")
                 next_report += min(60.0, duration_s / 4)
             time.sleep(0.2)
-        loads.append(load_average())
+        loads.append(load_text())
         say('stopping: the planner first, then the simulator')
         codes['planner'] = loop.stop(planner)
         time.sleep(0.5)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from i2c_ros.commands import CommandError
+from i2c_ros.machine import load_text
 from i2c_ros.reliability.bagscan import (
     answered_gap_s,
     running_cost,
@@ -28,7 +29,7 @@ from i2c_ros.reliability.bagscan import (
     upright_at_end,
     upright_from,
 )
-from i2c_ros.reliability.loop import Loop, Progress, load_average, tracebacks
+from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.netns import NetError, TwoHosts, ensure_nft, missing_requirement, run
 
 BEST_EFFORT_COMMAND = ('qos_overrides./command.subscription.reliability:=best_effort',)
@@ -98,7 +99,7 @@ def run_twohosts(work_dir: Path, domain_id: int, task: str = 'pendulum',
     """Every link condition in turn (module docstring); skipped parts say why."""
     say = Progress('twohosts', quiet)
     out: dict[str, Any] = {'task': task, 'duration_s': duration_s, 'skipped': [],
-                           'runs': [], 'load_average': [load_average()],
+                           'runs': [], 'load_average': [load_text()],
                            'discovery_env': DISCOVERY_ENV}
     reason = missing_requirement()
     if reason:
@@ -137,7 +138,7 @@ def run_twohosts(work_dir: Path, domain_id: int, task: str = 'pendulum',
     except NetError as err:
         out['skipped'].append(f'the rest: {err}')
         say(f'stopped: {err}')
-    out['load_average'].append(load_average())
+    out['load_average'].append(load_text())
     out['namespaces_left'] = [line for line in run(['ip', 'netns', 'list']).stdout.splitlines()
                               if line.split(' ')[0].endswith(f'-{tag}')]
     return out

@@ -1,0 +1,63 @@
+"""What a measured figure needs beside it: the machine, its load, the date and the code.
+
+One place for the CPU model, the load average and the code's version, so that the bench,
+Table 1 and the reliability reports describe a run the same way (method section 9).
+"""
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from i2c_ros import __version__
+
+
+def cpu_model() -> str:
+    """The CPU model from ``/proc/cpuinfo`` (else :func:`platform.processor`)."""
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as f:
+            for line in f:
+                if line.startswith('model name'):
+                    return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown'
+
+
+def load_average() -> list[float]:
+    """1, 5 and 15 minute load averages (empty where the OS has none)."""
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except (AttributeError, OSError):
+        return []
+
+
+def load_text() -> str:
+    """The load averages as ``uptime`` prints them (``unknown`` where the OS has none)."""
+    load = load_average()
+    return ', '.join(f'{v:.2f}' for v in load) if load else 'unknown'
+
+
+def commit() -> str | None:
+    """The git commit of the source tree this module runs from (``None`` outside git)."""
+    try:
+        out = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=Path(__file__).parent,
+                             capture_output=True, text=True, timeout=5, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    text = out.stdout.strip()
+    return text if out.returncode == 0 and len(text) == 40 else None
+
+
+def describe() -> dict[str, object]:
+    """CPU, cores, platform, versions, load, UTC date and commit of the running code."""
+    import numpy as np
+
+    return {'cpu': cpu_model(), 'cores': os.cpu_count(), 'platform': platform.platform(),
+            'python': sys.version.split()[0], 'numpy': np.__version__,
+            'load_average': load_average(),
+            'date_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
+            'i2c_ros': __version__, 'commit': commit()}
