@@ -8,8 +8,11 @@ and the 10th/50th/90th percentiles of ``J`` over ``rollouts`` rollouts on the pl
 the task's process noise (the protocol of section 8, fixed seeds).
 
     python -m i2c_ros.tasks.robots.peer double_pendulum 200
+    python -m i2c_ros.tasks.robots.peer ur5_reach 100 100 --seeds 10
     python -m i2c_ros.tasks.robots.peer ur5_reach 100 100 --crocoddyl tool0
 
+:func:`seed_sweep` repeats the noisy figures over several seeds (one plan each) with the
+rollouts paired: rollout ``i`` of a seed has the same noise draws for both policies.
 :func:`crocoddyl_fddp` is the same comparison with crocoddyl's FDDP (when it imports).
 """
 from __future__ import annotations
@@ -54,6 +57,36 @@ def compare(task: Task, iterations: int, rollouts: int = 100, seed: int = 0,
     out['noiseless_ratio'] = out['i2c']['noiseless_cost'] / out['ilqr']['noiseless_cost']
     out['p90_ratio'] = out['i2c']['p90'] / out['ilqr']['p90']
     return out
+
+
+def seed_sweep(task: Task, iterations: int, seeds: int = 10, rollouts: int = 100,
+               inference: str = 'cubature') -> dict[str, Any]:
+    """p90 of both policies for seeds ``0 .. seeds-1``, and how often i2c's paired rollout wins.
+
+    ``p90_gap_percent`` is ``100 (p90_i2c / p90_ilqr - 1)`` per seed (negative: i2c better);
+    ``paired_i2c_lower`` the fraction of a seed's rollouts where i2c's cost is the lower.
+    """
+    from i2c_ros.baselines import ilqr
+    from i2c_ros.evaluation.rollouts import rollout
+    from i2c_ros.solver.i2c import I2C
+
+    if seeds < 1:
+        raise ValueError(f'seeds must be >= 1, got {seeds}')
+    mine = I2C(task, inference=inference, mode='expert').solve(iterations=iterations).policy
+    theirs = ilqr(task).policy
+    rows = []
+    for seed in range(seeds):
+        a = rollout(task, mine, n=rollouts, seed=seed).costs
+        b = rollout(task, theirs, n=rollouts, seed=seed).costs
+        p90_a, p90_b = float(np.percentile(a, 90)), float(np.percentile(b, 90))
+        rows.append({'seed': seed, 'i2c_p90': p90_a, 'ilqr_p90': p90_b,
+                     'p90_gap_percent': 100.0 * (p90_a / p90_b - 1.0),
+                     'paired_i2c_lower': float(np.mean(a < b))})
+    gaps = np.array([row['p90_gap_percent'] for row in rows])
+    return {'task': task.name, 'iterations': iterations, 'rollouts': rollouts, 'seeds': rows,
+            'p90_gap_percent': {'min': float(gaps.min()), 'median': float(np.median(gaps)),
+                                'max': float(gaps.max())},
+            'seeds_i2c_p90_lower': int(np.sum(gaps < 0.0))}
 
 
 def crocoddyl_fddp(task: Task, frame: str, rollouts: int = 100, seed: int = 0,
@@ -132,14 +165,19 @@ def crocoddyl_fddp(task: Task, frame: str, rollouts: int = 100, seed: int = 0,
 
 
 def main(argv: list[str]) -> int:
-    """``peer TASK ITERATIONS [ROLLOUTS] [--crocoddyl FRAME]``: the comparison as JSON."""
+    """``peer TASK ITERATIONS [ROLLOUTS] [--seeds N | --crocoddyl FRAME]``: JSON figures."""
     from i2c_ros import tasks
 
     task = tasks.make(argv[0])
     if '--crocoddyl' in argv:
         print(json.dumps(crocoddyl_fddp(task, argv[argv.index('--crocoddyl') + 1]), indent=1))
         return 0
-    result = compare(task, int(argv[1]), int(argv[2]) if len(argv) > 2 else 100)
+    rollouts = int(argv[2]) if len(argv) > 2 and not argv[2].startswith('--') else 100
+    if '--seeds' in argv:
+        seeds = int(argv[argv.index('--seeds') + 1])
+        print(json.dumps(seed_sweep(task, int(argv[1]), seeds, rollouts), indent=1))
+        return 0
+    result = compare(task, int(argv[1]), rollouts)
     print(json.dumps(result, indent=1))
     return 0
 
