@@ -20,18 +20,25 @@ from __future__ import annotations
 import json
 import sys
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from i2c_ros.tasks.task import Task
 
+if TYPE_CHECKING:
+    from i2c_ros.baselines.lqr import BaselineResult
+    from i2c_ros.solver.solution import Solution
 
-def compare(task: Task, iterations: int, rollouts: int = 100, seed: int = 0,
-            inference: str = 'cubature') -> dict[str, Any]:
-    """The figures of the module docstring for ``task``."""
+
+def plans(task: Task, iterations: int, inference: str = 'cubature'
+          ) -> tuple[tuple[Solution, float], tuple[BaselineResult, float]]:
+    """Both plans of the comparison, each with its solve time in seconds.
+
+    i2c: ``iterations`` EM iterations of ``inference`` in expert mode; iLQR to its stopping
+    rule; both from the task's ``input_prior_mean``.
+    """
     from i2c_ros.baselines import ilqr
-    from i2c_ros.evaluation.rollouts import rollout
     from i2c_ros.solver.i2c import I2C
 
     start = time.perf_counter()
@@ -39,11 +46,19 @@ def compare(task: Task, iterations: int, rollouts: int = 100, seed: int = 0,
     i2c_seconds = time.perf_counter() - start
     start = time.perf_counter()
     peer = ilqr(task)
-    ilqr_seconds = time.perf_counter() - start
+    return (sol, i2c_seconds), (peer, time.perf_counter() - start)
+
+
+def compare(task: Task, iterations: int, rollouts: int = 100, seed: int = 0,
+            inference: str = 'cubature') -> dict[str, Any]:
+    """The figures of the module docstring for ``task``."""
+    from i2c_ros.evaluation.rollouts import rollout
+
+    (mine, i2c_seconds), (peer, ilqr_seconds) = plans(task, iterations, inference)
     quiet = np.zeros((task.nx, task.nx))
     out: dict[str, Any] = {'task': task.name, 'rollouts': rollouts, 'seed': seed,
                            'process_noise': float(task.process_noise[0, 0])}
-    for name, policy, seconds in (('i2c', sol.policy, i2c_seconds),
+    for name, policy, seconds in (('i2c', mine.policy, i2c_seconds),
                                   ('ilqr', peer.policy, ilqr_seconds)):
         noiseless = float(rollout(task, policy, n=1, seed=seed, process_noise=quiet).costs[0])
         costs = rollout(task, policy, n=rollouts, seed=seed).costs
@@ -66,14 +81,12 @@ def seed_sweep(task: Task, iterations: int, seeds: int = 10, rollouts: int = 100
     ``p90_gap_percent`` is ``100 (p90_i2c / p90_ilqr - 1)`` per seed (negative: i2c better);
     ``paired_i2c_lower`` the fraction of a seed's rollouts where i2c's cost is the lower.
     """
-    from i2c_ros.baselines import ilqr
     from i2c_ros.evaluation.rollouts import rollout
-    from i2c_ros.solver.i2c import I2C
 
     if seeds < 1:
         raise ValueError(f'seeds must be >= 1, got {seeds}')
-    mine = I2C(task, inference=inference, mode='expert').solve(iterations=iterations).policy
-    theirs = ilqr(task).policy
+    (sol, _), (peer, _) = plans(task, iterations, inference)
+    mine, theirs = sol.policy, peer.policy
     rows = []
     for seed in range(seeds):
         a = rollout(task, mine, n=rollouts, seed=seed).costs
