@@ -42,14 +42,22 @@ def load_text() -> str:
 
 
 def commit() -> str | None:
-    """The git commit of the source tree this module runs from (``None`` outside git)."""
+    """The git commit of the source tree this module runs from.
+
+    ``None`` unless the package sits at the top of a git work tree, as in a clone: an
+    installed copy (a venv's or colcon's site-packages) inside some other repository
+    must not report that repository's commit.
+    """
+    package = Path(__file__).resolve().parent
     try:
-        out = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=Path(__file__).parent,
+        out = subprocess.run(['git', 'rev-parse', '--show-toplevel', 'HEAD'], cwd=package,
                              capture_output=True, text=True, timeout=5, check=False)
     except (OSError, subprocess.SubprocessError):
         return None
-    text = out.stdout.strip()
-    return text if out.returncode == 0 and len(text) == 40 else None
+    lines = out.stdout.split()
+    if out.returncode != 0 or len(lines) != 2 or Path(lines[0]).resolve() != package.parent:
+        return None
+    return lines[1] if len(lines[1]) == 40 else None
 
 
 def describe() -> dict[str, object]:

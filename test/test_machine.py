@@ -1,6 +1,9 @@
 """``i2c_ros.machine``: the description that goes beside every measured figure."""
 import datetime
+import os
+import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 from i2c_ros import __version__, machine
@@ -24,3 +27,20 @@ def test_load_average_and_its_text_agree():
     assert len(load) in (0, 3) and all(v >= 0.0 for v in load)
     text = machine.load_text()
     assert text == 'unknown' if not load else len(text.split(', ')) == 3
+
+
+def test_an_installed_copy_inside_another_repository_has_no_commit(tmp_path):
+    """A copy of the package in a directory of some other git work tree (a venv there)."""
+    subprocess.run(['git', 'init', '-q', str(tmp_path)], check=True)
+    subprocess.run(['git', '-C', str(tmp_path), '-c', 'user.name=t', '-c', 'user.email=t@t',
+                    'commit', '-q', '--allow-empty', '-m', 'other'], check=True)
+    copy = tmp_path / 'venv' / 'site-packages' / 'i2c_ros'
+    copy.mkdir(parents=True)
+    (copy / '__init__.py').write_text(f'__version__ = {__version__!r}\n')
+    shutil.copy(machine.__file__, copy / 'machine.py')
+    out = subprocess.run([sys.executable, '-c', 'from i2c_ros import machine; '
+                          'print(machine.commit())'], cwd=copy.parent, capture_output=True,
+                         text=True, env={**os.environ, 'PYTHONPATH': str(copy.parent)},
+                         check=True)
+    assert out.stdout.strip() == 'None'
+
