@@ -1,6 +1,6 @@
 # planner_node for the cartpole swing-up: 25 Hz replanning, commands at 250 Hz (1 / dt).
 # The replan schedule is stated here; every other parameter keeps its default
-# (i2c_ros/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
+# (i2c_ros/solver/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
 planner_node:
   ros__parameters:
     task: cartpole

@@ -1,7 +1,7 @@
 # planner_node for the double-pendulum swing-up (URDF: example-robot-data's
 # double_pendulum, through Pinocchio): replans on every state (33.3 Hz = 1 / dt).
 # The replan schedule is stated here; every other parameter keeps its default
-# (i2c_ros/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
+# (i2c_ros/solver/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
 planner_node:
   ros__parameters:
     task: double_pendulum

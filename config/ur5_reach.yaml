@@ -2,7 +2,7 @@
 # tool0 frame to a Cartesian target, held under gravity; 20 Hz replanning with
 # linearisation (Pinocchio-exact Jacobians), commands at 50 Hz (1 / dt).
 # The replan schedule is stated here; every other parameter keeps its default
-# (i2c_ros/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
+# (i2c_ros/solver/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
 planner_node:
   ros__parameters:
     task: ur5_reach

@@ -1,6 +1,6 @@
 """Shared fixtures: small, fast tasks and private ROS domains.
 
-Domain ids come from :class:`i2c_ros.processes.DomainLock` (100-230, one exclusive
+Domain ids come from :class:`i2c_ros.ros.processes.DomainLock` (100-230, one exclusive
 ``flock`` per id), the same locks the demo and the replay take, so concurrent test runs,
 demos and replays never share a domain. A test that takes a domain starts ROS nodes, so
 it is marked ``ros`` whether or not its module says so: the suite runs those one at a
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from i2c_ros import tasks
-from i2c_ros.processes import CLEARED_VARIABLES, DomainError, DomainLock, private_ros_env
+from i2c_ros.ros.processes import CLEARED_VARIABLES, DomainError, DomainLock, private_ros_env
 
 DOMAIN_FIXTURES = ('lock_domain', 'ros_domain_id', 'ros_domain_ids')
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from i2c_ros import cli
-from i2c_ros.commands import readme
+from i2c_ros.commands import dispatch, readme
 
 README = Path(__file__).resolve().parents[1] / 'README.md'
 
@@ -32,7 +32,7 @@ def test_every_command_and_node_parameter_is_in_the_readme():
     from i2c_ros.ros.parameter_help import ENTRIES
 
     text = README.read_text(encoding='utf-8')
-    for name in cli.COMMANDS:
+    for name in dispatch.COMMANDS:
         assert f'#### `i2c-ros {name}`' in text
     for entries in ENTRIES.values():
         for e in entries():

@@ -1,8 +1,9 @@
-"""The package's shape: no import circle, small modules, a ROS-free core.
+"""The package's shape: folders in one declared order, no import circle, small modules, a
+ROS-free core.
 
 Read statically from the sources (every ``import`` statement, at any depth, including
 those under ``TYPE_CHECKING`` and inside functions), so a lazy import cannot hide a
-circle.
+circle or a folder importing a later one.
 """
 import ast
 from pathlib import Path
@@ -14,8 +15,13 @@ MAX_LINES = 500
 ROS_MODULES = ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'std_msgs', 'trajectory_msgs',
                'diagnostic_msgs', 'builtin_interfaces', 'rosgraph_msgs', 'lifecycle_msgs',
                'visualization_msgs', 'geometry_msgs')
-ROS_GLUE = ('i2c_ros.ros', 'i2c_ros.bag.replay', 'i2c_ros.bag.planner_replay',
-            'i2c_ros.bag.ros_endpoint', 'i2c_ros.commands.replay')
+ROS_GLUE = ('i2c_ros.ros', 'i2c_ros.commands.replay')
+LAYERS = ('numerics', 'tasks', 'inference', 'solver', 'baselines', 'planner', 'wire',
+          'execution', 'bag', 'analysis', 'ros', 'evaluation', 'commands', 'reliability')
+"""The folders of ``i2c_ros`` in the order they may import each other: a module imports
+from its own folder or an earlier one (docs/design.md says what each holds)."""
+TOP = ('i2c_ros', 'i2c_ros.cli')
+"""The modules at the top: the package's public API and the console script."""
 
 
 def _module_name(path: Path) -> str:
@@ -34,6 +40,8 @@ def _imports(path: Path, modules: set[str]) -> set[str]:
             names = [node.module] + [f'{node.module}.{a.name}' for a in node.names]
         else:
             continue
+        if isinstance(node, ast.ImportFrom) and any(n in modules for n in names[1:]):
+            names = names[1:]  # ``from pkg import submodule`` imports the submodule
         for name in names:
             while name and name not in modules:
                 name = name.rpartition('.')[0]
@@ -74,6 +82,34 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
             if found:
                 return found
     return None
+
+
+def _layer(module: str) -> int:
+    """The position of ``module``'s folder in :data:`LAYERS` (the top modules come last)."""
+    if module in TOP:
+        return len(LAYERS)
+    return LAYERS.index(module.split('.')[1])
+
+
+def _backward(graph: dict[str, set[str]]) -> list[str]:
+    """Every import of a module from a later layer, as ``importer -> imported``."""
+    return [f'{m} -> {n}' for m, deps in sorted(graph.items()) for n in sorted(deps)
+            if _layer(n) > _layer(m)]
+
+
+def test_every_module_is_in_a_declared_folder():
+    strays = [m for m in _graph() if m not in TOP and m.split('.')[1] not in LAYERS]
+    assert not strays, f'modules outside the declared folders: {strays}'
+
+
+def test_folders_import_only_earlier_folders():
+    assert not _backward(_graph()), _backward(_graph())
+
+
+def test_the_layer_check_sees_an_import_from_a_later_folder():
+    graph = {'i2c_ros.tasks.task': {'i2c_ros.solver.i2c'}, 'i2c_ros.solver.i2c': set()}
+    assert _backward(graph) == ['i2c_ros.tasks.task -> i2c_ros.solver.i2c']
+    assert _backward({'i2c_ros.ros.node': {'i2c_ros.tasks.task'}}) == []
 
 
 def test_the_import_graph_has_no_circle():

@@ -16,9 +16,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'mypy.ini'
-STRICT = ('i2c_ros.solver.*', 'i2c_ros.tasks.*', 'i2c_ros.policy', 'i2c_ros.receding_horizon',
-          'i2c_ros.options', 'i2c_ros.policy_message', 'i2c_ros.execution',
-          'i2c_ros.execution_kernel')
+STRICT = ('i2c_ros.tasks.*', 'i2c_ros.solver.*', 'i2c_ros.planner.*',
+          'i2c_ros.wire.policy_message', 'i2c_ros.execution.*')
 STRICT_FLAGS = ('disallow_any_generics', 'disallow_subclassing_any', 'disallow_untyped_calls',
                 'disallow_untyped_defs', 'disallow_incomplete_defs', 'check_untyped_defs',
                 'warn_return_any', 'strict_equality')

@@ -7,7 +7,7 @@
 
 Each optimises the task's cost ``J`` (method section 1) on its dynamics and returns a
 :class:`BaselineResult` whose ``policy`` is an executable
-:class:`~i2c_ros.policy.Policy`. The package attributes ``ilqr``, ``gps`` and ``tpfc``
+:class:`~i2c_ros.solver.policy.Policy`. The package attributes ``ilqr``, ``gps`` and ``tpfc``
 are the solver functions (the modules stay importable as ``i2c_ros.baselines.<name>``).
 """
 from __future__ import annotations

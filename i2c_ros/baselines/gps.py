@@ -59,7 +59,7 @@ from i2c_ros.baselines import gps_step
 from i2c_ros.baselines.derivatives import CostQuadratic, dynamics_jacobians, quadratize_cost
 from i2c_ros.baselines.gps_step import CHANGE_BOUNDS, KL_STEP, STEP_MULT_BOUNDS
 from i2c_ros.baselines.lqr import BaselineResult, deterministic_cost
-from i2c_ros.policy import Policy
+from i2c_ros.solver.policy import Policy
 from i2c_ros.tasks.task import Task
 
 JITTER = 1e-12

@@ -20,8 +20,8 @@ from collections.abc import Callable
 import numpy as np
 
 from i2c_ros.inference.cubature import cubature_points
-from i2c_ros.jit import entry, kernel
-from i2c_ros.linalg import cholesky
+from i2c_ros.numerics.jit import entry, kernel
+from i2c_ros.numerics.linalg import cholesky
 from i2c_ros.tasks.model import DYNAMICS_TYPE
 
 JITTER = 1e-12

@@ -4,7 +4,7 @@ The LQR feedback of T-PFC (Parunandi & Chakravorty 2019, "T-PFC: a trajectory-op
 perturbation feedback control approach") and the policy read-out shared by all baselines
 of the paper's Table 1 (method section 8).
 
-Sign convention of :class:`~i2c_ros.policy.Policy` (method section 2, "Controller"): the
+Sign convention of :class:`~i2c_ros.solver.policy.Policy` (method section 2, "Controller"): the
 feedback gain ``K`` enters as ``u = k + K x``, i.e. it is the *negative* of the usual LQR
 gain. A baseline's nominal trajectory ``(x_ref, u_ref)`` and gains give
 ``k_t = u_ref,t - K_t x_ref,t``.
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from i2c_ros.policy import Policy
+from i2c_ros.solver.policy import Policy
 from i2c_ros.tasks.task import Task
 
 NOMINAL_COV = 1e-6

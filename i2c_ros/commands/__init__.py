@@ -1,4 +1,4 @@
-"""Sub-commands of ``i2c-ros`` (see :mod:`i2c_ros.cli`)."""
+"""Sub-commands of ``i2c-ros`` (see :mod:`i2c_ros.commands.dispatch`)."""
 from __future__ import annotations
 
 import argparse

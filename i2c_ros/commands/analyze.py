@@ -1,6 +1,6 @@
 """``i2c-ros analyze BAG``: closed-loop numbers, plots and an HTML report of a recorded run.
 
-Definitions of every number are in :mod:`i2c_ros.bag.analyze`. A bag that cannot be read
+Definitions of every number are in :mod:`i2c_ros.analysis.analyze`. A bag that cannot be read
 (missing, empty, not MCAP, corrupt) is a one-line error with exit code 2; a bag cut short
 is analysed up to the cut with a warning on stderr.
 """
@@ -141,7 +141,7 @@ def text_summary(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Analyse the bag and print, plot and report as asked."""
-    from i2c_ros.bag.analyze import analyze_bag
+    from i2c_ros.analysis.analyze import analyze_bag
     from i2c_ros.bag.reader import BagError, bag_files
 
     show = args.progress
@@ -168,13 +168,13 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
     pngs = None
     if args.plots or args.report:
-        from i2c_ros.bag.plots import render, write_plots
+        from i2c_ros.analysis.plots import render, write_plots
 
         pngs = render(analysis)
         if args.plots:
             write_plots(analysis, args.plots, pngs)
         if args.report:
-            from i2c_ros.bag.report import write_report
+            from i2c_ros.analysis.report import write_report
 
             write_report(analysis, args.report, pngs)
     lines = [analysis.to_json()] if args.json else [text_summary(analysis.summary)]

@@ -3,7 +3,7 @@
 Medians of ms per EM iteration (pendulum and cartpole, cubature and linearisation), the
 warm-started replanning cycle of each shipped config, the time of one command, and the
 scaling curves against the horizon and the state dimension (see
-:mod:`i2c_ros.benchmarks`). ``--json`` prints one object with the keys
+:mod:`i2c_ros.evaluation.benchmarks`). ``--json`` prints one object with the keys
 ``pendulum_cubature_ms_per_iter``, ``cartpole_cubature_ms_per_iter``,
 ``pendulum_linearize_ms_per_iter``, ``cartpole_linearize_ms_per_iter``,
 ``pendulum_replan_ms``, ``cartpole_replan_ms``, ``act_us`` and details.
@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmarks and print a table (or JSON)."""
-    from i2c_ros import benchmarks
+    from i2c_ros.evaluation import benchmarks
 
     runs = args.runs if args.runs is not None else (3 if args.quick else MIN_RUNS)
     if runs < 1:

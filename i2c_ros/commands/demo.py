@@ -2,11 +2,11 @@
 
 Starts ``planner_node`` (waits until it has warmed up) and ``simulator_node`` with the
 shipped config on a private ``ROS_DOMAIN_ID`` with localhost-only discovery (a locked id,
-:mod:`i2c_ros.processes`), runs for the duration, stops both with SIGINT, reads the
+:mod:`i2c_ros.ros.processes`), runs for the duration, stops both with SIGINT, reads the
 recorded MCAP bag, writes the HTML report and the plots next to it and prints a summary
 (a status line on stderr while the nodes start and run).
 
-Latencies, over the whole run, named as everywhere (:mod:`i2c_ros.names`):
+Latencies, over the whole run, named as everywhere (:mod:`i2c_ros.wire.names`):
 ``command_latency_ms_*`` is the planner's own measure, state received (the DDS receive
 timestamp) -> command published; ``round_trip_ms_*`` is the bag's, state published by
 the simulator -> command received by it (two DDS hops and both executors included).
@@ -31,12 +31,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from i2c_ros import names
-from i2c_ros.bag.analysis import Analysis
+from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
-from i2c_ros.processes import ChildProcesses, DomainLock, private_ros_env
-from i2c_ros.resources import config_path
+from i2c_ros.ros.processes import ChildProcesses, DomainLock, private_ros_env
+from i2c_ros.ros.share import config_path
+from i2c_ros.wire import names
 
 HELP = 'run the closed-loop demo (planner + stochastic simulator over DDS) and summarise it'
 READY_TIMEOUT_S = 300.0
@@ -206,15 +206,15 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
 
 def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None = None,
               task_args: str = '') -> dict[str, object]:
-    """The demo's summary from the recorded bag (:mod:`i2c_ros.bag.analyze`).
+    """The demo's summary from the recorded bag (:mod:`i2c_ros.analysis.analyze`).
 
     Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value.
     ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle; ``reached``,
     ``final_position_error_m`` and ``time_to_target_s`` for tasks with a Cartesian target
-    (:mod:`i2c_ros.bag.outcome`).
+    (:mod:`i2c_ros.analysis.outcome`).
     """
     from i2c_ros import tasks
-    from i2c_ros.bag import outcome
+    from i2c_ros.analysis import outcome
 
     analysis = analysis or analyse(task, bag, task_args)
     s, series = analysis.summary, analysis.series
@@ -256,15 +256,15 @@ def analyse(task: str, bag: Path, task_args: str = '') -> Analysis:
     The bag's recorded task is not made from the bag (opening a bag never runs code named
     in it); here the user named it on the command line.
     """
-    from i2c_ros.bag.analyze import analyze_bag
+    from i2c_ros.analysis.analyze import analyze_bag
 
     return analyze_bag(bag, task_name=task, task_args=task_args)
 
 
 def write_outputs(analysis: Analysis, bag: Path) -> dict[str, str]:
     """The HTML report ``<bag stem>.html`` and the plots ``<bag stem>-plots/`` next to it."""
-    from i2c_ros.bag.plots import render, write_plots
-    from i2c_ros.bag.report import write_report
+    from i2c_ros.analysis.plots import render, write_plots
+    from i2c_ros.analysis.report import write_report
 
     pngs = render(analysis)
     plots = bag.with_name(bag.stem + '-plots')

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import names
+from i2c_ros.wire import names
 
 
 def number(text: Any) -> float | None:

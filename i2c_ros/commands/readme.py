@@ -7,7 +7,7 @@ The README holds three generated sections, each between ``<!-- generated: NAME -
   node, from the nodes' one declaration (:mod:`i2c_ros.ros.parameter_help`, the same text
   ``<node> --help`` prints);
 - ``commands``: every ``i2c-ros`` command with its options, from the argument parsers of
-  :mod:`i2c_ros.cli` (the same text ``i2c-ros <command> --help`` prints).
+  :mod:`i2c_ros.commands.dispatch` (the same text ``i2c-ros <command> --help`` prints).
 
 ``i2c-ros readme`` rewrites them in place (after a parameter or an option is added, say);
 ``--check`` only reports the sections that differ, with exit code 1
@@ -20,8 +20,8 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
-from i2c_ros import names
 from i2c_ros.commands import CommandError
+from i2c_ros.wire import names
 
 HELP = 'regenerate the README tables of node parameters and command options'
 README = Path(__file__).resolve().parents[2] / 'README.md'
@@ -68,7 +68,7 @@ def _default_text(action: argparse.Action) -> str:
 
 def commands_section() -> str:
     """Every visible command of ``i2c-ros`` with a table of its options."""
-    from i2c_ros.cli import COMMANDS, build_parser
+    from i2c_ros.commands.dispatch import COMMANDS, build_parser
 
     parser = build_parser()
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

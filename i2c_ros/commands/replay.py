@@ -1,7 +1,7 @@
 """``i2c-ros replay BAG``: republish a recorded run, or replay its states into a fresh planner.
 
-See :mod:`i2c_ros.bag.replay` for how messages are published and
-:mod:`i2c_ros.bag.planner_replay` for how ``--planner`` starts and compares the planner.
+See :mod:`i2c_ros.ros.replay.bag_player` for how messages are published and
+:mod:`i2c_ros.ros.replay.planner_replay` for how ``--planner`` starts and compares the planner.
 Both need ROS 2 (rclpy and the message packages); without them the command fails with one
 line (exit code 2).
 """
@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from i2c_ros.bag.reader import BagError
 
     try:
-        from i2c_ros.bag.planner_replay import replay_planner
-        from i2c_ros.bag.replay import replay_bag
+        from i2c_ros.ros.replay.bag_player import replay_bag
+        from i2c_ros.ros.replay.planner_replay import replay_planner
     except ModuleNotFoundError as err:
         if (err.name or '').startswith('i2c_ros'):
             raise

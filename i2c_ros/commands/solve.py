@@ -18,7 +18,7 @@ import numpy as np
 from i2c_ros.commands import add_task_arguments
 from i2c_ros.evaluation import prior_draws
 from i2c_ros.evaluation.rollouts import rollout
-from i2c_ros.options import OPTIONS, Option, SolverOptions
+from i2c_ros.solver.options import OPTIONS, Option, SolverOptions
 
 HELP = 'optimise a task with i2c and evaluate 100 rollouts on the stochastic plant'
 DEFAULT_ITERATIONS = {'pendulum': 200, 'cartpole': 100}
@@ -28,7 +28,7 @@ SOLVER_FLAGS = {'inference': '--inference', 'mode': '--mode', 'gate': '--gate',
                 'alpha_damping': '--alpha-damping', 'alpha_max': '--alpha-max',
                 'alpha_adaptive': '--freeze-alpha', 'smooth_terminal': '--unsmoothed-terminal',
                 'schedule': '--schedule'}
-"""The solver options of :mod:`i2c_ros.options` that ``solve`` sets, by their flags."""
+"""The solver options of :mod:`i2c_ros.solver.options` that ``solve`` sets, by their flags."""
 
 
 def _value(opt: Option) -> Callable[[str], object]:
@@ -63,7 +63,7 @@ def _switch(parser: argparse.ArgumentParser, name: str, help: str) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``solve``; the solver's come from :mod:`i2c_ros.options`."""
+    """Options of ``solve``; the solver's come from :mod:`i2c_ros.solver.options`."""
     add_task_arguments(parser, 'pendulum', 'pendulum')
     parser.add_argument('--iterations', type=int, default=None,
                         help='EM iterations (default: 200 pendulum, 100 otherwise)')

@@ -22,8 +22,8 @@ import numpy as np
 from i2c_ros import tasks
 from i2c_ros.evaluation.protocol import GATE_P, ITERATIONS
 from i2c_ros.evaluation.rollouts import rollout
-from i2c_ros.options import OPTIONS
 from i2c_ros.solver.i2c import I2C
+from i2c_ros.solver.options import OPTIONS
 
 
 def _draws(text: str) -> list[int]:

@@ -46,7 +46,7 @@ import numpy as np
 
 from i2c_ros import tasks as task_library
 from i2c_ros.evaluation.rollouts import rollout
-from i2c_ros.policy import Policy
+from i2c_ros.solver.policy import Policy
 from i2c_ros.tasks import Task
 
 if TYPE_CHECKING:

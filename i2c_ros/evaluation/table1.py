@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from i2c_ros.evaluation import protocol
+from i2c_ros.evaluation.machine import describe, load_text
 from i2c_ros.evaluation.protocol import (
     COLUMNS,
     PAPER,
@@ -36,7 +37,6 @@ from i2c_ros.evaluation.protocol import (
     jobs,
     run_columns,
 )
-from i2c_ros.machine import describe, load_text
 
 OPEN_LOOP = ('i2c_S_FF', 'i2c_CE_FF', 'tpfc')
 """The open-loop-optimised columns (FF), for the target on the 10th percentile."""
@@ -71,7 +71,7 @@ class Table:
 
 
 def machine_info() -> dict[str, str]:
-    """``nproc``, CPU, load, Python, platform, date and commit (:mod:`i2c_ros.machine`)."""
+    """``nproc``, CPU, load, Python, platform, date and commit (:mod:`.machine`)."""
     info = describe()
     return {'nproc': str(info['cores']), 'cpu': str(info['cpu']),
             'load_average': load_text(), 'python': str(info['python']),

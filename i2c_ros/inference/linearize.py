@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2c_ros.jit import inline, leaf
+from i2c_ros.numerics.jit import inline, leaf
 
 
 @leaf

@@ -12,7 +12,7 @@ import numpy as np
 from i2c_ros.inference.cubature import cubature_points
 from i2c_ros.inference.linearize import linearize_points, linearized_moments
 from i2c_ros.inference.unscented import unscented_points
-from i2c_ros.jit import kernel, leaf
+from i2c_ros.numerics.jit import kernel, leaf
 
 LINEARIZE = 0
 CUBATURE = 1

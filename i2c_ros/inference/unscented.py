@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import leaf
-from i2c_ros.linalg import cholesky
+from i2c_ros.numerics.jit import leaf
+from i2c_ros.numerics.linalg import cholesky
 
 
 @leaf

@@ -1,6 +1,6 @@
 """The reliability harness: soak, process faults, two hosts over a lossy link, fuzzed inputs.
 
-``i2c-ros reliability PART`` (:mod:`i2c_ros.commands.reliability`) runs one part or all of
+``i2c-ros reliability PART`` (:mod:`i2c_ros.reliability.command`) runs one part or all of
 them, bounded in time, with progress on stderr; each part writes its figures as JSON next
 to ``docs/results/reliability.md`` and the Markdown file is rebuilt from every part's JSON
 (:mod:`~i2c_ros.reliability.report`). Parts: :mod:`~i2c_ros.reliability.soak`,

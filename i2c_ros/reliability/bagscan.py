@@ -1,6 +1,6 @@
 """One pass over a simulator bag for the harness: every state, command and status, in full.
 
-Unlike :mod:`i2c_ros.bag.analyze` (bounded memory, decimated), :func:`scan` keeps each
+Unlike :mod:`i2c_ros.analysis.analyze` (bounded memory, decimated), :func:`scan` keeps each
 message's times, so that the harness can cut a run at its faults. Times are the bag's:
 *log time* (the simulator's receive or publish time) and *stamp* (``header.stamp``, the
 MCAP publish time; a command's stamp is that of the state it answers). A bag cut short
@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import names, tasks
-from i2c_ros.bag.analyze import UPRIGHT_HOLD_S, UPRIGHT_THRESHOLD, wrap_angle
+from i2c_ros import tasks
+from i2c_ros.analysis.analyze import UPRIGHT_HOLD_S, UPRIGHT_THRESHOLD, wrap_angle
 from i2c_ros.bag.reader import BagError, open_bag
-from i2c_ros.layout import MessageError, command_from_msg, state_from_msg
+from i2c_ros.wire import names
+from i2c_ros.wire.decode import MessageError, command_from_msg, state_from_msg
 
 
 @dataclass
@@ -128,7 +129,7 @@ def scan(path: Path, task_name: str) -> Scan:
 def upright_from(s: Scan, task_name: str, start_ns: int) -> float | None:
     """Seconds from ``start_ns`` (log time) to the first upright state that stays upright.
 
-    Upright as in :mod:`i2c_ros.bag.analyze`: ``|theta| < 0.2 rad`` for at least 1 s (or to
+    Upright as in :mod:`i2c_ros.analysis.analyze`: ``|theta| < 0.2 rad`` for at least 1 s (or to
     the end of the bag); ``None`` when it never is.
     """
     index = tasks.make(task_name).upright_index
@@ -177,7 +178,7 @@ def answered_gap_s(s: Scan, start_ns: int = 0, end_ns: float = math.inf) -> floa
 def running_cost(s: Scan, task_name: str) -> float:
     """The closed-loop cost of the recorded states with their held commands.
 
-    A simplified :mod:`i2c_ros.bag.analyze` cost for per-run comparison: each state with
+    A simplified :mod:`i2c_ros.analysis.analyze` cost for per-run comparison: each state with
     the last command logged before the next state (zero before the first), every state one
     step (the simulator records every step).
     """

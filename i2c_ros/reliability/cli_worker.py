@@ -1,10 +1,10 @@
 """Run many ``i2c-ros`` command lines in one process and report each outcome as JSON.
 
 ``python -m i2c_ros.reliability.cli_worker JOBS.json``: ``JOBS.json`` is a list of
-``{"argv": [...], "timeout": s}``. Each job runs :func:`i2c_ros.cli.main` as the console
-script would (its stdout and stderr captured) and prints one line: ``index``, the exit
-code, ``traceback`` (an exception escaped: the real command would have printed a
-traceback), ``hang`` (still running after its timeout, stopped by SIGALRM),
+``{"argv": [...], "timeout": s}``. Each job runs :func:`~i2c_ros.commands.dispatch.main`
+as the console script would (its stdout and stderr captured) and prints one line:
+``index``, the exit code, ``traceback`` (an exception escaped: the real command would have
+printed a traceback), ``hang`` (still running after its timeout, stopped by SIGALRM),
 ``non_finite`` (``NaN`` or ``Infinity`` in the output), the first error line and the
 seconds taken. A job that kills the process (a crash in C code) leaves no line; the
 harness notices. No ROS imports here (``replay`` imports rclpy itself).
@@ -21,7 +21,7 @@ import time
 from types import FrameType
 from typing import Any
 
-from i2c_ros import cli
+from i2c_ros.commands import dispatch
 
 NON_FINITE = re.compile(r'\b(NaN|-?Infinity)\b')
 
@@ -43,7 +43,7 @@ def run_job(index: int, argv: list[str], timeout: float) -> dict[str, Any]:
     signal.setitimer(signal.ITIMER_REAL, timeout)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            outcome['code'] = cli.main(argv)
+            outcome['code'] = dispatch.main(argv)
     except JobTimeoutError:
         outcome['hang'] = True
     except SystemExit as done:

@@ -26,12 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import names, tasks
-from i2c_ros.bag.analyze import wrap_angle
-from i2c_ros.bag.recorded import simulator_parameters
-from i2c_ros.machine import load_text
+from i2c_ros import tasks
+from i2c_ros.analysis.analyze import wrap_angle
+from i2c_ros.analysis.recorded import simulator_parameters
+from i2c_ros.evaluation.machine import load_text
 from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
+from i2c_ros.wire import names
 
 DIAGNOSTICS_PERIOD = 0.1
 TIMEOUT_LINE = re.compile(r'\[(\d+\.\d+)\] \[[^\]]*planner_node\]: no state for')

@@ -30,11 +30,11 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from i2c_ros import names
-from i2c_ros.machine import load_text
+from i2c_ros.evaluation.machine import load_text
 from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.mutate import mutants
+from i2c_ros.wire import names
 
 JOB_TIMEOUT_S = 60.0
 

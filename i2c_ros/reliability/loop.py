@@ -16,11 +16,11 @@ import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from i2c_ros import names
 from i2c_ros.commands import CommandError
 from i2c_ros.commands.demo import node_command, ros_env, task_parameters, wait_for_log
-from i2c_ros.processes import ChildProcesses
-from i2c_ros.resources import config_path
+from i2c_ros.ros.processes import ChildProcesses
+from i2c_ros.ros.share import config_path
+from i2c_ros.wire import names
 
 READY_TIMEOUT_S = 300.0
 STOP_SEQUENCE = ((signal.SIGINT, 20.0), (signal.SIGKILL, 5.0))

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from i2c_ros.machine import commit, cpu_model
+from i2c_ros.evaluation.machine import commit, cpu_model
 
 PARTS = ('soak', 'faults', 'twohosts', 'fuzz')
 

@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import names
-from i2c_ros.machine import load_text
+from i2c_ros.evaluation.machine import load_text
 from i2c_ros.reliability.bagscan import Scan, as_dict, scan
 from i2c_ros.reliability.loop import Loop, Progress, rss_mb, tracebacks
+from i2c_ros.wire import names
 
 SAMPLE_S = 5.0
 PLANNER_COUNTERS = ('replans', 'overruns', 'solver_failures', 'timeouts', 'rejected_states',

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from i2c_ros.commands import CommandError
-from i2c_ros.machine import load_text
+from i2c_ros.evaluation.machine import load_text
 from i2c_ros.reliability.bagscan import (
     answered_gap_s,
     running_cost,

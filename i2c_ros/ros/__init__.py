@@ -1,6 +1,6 @@
 """ROS 2 glue: the planner and simulator nodes, parameters, messages, QoS and recording.
 
-:mod:`~i2c_ros.ros.conversions` builds messages (read back by :mod:`i2c_ros.layout`),
+:mod:`~i2c_ros.ros.conversions` builds messages (read back by :mod:`i2c_ros.wire.decode`),
 :mod:`~i2c_ros.ros.serialization` serialises them for the bag writer of
 :mod:`i2c_ros.bag.writer`, :mod:`~i2c_ros.ros.node_recorder` records a node's topics.
 """

@@ -5,7 +5,7 @@
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
 are saturated to the input limits (counted in ``saturated_commands``); bad ones
 (undecodable, wrong size, unknown joints, non-finite, or a stamp the rule of
-:mod:`i2c_ros.stamps` does not trust: older than ``command_timeout`` or ahead of the node
+:mod:`i2c_ros.wire.stamps` does not trust: older than ``command_timeout`` or ahead of the node
 clock; 0 is "unstamped" and taken) are counted in ``rejected_commands`` (those for their
 stamp also in ``untrusted_command_stamps``), logged with a throttled warning and otherwise
 ignored: they neither replace the held input nor renew the timeout, which runs from the
@@ -23,10 +23,10 @@ import numpy as np
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.serialization import deserialize_message
 
-from i2c_ros import names
-from i2c_ros.layout import MessageError, command_from_msg, stamp_to_ns
-from i2c_ros.stamps import future_tolerance, untrusted
 from i2c_ros.tasks import Task
+from i2c_ros.wire import names
+from i2c_ros.wire.decode import MessageError, command_from_msg, stamp_to_ns
+from i2c_ros.wire.stamps import future_tolerance, untrusted
 
 
 class CommandSource:

@@ -2,10 +2,10 @@
 
 :class:`ControlSide` owns ``<planner>_control`` (a plain node in the planner's namespace,
 without parameter services or ``rosout``): the ``state`` subscription, ``command`` (in the
-configured :data:`~i2c_ros.layout.COMMAND_FORMATS`) and ``command_covariance``. Each state
-is read by joint name (:func:`~i2c_ros.layout.state_from_msg`), checked (finite; its stamp
-trusted by the rule of :mod:`i2c_ros.stamps`: set, not older than ``max_state_age`` and not
-ahead of the node clock by more than :func:`~i2c_ros.stamps.future_tolerance` of
+configured :data:`~i2c_ros.wire.decode.COMMAND_FORMATS`) and ``command_covariance``. Each state
+is read by joint name (:func:`~i2c_ros.wire.decode.state_from_msg`), checked (finite; its stamp
+trusted by the rule of :mod:`i2c_ros.wire.stamps`: set, not older than ``max_state_age`` and not
+ahead of the node clock by more than :func:`~i2c_ros.wire.stamps.future_tolerance` of
 ``state_timeout``, under sim time by ``state_timeout`` itself: the node's ``/clock`` is
 updated on the planning thread and lags the plant's stamps by its delay times the time
 scale; no stamp can then hold control for longer than ``state_timeout``), newer than the
@@ -33,10 +33,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from i2c_ros import names
-from i2c_ros.latency import LatencyHistogram
-from i2c_ros.layout import MessageError, command_joints, stamp_to_ns, state_from_msg
-from i2c_ros.receding_horizon import Plan, RecedingHorizon
+from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon
 from i2c_ros.ros.conversions import (
     COMMAND_TYPES,
     command_to_array,
@@ -44,9 +41,12 @@ from i2c_ros.ros.conversions import (
     command_to_trajectory,
     covariance_to_msg,
 )
+from i2c_ros.ros.latency import LatencyHistogram
 from i2c_ros.ros.qos import COMMAND_QOS, STATE_SUBSCRIPTION_QOS, declare_overrides
-from i2c_ros.stamps import StampOrder, future_tolerance, untrusted
 from i2c_ros.tasks import Task
+from i2c_ros.wire import names
+from i2c_ros.wire.decode import MessageError, command_joints, stamp_to_ns, state_from_msg
+from i2c_ros.wire.stamps import StampOrder, future_tolerance, untrusted
 
 Warn = Callable[[str, str], None]
 

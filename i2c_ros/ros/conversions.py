@@ -1,13 +1,13 @@
-"""Arrays to ROS messages, in the wire layout that :mod:`i2c_ros.layout` reads back.
+"""Arrays to ROS messages, in the wire layout that :mod:`i2c_ros.wire.decode` reads back.
 
 State (``sensor_msgs/JointState``): positions then velocities of the task's joints.
 Commands are ``JointState`` with ``effort`` on the task's actuated joints, a
 ``Float64MultiArray`` of the efforts or a ``JointTrajectory`` (:func:`command_message`,
-one of :data:`~i2c_ros.layout.COMMAND_FORMATS`); command
+one of :data:`~i2c_ros.wire.decode.COMMAND_FORMATS`); command
 covariance is a row-major ``std_msgs/Float64MultiArray`` with labelled dimensions; a plan
 is a ``trajectory_msgs/JointTrajectory``; a policy a labelled ``Float64MultiArray``
-(:mod:`i2c_ros.policy_message`); a status is a ``diagnostic_msgs/DiagnosticArray``.
-The layout itself is described in :mod:`i2c_ros.layout`; this module needs the ROS message
+(:mod:`i2c_ros.wire.policy_message`); a status is a ``diagnostic_msgs/DiagnosticArray``.
+The layout itself is described in :mod:`i2c_ros.wire.decode`; this module needs the ROS message
 packages.
 """
 from __future__ import annotations
@@ -22,8 +22,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from i2c_ros.policy_message import Encoded
 from i2c_ros.tasks import Task
+from i2c_ros.wire.policy_message import Encoded
 
 
 def ns_to_stamp(ns: int) -> Time:
@@ -92,7 +92,7 @@ def command_to_trajectory(names: Sequence[str], efforts: Sequence[np.ndarray], s
 COMMAND_TYPES: dict[str, type] = {'joint_state': JointState,
                                   'float64_array': Float64MultiArray,
                                   'joint_trajectory': JointTrajectory}
-"""The message class of each command format (:data:`~i2c_ros.layout.COMMAND_FORMATS`)."""
+"""The message class of each command format (:data:`~i2c_ros.wire.decode.COMMAND_FORMATS`)."""
 
 
 def covariance_to_msg(cov: np.ndarray) -> Float64MultiArray:
@@ -109,7 +109,7 @@ def covariance_to_msg(cov: np.ndarray) -> Float64MultiArray:
 
 
 def policy_to_msg(encoded: Encoded) -> Float64MultiArray:
-    """The ``policy`` message of :func:`i2c_ros.policy_message.encode`'s data.
+    """The ``policy`` message of :func:`i2c_ros.wire.policy_message.encode`'s data.
 
     The data goes in as ``array('d')`` (one copy of the bytes, the message's fast path).
     """

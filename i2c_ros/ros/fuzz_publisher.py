@@ -37,9 +37,9 @@ from rcl_interfaces.srv import (
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from i2c_ros import names
 from i2c_ros.ros.conversions import ns_to_stamp
 from i2c_ros.ros.qos import STATE_QOS
+from i2c_ros.wire import names
 
 CALL_TIMEOUT_S = 5.0
 DISCOVERY_S = 30.0

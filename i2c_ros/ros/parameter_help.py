@@ -1,7 +1,7 @@
 """``planner_node --help``, ``simulator_node --help`` and the README's parameter tables.
 
 Both are made from the nodes' one declaration: :data:`i2c_ros.ros.parameters.PLANNER`
-(the solver and planner options of :mod:`i2c_ros.options` and the node's own) with
+(the solver and planner options of :mod:`i2c_ros.solver.options` and the node's own) with
 ``joint_names``, and :data:`i2c_ros.ros.simulator_parameters.SIMULATOR`. Each parameter is
 shown with its type, default, range or choices, when a change applies and its
 description. Nothing here starts ROS: ``--help`` prints and the process exits 0 before
@@ -13,9 +13,9 @@ import textwrap
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from i2c_ros import names
-from i2c_ros.options import Option
 from i2c_ros.ros import parameters, simulator_parameters
+from i2c_ros.solver.options import Option
+from i2c_ros.wire import names
 
 HELP_FLAGS = ('-h', '--help')
 

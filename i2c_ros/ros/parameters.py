@@ -1,16 +1,16 @@
-"""The planner node's ROS parameters, generated from :mod:`i2c_ros.options`.
+"""The planner node's ROS parameters, generated from :mod:`i2c_ros.solver.options`.
 
 The solver and planner options (method sections 2-6) come from
-:data:`~i2c_ros.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
+:data:`~i2c_ros.solver.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
 node's own parameters (:data:`NODE`: the task, the replan timer, the published plan, the
 state timeouts, the lifecycle start, the command format, the markers, the policy message and
 the control thread's scheduling) are declared here
-the same way, as :class:`~i2c_ros.options.Option` records; :data:`JOINT_NAMES` (a string
+the same way, as :class:`~i2c_ros.solver.options.Option` records; :data:`JOINT_NAMES` (a string
 array, unset: the task's joint names) is declared by :func:`declare_arrays`.
 :func:`declare` declares them with ``ParameterDescriptor`` (ranges as
 ``FloatingPointRange``/``IntegerRange``); :func:`validate` refuses bad values with a
 reason, as the parameter services report it; :func:`planner_options` turns the node's
-values into the :class:`~i2c_ros.options.PlannerOptions` of its receding-horizon planner.
+values into the :class:`~i2c_ros.solver.options.PlannerOptions` of its receding-horizon planner.
 """
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.parameter import Parameter
 
-from i2c_ros.layout import COMMAND_FORMATS
-from i2c_ros.options import OPTIONS, Option, PlannerOptions
+from i2c_ros.solver.options import OPTIONS, Option, PlannerOptions
+from i2c_ros.wire.decode import COMMAND_FORMATS
 
 AT_CONFIGURE = 'at the next configure (lifecycle cleanup, then configure)'
 
@@ -260,6 +260,6 @@ def validate(changes: Mapping[str, object], specs: Mapping[str, Option] | None =
 def planner_options(values: Mapping[str, object]) -> PlannerOptions:
     """The planner's options from the node's parameter values (the node's own are left out).
 
-    Raises :class:`~i2c_ros.options.OptionsError` (a ``ValueError``) for a bad value.
+    Raises :class:`~i2c_ros.solver.options.OptionsError` (a ``ValueError``) for a bad value.
     """
     return PlannerOptions.from_mapping({k: v for k, v in values.items() if k in OPTIONS})

@@ -14,7 +14,7 @@ After each replan the planning side publishes ``plan`` (``JointTrajectory`` of t
 posterior means), ``plan_markers`` (``MarkerArray``, only while someone subscribes) and
 ``/diagnostics``. Timers, state ages, timeouts and stamps are in ROS time (sim time under
 ``use_sim_time``). Parameters: :mod:`i2c_ros.ros.parameters` (generated from
-:mod:`i2c_ros.options`); QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused
+:mod:`i2c_ros.solver.options`); QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused
 with a throttled warning and a counter; no non-finite command is ever published.
 """
 from __future__ import annotations
@@ -48,10 +48,8 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from i2c_ros import names, tasks
-from i2c_ros.policy_message import encode
-from i2c_ros.realtime import request_fifo
-from i2c_ros.receding_horizon import Plan, RecedingHorizon, ReplanResult, SolverError
+from i2c_ros import tasks
+from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon, ReplanResult, SolverError
 from i2c_ros.ros import parameters, robot_description
 from i2c_ros.ros.control import ControlSide
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg, policy_to_msg
@@ -59,6 +57,9 @@ from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
 from i2c_ros.ros.parameter_help import print_help_if_asked
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS, POLICY_QOS
+from i2c_ros.ros.realtime import request_fifo
+from i2c_ros.wire import names
+from i2c_ros.wire.policy_message import encode
 
 THROTTLE_S = 2.0
 STATE_POLLS = 4
@@ -467,7 +468,7 @@ def _spin(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Def
           priority: int, logger: Any) -> None:
     """Spin the control executor until ``stop`` is set, running ``deferred`` in between.
 
-    First asks for ``SCHED_FIFO`` at ``priority`` (0: not; :mod:`i2c_ros.realtime`).
+    First asks for ``SCHED_FIFO`` at ``priority`` (0: not; :mod:`i2c_ros.ros.realtime`).
     """
     refused = request_fifo(priority)
     if priority and refused:

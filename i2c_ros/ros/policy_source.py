@@ -1,7 +1,7 @@
 """The simulator's plant-side controller in ``control_source: policy`` (docs/policy.md).
 
 :class:`PolicySource` holds the latest message of the planner's ``policy`` topic in an
-:class:`~i2c_ros.execution.Executor` and gives the plant its input at every step from the
+:class:`~i2c_ros.execution.executor.Executor` and gives the plant its input at every step from the
 plant's own state and the stamp of that state: the policy's step for that time, the gate
 where the expert controller is used, the task's input limits (method sections 2 and 4).
 No policy, a stale one (past its steps or ``policy_timeout`` after its start) or a
@@ -27,14 +27,14 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from i2c_ros import names
-from i2c_ros.execution import NO_POLICY, OK, Executor
-from i2c_ros.policy_message import PolicyMessageError, decode_msg
+from i2c_ros.execution.executor import NO_POLICY, OK, Executor
 from i2c_ros.ros.conversions import command_to_msg
 from i2c_ros.ros.node_recorder import NodeRecorder
 from i2c_ros.ros.qos import OVERRIDES, POLICY_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 from i2c_ros.tasks import Task
+from i2c_ros.wire import names
+from i2c_ros.wire.policy_message import PolicyMessageError, decode_msg
 
 WINDOW = 4000
 """Samples of the step cost and the policy age kept for the percentiles (the latest)."""
@@ -43,7 +43,7 @@ WINDOW = 4000
 class PolicySource:
     """The latest policy and the plant's input from it (module docstring).
 
-    ``policy_timeout`` and ``future_tolerance`` (s) as :class:`~i2c_ros.execution.Executor`
+    ``policy_timeout`` and ``future_tolerance`` (s) as :class:`~i2c_ros.execution.executor.Executor`
     takes them; set :attr:`executor`'s properties to change them at run time. One thread
     calls :meth:`receive` and :meth:`command` (the simulator's executor).
     """

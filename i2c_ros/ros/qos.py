@@ -65,7 +65,7 @@ ROBOT_DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 """``robot_description`` (``std_msgs/String``): latched, as robot_state_publisher offers it."""
 
 POLICY_QOS = reliable(5)
-"""``policy`` (``std_msgs/Float64MultiArray``, :mod:`i2c_ros.policy_message`), once per
+"""``policy`` (``std_msgs/Float64MultiArray``, :mod:`i2c_ros.wire.policy_message`), once per
 replan, published and subscribed (the simulator executes and records it): reliable, since a
 large message sent best effort is lost whole with any one of its fragments; keep last 5, as
 only the newest one is executed."""

@@ -28,9 +28,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from i2c_ros import names, tasks
+from i2c_ros import tasks
 from i2c_ros.ros.qos import ROBOT_DESCRIPTION_QOS
 from i2c_ros.tasks.registry import parse_task_args
+from i2c_ros.wire import names
 
 URDF_ARGUMENT = 'urdf'
 """The task factories' keyword for URDF text (:func:`i2c_ros.tasks.robots.urdf_task`)."""

@@ -6,7 +6,7 @@ node advances the plant of the task with the held input and the plant noise::
     x <- f(x, u_held) + eta,   eta ~ N(0, process_noise * I)
 
 (``f`` clips ``u``, method section 7) and publishes ``state`` (``sensor_msgs/JointState``
-stamped with the node clock, :mod:`i2c_ros.layout`); with ``publish_clock``, ``/clock``
+stamped with the node clock, :mod:`i2c_ros.wire.decode`); with ``publish_clock``, ``/clock``
 first, in the plant's time (:mod:`i2c_ros.ros.simulator_parameters`). A late timer tick
 makes up the steps it missed (at most ``MAX_CATCH_UP``, counted in ``catch_up_steps``), so
 a loaded machine slows the state rate, not the plant (the first step waits for an
@@ -56,7 +56,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from i2c_ros import names, tasks
+from i2c_ros import tasks
 from i2c_ros.ros import simulator_parameters
 from i2c_ros.ros.command_source import CommandSource
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
@@ -72,6 +72,7 @@ from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 from i2c_ros.ros.simulator_record import parameter_record
+from i2c_ros.wire import names
 
 NODE_NAME = names.SIMULATOR_NODE
 DRAIN_SECONDS = 0.25

@@ -1,6 +1,6 @@
 """The simulator node's parameters: one declaration (:data:`SIMULATOR`), read into settings.
 
-Each parameter is an :class:`~i2c_ros.options.Option` record (default, range or choices,
+Each parameter is an :class:`~i2c_ros.solver.options.Option` record (default, range or choices,
 description, read-only or when a change applies), as the planner's are
 (:mod:`i2c_ros.ros.parameters`); ``simulator_node --help`` and the README's table are
 generated from the same records (:mod:`i2c_ros.ros.parameter_help`). Defaults that depend
@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros import names, tasks
-from i2c_ros.layout import COMMAND_FORMATS
-from i2c_ros.options import Option
+from i2c_ros import tasks
 from i2c_ros.ros import parameters, robot_description
+from i2c_ros.solver.options import Option
+from i2c_ros.wire import names
+from i2c_ros.wire.decode import COMMAND_FORMATS
 
 CLOCK_START_NS = 1_000_000_000
 """The plant time at step 0 on the simulator's own ``/clock``: 1 s, not 0, which ROS reads

@@ -2,7 +2,7 @@
 
 :func:`parameter_record` (``i2c_ros.simulator_parameters`` in the bag, for replay): every
 declared parameter (JSON-encoded values) and the run's constants
-(:data:`i2c_ros.names.RUN_CONSTANTS`): the node's name, the task's ``dt``, the step
+(:data:`i2c_ros.wire.names.RUN_CONSTANTS`): the node's name, the task's ``dt``, the step
 period, the command format, each topic's resolved name, the joints and input limits, and
 the time of the record. :func:`command_status`: the level and text of its ``/diagnostics``
 status in ``control_source: command``.
@@ -14,9 +14,9 @@ from typing import Any
 
 from rclpy.node import Node
 
-from i2c_ros import names
 from i2c_ros.ros.node_recorder import json_value
 from i2c_ros.tasks import Task
+from i2c_ros.wire import names
 
 RECORDED_TOPICS = (names.STATE_TOPIC, names.COMMAND_TOPIC, names.COVARIANCE_TOPIC,
                    names.PLAN_TOPIC, names.POLICY_TOPIC, names.APPLIED_INPUT_TOPIC)

@@ -7,7 +7,7 @@ For cell ``t`` with incoming state message ``N(m_x, S_x)``: the joint prior of t
 :func:`expected_quadratic_of` is the M-step's per-cell expected cost (section 5).
 Each kernel writes into the caller's buffers and takes its temporaries from a work array
 (:func:`workspace`), so a pass allocates nothing per step; kernels that allocate nothing
-are compiled without numba's reference counting (:func:`i2c_ros.jit.leaf`).
+are compiled without numba's reference counting (:func:`i2c_ros.numerics.jit.leaf`).
 """
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import kernel, leaf
-from i2c_ros.linalg import (
+from i2c_ros.numerics.jit import kernel, leaf
+from i2c_ros.numerics.linalg import (
     cholesky,
     lower_solve_rows,
     matrix,
@@ -34,7 +34,7 @@ WORK_SLOTS = 6
 def workspace(n: int, nz: int, nzt: int) -> np.ndarray:
     """Scratch of the per-step kernels: ``WORK_SLOTS`` flat slots of the largest square.
 
-    A kernel takes C-contiguous matrices over them (:func:`i2c_ros.linalg.matrix`).
+    A kernel takes C-contiguous matrices over them (:func:`i2c_ros.numerics.linalg.matrix`).
     """
     d = max(n, nz, nzt, 2)
     return np.empty((WORK_SLOTS, d * d))

@@ -66,8 +66,8 @@ from typing import Protocol
 
 import numpy as np
 
+from i2c_ros.solver.conditionals import conditionals
 from i2c_ros.solver.constants import FB, FF, SolverError
-from i2c_ros.solver.controller import conditionals
 from i2c_ros.solver.passes import Pass
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import entry
+from i2c_ros.numerics.jit import entry
 from i2c_ros.solver.constants import OK
 from i2c_ros.solver.estep import e_step
 from i2c_ros.solver.mstep import alpha_update

@@ -12,7 +12,7 @@ ablations.
 
 The model enters as first-class functions (:mod:`i2c_ros.tasks.model`), so this code is
 compiled and cached once for every model; :func:`forward_backward_compiled` is the
-entry point of one pass (:func:`i2c_ros.jit.entry`), :func:`e_step` the pass that the
+entry point of one pass (:func:`i2c_ros.numerics.jit.entry`), :func:`e_step` the pass that the
 compiled EM loop (:mod:`i2c_ros.solver.em`) repeats with its temporaries allocated once.
 """
 from __future__ import annotations
@@ -23,8 +23,8 @@ import numpy as np
 
 from i2c_ros.inference.linearize import jacobian_moments
 from i2c_ros.inference.rules import LINEARIZE, fill_points, moments
-from i2c_ros.jit import entry, inline, kernel, leaf
-from i2c_ros.linalg import all_finite, matrix
+from i2c_ros.numerics.jit import entry, inline, kernel, leaf
+from i2c_ros.numerics.linalg import all_finite, matrix
 from i2c_ros.solver.cells import (
     cost_update,
     expected_quadratic_of,

@@ -16,23 +16,23 @@ from dataclasses import replace
 import numpy as np
 
 from i2c_ros.inference.rules import rule_id
-from i2c_ros.options import SolverOptions
-from i2c_ros.policy import Policy, chi2_threshold
 from i2c_ros.solver import constants, schedule
 from i2c_ros.solver import covariance_control as cc
+from i2c_ros.solver.conditionals import conditionals
 from i2c_ros.solver.constants import SolverError, status_message
-from i2c_ros.solver.controller import conditionals
 from i2c_ros.solver.em import em_compiled
 from i2c_ros.solver.induced import induced_compiled, induced_states
 from i2c_ros.solver.mstep import alpha_update, expected_cost
+from i2c_ros.solver.options import SolverOptions
 from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
 from i2c_ros.solver.plain import forward_backward_plain
+from i2c_ros.solver.policy import Policy, chi2_threshold
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
 from i2c_ros.tasks.validation import check_covariance, validate_task
 
 COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
-_D = SolverOptions().to_i2c_kwargs()  # the option defaults: one source, i2c_ros.options
+_D = SolverOptions().to_i2c_kwargs()  # the option defaults: one source, i2c_ros.solver.options
 
 __all__ = ['I2C', 'Solution', 'SolverError']
 
@@ -69,7 +69,7 @@ class I2C:
     ``covariance_control`` uses the task's target terminal distribution (section 6):
     ``True``/``'anneal'`` with ``beta = 1 / iteration``, ``'exact'`` with ``beta = 0``
     (:mod:`~i2c_ros.solver.covariance_control` has the iteration and its derivation).
-    Every default is that of :class:`~i2c_ros.options.SolverOptions`, the one place
+    Every default is that of :class:`~i2c_ros.solver.options.SolverOptions`, the one place
     option defaults live. ``smooth_terminal=False`` is an ablation: the smoother starts
     from the prediction of ``x_H``, so the terminal cost never reaches it, as in the
     research code's quadrature path (method section 2, step 4); the M-step still counts

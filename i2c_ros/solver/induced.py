@@ -31,7 +31,7 @@ from collections.abc import Callable
 import numpy as np
 
 from i2c_ros.inference.cubature import cubature_points
-from i2c_ros.jit import entry
+from i2c_ros.numerics.jit import entry
 from i2c_ros.tasks.model import DYNAMICS_TYPE
 
 Array = np.ndarray

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import leaf
+from i2c_ros.numerics.jit import leaf
 
 
 @leaf

@@ -19,7 +19,7 @@ from collections.abc import Callable
 import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments, n_points
-from i2c_ros.jit import kernel, leaf
+from i2c_ros.numerics.jit import kernel, leaf
 
 
 @kernel

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from i2c_ros.inference.rules import n_points
-from i2c_ros.jit import kernel
+from i2c_ros.numerics.jit import kernel
 from i2c_ros.solver.cells import workspace
 
 Array = np.ndarray

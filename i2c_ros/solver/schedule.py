@@ -25,8 +25,8 @@ from typing import Protocol, TypeVar
 
 import numpy as np
 
-from i2c_ros.policy import Policy
 from i2c_ros.solver import constants
+from i2c_ros.solver.policy import Policy
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from i2c_ros.policy import Policy
+from i2c_ros.solver.policy import Policy
 
 
 @dataclass

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2c_ros.jit import kernel
-from i2c_ros.linalg import spd_inverse, symmetrize
+from i2c_ros.numerics.jit import kernel
+from i2c_ros.numerics.linalg import spd_inverse, symmetrize
 
 
 @kernel

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from i2c_ros.jit import leaf
+from i2c_ros.numerics.jit import leaf
 from i2c_ros.tasks.model import CompiledModel, batch_dynamics, batch_features
 from i2c_ros.tasks.task import Task
 

@@ -19,7 +19,7 @@ over its stencil::
 ``p`` is a C-contiguous float64 vector, ``x (B, nx)``, ``u (B, nu)``, ``out``, ``z``,
 ``y`` and ``J`` are float64 arrays of any layout (the E-step passes views of its
 buffers), and each function returns nothing. They must not allocate in the loop nor
-raise: numba compiles them with the caller's options (:func:`i2c_ros.jit.leaf` is the
+raise: numba compiles them with the caller's options (:func:`i2c_ros.numerics.jit.leaf` is the
 built-ins' decorator), and a number that cannot be computed is written as NaN, which the
 solver's finiteness check reports. Everything a function captures as a global is frozen
 into its machine code at compilation; values that change between tasks belong in ``p``.
@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numba import types
 
-from i2c_ros.jit import leaf
+from i2c_ros.numerics.jit import leaf
 
 Array = np.ndarray
 _VECTOR = types.Array(types.float64, 1, 'C')

@@ -9,9 +9,9 @@ import pytest
 from bagdata import DT_NS, STATE_DELAY_NS, T0_NS, Run, make_run, write_mcap
 
 from i2c_ros import tasks
-from i2c_ros.bag.analyze import Analyzer, analyze_bag, wrap_angle
+from i2c_ros.analysis.analyze import Analyzer, analyze_bag, wrap_angle
+from i2c_ros.analysis.stats import Decimator, Reservoir, RunningStats
 from i2c_ros.bag.reader import BagMessage
-from i2c_ros.bag.stats import Decimator, Reservoir, RunningStats
 
 
 def expected_cost(run: Run) -> float:

@@ -8,7 +8,7 @@ import pytest
 from bagdata import make_run, write_mcap
 
 from i2c_ros import cli
-from i2c_ros.bag.planner_replay import replay_planner
+from i2c_ros.ros.replay.planner_replay import replay_planner
 
 
 @pytest.fixture

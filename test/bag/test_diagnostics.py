@@ -3,8 +3,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from i2c_ros import names
-from i2c_ros.bag.diagnostics import DiagnosticsTrack
+from i2c_ros.analysis.diagnostics import DiagnosticsTrack
+from i2c_ros.wire import names
 
 
 def _status(replans: int, solve_ms: float) -> SimpleNamespace:

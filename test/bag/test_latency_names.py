@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 from bagdata import STATE_DELAY_NS, Run
 
-from i2c_ros import cli, names
-from i2c_ros.bag.analyze import analyze_bag
-from i2c_ros.bag.report import ROWS, render_html
+from i2c_ros import cli
+from i2c_ros.analysis.analyze import analyze_bag
+from i2c_ros.analysis.report import ROWS, render_html
 from i2c_ros.commands import analyze as analyze_command
 from i2c_ros.commands import demo
+from i2c_ros.wire import names
 
 KEYS = (names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99, names.ROUND_TRIP_MS_P50,
         names.ROUND_TRIP_MS_P99)

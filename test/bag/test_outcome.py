@@ -1,9 +1,9 @@
-"""Reach and upright outcomes of a recorded run (i2c_ros.bag.outcome), without ROS."""
+"""Reach and upright outcomes of a recorded run (i2c_ros.analysis.outcome), without ROS."""
 import numpy as np
 import pytest
 
 from i2c_ros import tasks
-from i2c_ros.bag import outcome
+from i2c_ros.analysis import outcome
 
 pytest.importorskip('pinocchio')
 

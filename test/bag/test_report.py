@@ -4,8 +4,8 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from i2c_ros.bag.analyze import analyze_bag
-from i2c_ros.bag.report import render_html, user_parameters
+from i2c_ros.analysis.analyze import analyze_bag
+from i2c_ros.analysis.report import render_html, user_parameters
 
 
 def test_report_shows_user_parameters_plant_noise_and_the_task_default(mcap_bag: Path):

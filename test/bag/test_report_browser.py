@@ -67,9 +67,9 @@ def colored(image: np.ndarray) -> int:
 
 
 def test_report_shows_its_figures(chromium: str, mcap_bag: Path, tmp_path: Path) -> None:
-    from i2c_ros.bag.analyze import analyze_bag
-    from i2c_ros.bag.plots import render
-    from i2c_ros.bag.report import render_html, write_report
+    from i2c_ros.analysis.analyze import analyze_bag
+    from i2c_ros.analysis.plots import render
+    from i2c_ros.analysis.report import render_html, write_report
 
     analysis = analyze_bag(mcap_bag)
     pngs = render(analysis)

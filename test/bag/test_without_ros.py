@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 from bagdata import PARAMETERS, Run
 
-from i2c_ros.bag.analyze import analyze_bag
-from i2c_ros.bag.plots import FIGURES
+from i2c_ros.analysis.analyze import analyze_bag
+from i2c_ros.analysis.plots import FIGURES
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -96,7 +96,7 @@ def assert_ros_was_blocked(block: dict) -> None:
     assert block['rclpy_importable'] is False
     assert block['loaded_blocked'] == []
     assert 'rclpy' in block['refused']
-    assert 'i2c_ros.bag.analyze' in block['i2c_modules'] or 'i2c_ros.bag.writer' in \
+    assert 'i2c_ros.analysis.analyze' in block['i2c_modules'] or 'i2c_ros.bag.writer' in \
         block['i2c_modules']
 
 
@@ -114,7 +114,7 @@ def test_analyze_plots_and_report_without_ros(which: str, run: Run, mcap_bag: Pa
                                     '--report', str(report)], tmp_path, which)
     assert proc.returncode == 0, proc.stderr
     assert_ros_was_blocked(block)
-    assert 'i2c_ros.bag.plots' in block['i2c_modules']
+    assert 'i2c_ros.analysis.plots' in block['i2c_modules']
     summary = json.loads(proc.stdout)
     assert summary == expected_summary(bag)
     assert summary['task'] == 'pendulum' and summary['truncated'] is False

@@ -21,7 +21,7 @@ from i2c_ros import cli
 from i2c_ros.evaluation import protocol, table1
 from i2c_ros.evaluation.protocol import ALL_COLUMNS, COLUMNS, SPECS, TASKS, ColumnResult, Settings
 from i2c_ros.evaluation.rollouts import Rollouts
-from i2c_ros.policy import Policy
+from i2c_ros.solver.policy import Policy
 from i2c_ros.tasks import Task
 
 NINE = ('i2c_S_E', 'i2c_CE_E', 'i2c_S_FF', 'i2c_S_FB', 'i2c_CE_FF', 'i2c_CE_FB', 'tpfc',

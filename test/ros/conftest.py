@@ -3,7 +3,7 @@
 Every test gets its own ROS domain id (the ``ros_domain_id`` fixture of ``test/conftest.py``:
 100-230, held with an exclusive file lock so that concurrent pytest runs never share a
 domain) and discovery limited to localhost. Nodes under test run as subprocesses
-(:class:`i2c_ros.processes.ChildProcesses`) that are killed at teardown.
+(:class:`i2c_ros.ros.processes.ChildProcesses`) that are killed at teardown.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from i2c_ros.processes import ChildProcesses
+from i2c_ros.ros.processes import ChildProcesses
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # interface_helpers

@@ -150,7 +150,7 @@ def test_each_command_format_drives_the_pendulum_upright(ros, processes, tmp_pat
                 'joint_trajectory': 'trajectory_msgs/msg/JointTrajectory'}[fmt]
     assert types[topic] == [expected]
     assert processes.stop(sim) == 0 and processes.stop(planner) == 0
-    from i2c_ros.bag.analyze import analyze_bag
+    from i2c_ros.analysis.analyze import analyze_bag
 
     summary = analyze_bag(tmp_path / 'a.mcap').summary  # every format reads back
     assert summary['command_count'] > 100 and summary['cost'] is not None, summary

@@ -1,9 +1,10 @@
-"""Arrays to messages (i2c_ros.ros.conversions) and back (i2c_ros.layout)."""
+"""Arrays to messages (i2c_ros.ros.conversions) and back (i2c_ros.wire.decode)."""
 import numpy as np
 import pytest
 
-from i2c_ros import layout, tasks
+from i2c_ros import tasks
 from i2c_ros.ros import conversions as c
+from i2c_ros.wire import decode as layout
 
 CARTPOLE = tasks.cartpole()
 

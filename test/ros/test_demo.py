@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from i2c_ros import names
-from i2c_ros.bag.analyze import analyze_bag
-from i2c_ros.bag.plots import FIGURES
+from i2c_ros.analysis.analyze import analyze_bag
+from i2c_ros.analysis.plots import FIGURES
+from i2c_ros.wire import names
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -35,7 +35,7 @@ def test_demo_swings_the_pendulum_up_within_5_s_and_holds_it(tmp_path, ros_domai
     assert result['rejected_messages'] == 0
     assert result['replan_hz'] > 15.0
     assert bag.exists() and result['bag'] == str(bag)
-    # The nodes send every status key the bag tools read (i2c_ros.names).
+    # The nodes send every status key the bag tools read (i2c_ros.wire.names).
     summary = analyze_bag(bag).summary
     assert set(names.PLANNER_KEYS) <= set(summary['planner_status'])
     assert names.REJECTED_COMMANDS in summary['simulator_status']

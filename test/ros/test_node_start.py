@@ -18,8 +18,8 @@ import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 
-from i2c_ros.names import is_ros_parameter
 from i2c_ros.ros.parameter_help import ENTRIES
+from i2c_ros.wire.names import is_ros_parameter
 
 pytestmark = pytest.mark.ros
 REPO = Path(__file__).resolve().parents[2]

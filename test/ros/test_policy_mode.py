@@ -19,11 +19,11 @@ from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import Float64MultiArray
 
 from i2c_ros import tasks
-from i2c_ros.execution import OK, Executor
-from i2c_ros.layout import command_from_msg, stamp_to_ns, state_from_msg
-from i2c_ros.policy_message import PolicyMessage, decode_msg, encode
+from i2c_ros.execution.executor import OK, Executor
 from i2c_ros.ros.conversions import policy_to_msg
 from i2c_ros.ros.qos import POLICY_QOS
+from i2c_ros.wire.decode import command_from_msg, stamp_to_ns, state_from_msg
+from i2c_ros.wire.policy_message import PolicyMessage, decode_msg, encode
 
 pytestmark = pytest.mark.ros
 

@@ -15,8 +15,8 @@ from interface_helpers import start_planner, start_simulator, wait_log
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from i2c_ros import names
 from i2c_ros.ros.qos import ROBOT_DESCRIPTION_QOS
+from i2c_ros.wire import names
 
 pytest.importorskip('pinocchio')
 

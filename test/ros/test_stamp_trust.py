@@ -1,4 +1,4 @@
-"""The stamp-trust rule (:mod:`i2c_ros.stamps`) over real DDS: no single message, whatever
+"""The stamp-trust rule (:mod:`i2c_ros.wire.stamps`) over real DDS: no single message, whatever
 its stamp, takes control away for longer than ``state_timeout``; the simulator applies no
 stale command and inherits nothing from a command's stamp; after its state timeout the
 planner sends no command from the plan of before it."""
@@ -12,8 +12,8 @@ from test_planner_node import PENDULUM, Client, start_planner
 from test_simulator_node import Peer
 from trajectory_msgs.msg import JointTrajectory
 
-from i2c_ros.layout import stamp_to_ns
 from i2c_ros.ros.conversions import command_to_msg, state_to_msg
+from i2c_ros.wire.decode import stamp_to_ns
 
 pytestmark = pytest.mark.ros
 STATE_TIMEOUT = 0.4  # start_planner's

@@ -10,7 +10,7 @@ import pytest
 
 from i2c_ros import I2C, tasks
 from i2c_ros.inference.rules import RULES
-from i2c_ros.linalg import (
+from i2c_ros.numerics.linalg import (
     cho_solve_right,
     cholesky,
     lower_solve_rows,
@@ -19,7 +19,8 @@ from i2c_ros.linalg import (
     upper_solve_rows,
     whitened_norm2,
 )
-from i2c_ros.solver import cells, constants, controller, estep
+from i2c_ros.solver import cells, constants, estep
+from i2c_ros.solver import conditionals as controller
 from i2c_ros.solver.mstep import alpha_update, expected_cost
 from i2c_ros.solver.passes import Pass
 
@@ -232,9 +233,9 @@ def test_linearized_moments_equal_the_explicit_jacobian():
 def test_every_compiled_kernel_releases_the_gil_and_is_cached():
     from numba.core.registry import CPUDispatcher
 
-    from i2c_ros import linalg
     from i2c_ros.inference import cubature, linearize, rules, unscented
-    from i2c_ros.jit import Entry
+    from i2c_ros.numerics import linalg
+    from i2c_ros.numerics.jit import Entry
     from i2c_ros.solver import em, mstep, passes, terminal
     from i2c_ros.tasks import cartpole, linear, pendulum
 

@@ -4,9 +4,9 @@ import pytest
 
 from i2c_ros import tasks
 from i2c_ros.evaluation.rollouts import rollout
-from i2c_ros.policy import chi2_threshold
 from i2c_ros.solver.i2c import I2C
 from i2c_ros.solver.induced import induced_states, step_probability
+from i2c_ros.solver.policy import chi2_threshold
 from i2c_ros.solver.schedule import model_cost
 
 

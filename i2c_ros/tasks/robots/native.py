@@ -261,7 +261,7 @@ _VP = ctypes.c_void_p
 
 
 def _options() -> dict[str, Any]:
-    from i2c_ros.jit import _nrt_option_available
+    from i2c_ros.numerics.jit import _nrt_option_available
 
     options: dict[str, Any] = {'nogil': True, 'error_model': 'numpy'}
     if _nrt_option_available():

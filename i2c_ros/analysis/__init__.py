@@ -1,0 +1,1 @@
+"""Analysis of recorded runs: series, diagnostics, outcome, plots and the HTML report."""

@@ -1,0 +1,30 @@
+"""Where the shipped files are: installed share directory or the source tree."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+PACKAGE = 'i2c_ros'
+
+
+def share_dirs() -> list[Path]:
+    """Candidate share directories, most specific first."""
+    dirs = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        dirs.append(Path(get_package_share_directory(PACKAGE)))
+    except Exception:  # noqa: BLE001 - no ament index: not an installed ROS package
+        pass
+    dirs.append(Path(sys.prefix) / 'share' / PACKAGE)
+    dirs.append(Path(__file__).resolve().parents[2])
+    return dirs
+
+
+def config_path(task: str) -> Path:
+    """The shipped parameter file of a task (``config/<task>.yaml``)."""
+    for d in share_dirs():
+        path = d / 'config' / f'{task}.yaml'
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f'no shipped config for task {task!r}')

@@ -1,0 +1,104 @@
+"""Receding-horizon replanning: stamps to steps, warm starts, failures (ROS-free)."""
+import numpy as np
+import pytest
+
+from i2c_ros import tasks
+from i2c_ros.planner.receding_horizon import RecedingHorizon, SolverError
+from i2c_ros.solver.options import OptionsError, PlannerOptions, SolverOptions
+
+DT_NS = 50_000_000
+OPTIONS = {'iterations_per_replan': 3, 'warmup_iterations': 30, 'alpha_max': 1.0}
+
+
+@pytest.fixture
+def planner():
+    return RecedingHorizon(tasks.pendulum(horizon=30), OPTIONS)
+
+
+def test_the_plan_index_follows_the_stamp(planner):
+    planner.warm_up()
+    assert planner.plan.origin_ns is None and planner.plan.index(123) == 0
+    planner.adopt_origin(1_000 * DT_NS)
+    plan = planner.plan
+    assert plan.index(1_000 * DT_NS) == 0
+    assert plan.index(1_003 * DT_NS + DT_NS // 3) == 3
+    assert plan.index(999 * DT_NS) == 0
+    assert plan.index(5_000 * DT_NS) == plan.policy.horizon - 1
+
+
+def test_warm_start_shifts_by_the_elapsed_steps_and_swaps_the_plan(planner):
+    first = planner.warm_up()
+    assert first.cold and first.iterations == 30
+    planner.adopt_origin(0)
+    old = planner.plan
+    x = old.solution.state_mean[2]
+    result = planner.replan(x, 2 * DT_NS)
+    assert not result.cold and result.shift == 2 and result.iterations == 3
+    assert planner.plan is result.plan and planner.plan is not old
+    assert planner.plan.origin_ns == 2 * DT_NS
+    np.testing.assert_allclose(planner.plan.solution.state_mean[0], x, atol=1e-2)
+
+
+def test_refreshed_warm_start_resets_the_conditional_input_covariance(planner):
+    planner.warm_up()
+    sol = planner.plan.solution
+    fresh = planner._refreshed(sol)
+    nx = 2
+    S = fresh.joint_cov
+    K = S[:, nx:, :nx] @ np.linalg.inv(S[:, :nx, :nx])
+    cond = S[:, nx:, nx:] - np.einsum('tij,tkj->tik', K, S[:, nx:, :nx])
+    np.testing.assert_allclose(cond, np.broadcast_to(planner.solver.input_prior_cov,
+                                                     cond.shape), rtol=1e-6)
+    np.testing.assert_allclose(fresh.joint_mean, sol.joint_mean)
+
+
+def test_a_failed_replan_keeps_the_last_plan_and_restarts_cold(planner):
+    planner.warm_up()
+    planner.adopt_origin(0)
+    good = planner.plan
+    base = planner.task
+
+    def broken(x, u):
+        return np.full_like(x, np.nan)
+
+    planner.solver.task = base.with_options(dynamics=broken, compiled=None)
+    planner.solver.compiled = False
+    with pytest.raises(SolverError):
+        planner.replan(base.x0, DT_NS)
+    assert planner.plan is good
+    planner.solver.task = base
+    planner.solver.compiled = True
+    again = planner.replan(base.x0, 2 * DT_NS)
+    assert again.cold and again.iterations == 30
+
+
+def test_a_cold_option_restarts_cold_and_a_warm_one_keeps_the_plan(planner):
+    planner.warm_up()
+    planner.adopt_origin(0)
+    planner.configure({'iterations_per_replan': 5, 'replan_rate': 7.0})
+    assert planner.plan is not None
+    warm = planner.replan(planner.task.x0, DT_NS)
+    assert not warm.cold and warm.iterations == 5
+    planner.configure({'alpha': 0.02})
+    cold = planner.replan(planner.task.x0, 2 * DT_NS)
+    assert cold.cold and cold.iterations == 30 and planner.solver.alpha0 == 0.02
+
+
+def test_a_bad_option_is_refused_with_its_reason_and_changes_nothing(planner):
+    planner.warm_up()
+    before, plan = planner.options, planner.plan
+    with pytest.raises(OptionsError) as err:
+        planner.configure({'alpha_damping': 2.0, 'iterations_per_replan': True,
+                           'horizon': 40})
+    assert err.value.reasons == {
+        'alpha_damping': 'alpha_damping must be in [0.0, 1.0], got 2.0',
+        'iterations_per_replan': 'iterations_per_replan must be an integer, got True'}
+    assert planner.options is before and planner.plan is plan and planner.task.horizon == 30
+
+
+def test_an_options_object_replaces_the_options_and_zero_means_no_ceiling():
+    options = PlannerOptions(warmup_iterations=12, solver=SolverOptions(alpha_max=0.0))
+    planner = RecedingHorizon(tasks.pendulum(horizon=30), options)
+    assert planner.options is options and planner.solver.alpha_max == np.inf
+    assert planner.warm_up().iterations == 12
+    assert RecedingHorizon(tasks.pendulum(horizon=30)).solver.alpha_max == 1.0
