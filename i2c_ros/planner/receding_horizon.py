@@ -19,6 +19,7 @@ from i2c_ros.solver.i2c import I2C, Solution
 from i2c_ros.solver.options import PlannerOptions
 from i2c_ros.solver.policy import Action, Policy
 from i2c_ros.tasks import Task
+from i2c_ros.wire.policy_message import PolicyMessage
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,16 @@ class Plan:
     def act(self, x: np.ndarray, stamp_ns: int) -> Action:
         """The command for state ``x`` stamped ``stamp_ns``."""
         return self.policy.act(self.index(stamp_ns), x)
+
+    def message(self, steps: int = 0) -> PolicyMessage:
+        """The policy message of this plan's first ``steps`` steps (0: all).
+
+        Raises ``ValueError`` for a plan without a time origin (a warm-up plan before the
+        first state) or a negative ``steps``.
+        """
+        if self.origin_ns is None:
+            raise ValueError('the plan has no time origin yet (a warm-up plan)')
+        return PolicyMessage.of_policy(self.policy, self.origin_ns, self.dt_ns, steps)
 
 
 @dataclass(frozen=True)

@@ -360,7 +360,8 @@ class PlannerNode(LifecycleNode):
     def _publish_policy(self, plan: Plan) -> None:
         """``policy``: the plan's policy message (docs/policy.md), ``policy_steps`` long."""
         try:
-            self.pub_policy.publish(policy_to_msg(encode(plan, int(self._values['policy_steps']))))
+            steps = int(self._values['policy_steps'])
+            self.pub_policy.publish(policy_to_msg(encode(plan.message(steps))))
         except ValueError as err:
             self._warn('policy', f'policy not sent: {err}')
 

@@ -26,14 +26,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from i2c_ros.solver.policy import Policy
 from i2c_ros.wire.decode import MessageError
-
-if TYPE_CHECKING:
-    from i2c_ros.planner.receding_horizon import Plan
 
 VERSION = 1
 """The format version in ``data[0]``; a decoder refuses any other."""
@@ -149,19 +147,16 @@ class PolicyMessage:
             a.dtype == theirs[n].dtype and np.array_equal(a, theirs[n]) for n, a in mine.items())
 
     @classmethod
-    def from_plan(cls, plan: Plan, steps: int = 0) -> PolicyMessage:
-        """The message of a :class:`~i2c_ros.planner.receding_horizon.Plan`.
+    def of_policy(cls, pol: Policy, origin_ns: int, dt_ns: int, steps: int = 0
+                  ) -> PolicyMessage:
+        """The message of ``pol`` whose step 0 stands for ``origin_ns``, steps ``dt_ns`` apart.
 
         Its first ``steps`` steps (0: all). The gate is the one :meth:`Policy.inside
         <i2c_ros.solver.policy.Policy.inside>` uses: ``gate_mean`` else ``mx``, ``gate_inv``
-        else ``Sx_inv`` else ``Sx^-1``. Raises ``ValueError`` for a plan without a time
-        origin (a warm-up plan before the first state) or a negative ``steps``.
+        else ``Sx_inv`` else ``Sx^-1``. Raises ``ValueError`` for a negative ``steps``.
         """
-        if plan.origin_ns is None:
-            raise ValueError('the plan has no time origin yet (a warm-up plan)')
         if steps < 0:
             raise ValueError(f'steps must be >= 0, got {steps}')
-        pol = plan.policy
         n = pol.horizon if steps == 0 else min(steps, pol.horizon)
         gate_mean = gate_inv = None
         if pol.expert:
@@ -170,7 +165,7 @@ class PolicyMessage:
             if gate_inv is None:
                 gate_inv = np.linalg.inv(pol.Sx)
             gate_mean, gate_inv = _frozen(gate_mean[:n]), _frozen(gate_inv[:n])
-        return cls(origin_ns=int(plan.origin_ns), dt_ns=int(plan.dt_ns),
+        return cls(origin_ns=int(origin_ns), dt_ns=int(dt_ns),
                    k=_frozen(pol.k[:n]), K=_frozen(pol.K[:n]), mx=_frozen(pol.mx[:n]),
                    Sigma=_frozen(pol.Sigma[:n]), mu=_frozen(pol.mu[:n]),
                    Su=_frozen(pol.Su[:n]), u_min=_frozen(pol.u_min), u_max=_frozen(pol.u_max),
@@ -202,15 +197,14 @@ def row_schema(nx: int, nu: int, expert: bool) -> str:
                     for name, shape in row_fields(nx, nu, expert))
 
 
-def encode(source: PolicyMessage | Plan, steps: int = 0) -> Encoded:
-    """The ``Float64MultiArray`` data of a message, or of a plan.
+def encode(m: PolicyMessage) -> Encoded:
+    """The ``Float64MultiArray`` data of a message.
 
-    A plan goes through :meth:`PolicyMessage.from_plan` with ``steps``. The result is
-    ``msg.layout.dim``, ``msg.layout.data_offset`` and ``msg.data``. Raises ``ValueError``
-    for a message the format cannot hold: a start stamp that is not a ROS time, a ``dt``
-    that is not positive (or not exact in float64), inconsistent shapes, no steps.
+    The result is ``msg.layout.dim``, ``msg.layout.data_offset`` and ``msg.data``. Raises
+    ``ValueError`` for a message the format cannot hold: a start stamp that is not a ROS
+    time, a ``dt`` that is not positive (or not exact in float64), inconsistent shapes, no
+    steps.
     """
-    m = source if isinstance(source, PolicyMessage) else PolicyMessage.from_plan(source, steps)
     nx, nu, H = m.nx, m.nu, m.steps
     if not (0 <= m.origin_ns <= MAX_SEC * _NS + _NS - 1 and 0 < m.dt_ns < 2 ** 53):
         raise ValueError(f'start stamp {m.origin_ns} ns and dt {m.dt_ns} ns: the stamp must '

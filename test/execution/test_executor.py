@@ -9,7 +9,7 @@ from i2c_ros import tasks
 from i2c_ros.execution.executor import NO_POLICY, NON_FINITE, OK, STALE, Executor, step_cost_us
 from i2c_ros.execution.policy_step import policy_step
 from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon
-from i2c_ros.wire.policy_message import PolicyMessage, decode, encode
+from i2c_ros.wire.policy_message import decode, encode
 
 ORIGIN = 1_700_000_000 * 1_000_000_000 + 123_456_789
 
@@ -23,7 +23,7 @@ def _executor(plan, **kwargs):
     """An executor holding ``plan``'s policy after the wire round trip."""
     pol = plan.policy
     ex = Executor(pol.mx.shape[1], pol.k.shape[1], **kwargs)
-    assert ex.update(decode(*encode(plan)), plan.origin_ns) is None
+    assert ex.update(decode(*encode(plan.message())), plan.origin_ns) is None
     return ex
 
 
@@ -126,7 +126,7 @@ def test_a_policy_from_the_future_is_refused_and_the_held_one_stays(solutions):
     x = solutions['pendulum'][1].state_mean[1]
     now = ORIGIN + plan.dt_ns
     before = ex.command(x, now).u.copy()
-    future = replace(PolicyMessage.from_plan(plan), origin_ns=now + 20_000_001,
+    future = replace(plan.message(), origin_ns=now + 20_000_001,
                      k=np.full_like(held.k, 0.25), K=np.zeros_like(held.K))
     reason = ex.update(future, now)
     assert reason is not None and 'in the future' in reason
@@ -149,7 +149,7 @@ def test_an_older_stale_or_foreign_policy_is_refused(solutions):
     assert ex.update(replace(message, origin_ns=ORIGIN), ORIGIN) is None  # same start: a replan
     assert 'stale on arrival' in ex.update(message, ORIGIN + 500_000_001)
     assert ex.policy is not None
-    other = decode(*encode(_plan(solutions, 'cartpole', False)))
+    other = decode(*encode(_plan(solutions, 'cartpole', False).message()))
     assert 'nx = 4' in ex.update(other, ORIGIN)
     with pytest.raises(ValueError):
         Executor(2, 1, policy_timeout=-1.0)

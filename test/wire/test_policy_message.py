@@ -46,8 +46,8 @@ def _as_ros(enc):
 @pytest.mark.parametrize('name,gate', CASES)
 def test_the_policy_round_trips_exactly(solutions, name, gate):
     plan = _plan(solutions, name, gate)
-    original = PolicyMessage.from_plan(plan)
-    enc = encode(plan)
+    original = plan.message()
+    enc = encode(plan.message())
     for back in (decode(enc.dim, enc.data_offset, enc.data), decode_msg(_as_ros(enc)),
                  decode(list(enc.dim), enc.data_offset, enc.data.tolist())):
         assert back.equals(original)
@@ -72,7 +72,7 @@ def test_the_policy_round_trips_exactly(solutions, name, gate):
 def test_the_layout_is_the_documented_one(solutions):
     """Read a message by the indices of docs/policy.md alone, without the decoder."""
     plan = _plan(solutions, 'cartpole', 'induced')
-    enc = encode(plan)
+    enc = encode(plan.message())
     pol = plan.policy
     H, nu, nx = pol.horizon, 1, 4
     R = nu + nu * nx + nx + nu * nu + nu + nu * nu + nx + nx * nx
@@ -97,20 +97,20 @@ def test_the_layout_is_the_documented_one(solutions):
 
 def test_a_message_may_carry_the_first_steps_only(solutions):
     plan = _plan(solutions, 'pendulum', 'induced')
-    back = decode(*encode(plan, steps=12))
+    back = decode(*encode(plan.message(12)))
     assert back.steps == 12 and back.span_ns == 12 * plan.dt_ns
     assert np.array_equal(back.K, plan.policy.K[:12])
     assert np.array_equal(back.gate_inv, plan.policy.gate_inv[:12])
-    assert decode(*encode(plan, steps=10_000)).steps == plan.policy.horizon
+    assert decode(*encode(plan.message(10_000))).steps == plan.policy.horizon
 
 
 def test_the_encoder_refuses_what_the_format_cannot_hold(solutions):
     plan = _plan(solutions, 'pendulum', 'none')
     with pytest.raises(ValueError, match='no time origin'):
-        encode(replace(plan, origin_ns=None))
+        replace(plan, origin_ns=None).message()
     with pytest.raises(ValueError, match='ROS time'):
-        encode(replace(plan, origin_ns=-1))
-    m = PolicyMessage.from_plan(plan)
+        encode(replace(plan, origin_ns=-1).message())
+    m = plan.message()
     with pytest.raises(ValueError, match='shape'):
         encode(replace(m, mx=m.mx[:, :1]))
 
@@ -183,7 +183,7 @@ GARBLES = ['truncated', 'one value too many', 'header only', 'empty', 'NaN gain'
 
 @pytest.mark.parametrize('what', GARBLES)
 def test_a_bad_message_is_refused_with_one_reason(solutions, what):
-    enc = encode(_plan(solutions, 'pendulum', 'induced'))
+    enc = encode(_plan(solutions, 'pendulum', 'induced').message())
     with pytest.raises(PolicyMessageError) as info:
         decode(*_garble(enc, what))
     reason = str(info.value)
@@ -198,7 +198,7 @@ def test_a_bad_message_is_refused_with_one_reason(solutions, what):
                                         ('inverted limits', 'input limits'),
                                         ('negative variance', 'Su has a negative')])
 def test_the_reason_names_the_fault(solutions, what, words):
-    enc = encode(_plan(solutions, 'pendulum', 'induced'))
+    enc = encode(_plan(solutions, 'pendulum', 'induced').message())
     with pytest.raises(PolicyMessageError, match=words):
         decode(*_garble(enc, what))
 
