@@ -23,8 +23,8 @@ bench: venv
 lint: venv-test
 	$(VENV)/bin/ruff check i2c_ros test launch setup.py
 
-# Regenerate the README's tables of node parameters and command options from the code
-# (after adding a parameter or an option; test/test_readme.py fails until this is run).
+# Regenerate the reference tables of docs/nodes.md (node parameters, topics) and docs/cli.md
+# (command options) from the code (after adding one; test/test_readme.py fails until then).
 readme: venv
 	$(PY) -m i2c_ros.cli readme
 

@@ -4,8 +4,10 @@
   <name>i2c_ros</name>
   <version>0.1.0</version>
   <description>Input inference for control (i2c): trajectory optimisation as approximate inference, with the expert linear-Gaussian controller, adaptive risk and covariance control, as a ROS 2 planner and simulator.</description>
+  <!-- The address is a placeholder (the reserved .invalid domain): set a real one, the same
+       as setup.py's maintainer_email, before publishing. -->
   <maintainer email="dev@i2c-ros.invalid">i2c_ros developers</maintainer>
-  <license>MIT</license>
+  <license file="LICENSE">MIT</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -19,7 +19,7 @@ setup(
     extras_require={'ray': ['ray>=2.9']},  # sweeps on a cluster: i2c-ros table1 --address
     zip_safe=False,
     maintainer='i2c_ros developers',
-    maintainer_email='dev@i2c-ros.invalid',
+    maintainer_email='dev@i2c-ros.invalid',  # a placeholder, as in package.xml: set a real one
     description='Input inference for control (i2c) as a ROS 2 planner and simulator.',
     license='MIT',
     python_requires='>=3.10',

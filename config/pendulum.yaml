@@ -12,7 +12,8 @@ planner_node:
 
 # The demo's plant noise is 1e-4 I: ten times below the Table-1 protocol (1e-3 I), ten
 # times above the research code's plant (1e-5 I). At 1e-3 the closed loop swings up as
-# fast but the task's cost holds the upright only loosely (README, "Closed loop").
+# fast but the task's cost holds the upright only loosely (docs/design.md, "Findings worth
+# knowing"; figures in docs/results/README.md, "Closed loop").
 simulator_node:
   ros__parameters:
     task: pendulum

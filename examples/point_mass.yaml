@@ -17,5 +17,4 @@ simulator_node:
     task_args: "{goal: [1.0, 0.5]}"
     process_noise: 0.00001
     seed: 0
-    real_time: true
     command_timeout: 0.5

@@ -5,11 +5,11 @@ The public API of the solver core (no ROS imports here)::
     from i2c_ros import I2C, tasks
     sol = I2C(tasks.pendulum(), inference='cubature', mode='expert').solve(iterations=200)
 
-``I2C`` and ``Solution`` load on first use, so ``import i2c_ros.tasks`` stays light.
+``I2C``, ``Solution`` and ``tasks`` load on first use: importing one module of the package
+(``i2c_ros.tasks``, ``i2c_ros.numerics.jit``) loads only what that module imports, and so
+defines no compiled kernel it does not need.
 """
 from __future__ import annotations
-
-from i2c_ros import tasks
 
 __all__ = ['I2C', 'Solution', 'tasks']
 __version__ = '0.1.0'
@@ -20,4 +20,8 @@ def __getattr__(name: str) -> object:
         from i2c_ros.solver import i2c
 
         return getattr(i2c, name)
+    if name == 'tasks':
+        import i2c_ros.tasks as tasks
+
+        return tasks
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -11,8 +11,10 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
-from i2c_ros import tasks
+from i2c_ros.numerics import jit
 from i2c_ros.ros.processes import CLEARED_VARIABLES, DomainError, DomainLock, private_ros_env
+
+jit.setup()  # the test run is an entry point: numba is set up before any kernel is defined
 
 DOMAIN_FIXTURES = ('lock_domain', 'ros_domain_id', 'ros_domain_ids')
 
@@ -83,13 +85,15 @@ def lq_system():
 
 @pytest.fixture
 def short_pendulum():
+    from i2c_ros import tasks
+
     return tasks.pendulum(horizon=30)
 
 
 @pytest.fixture(scope='session')
 def solutions():
     """Short pendulum and cartpole solves (15 iterations), by name: ``(task, solution)``."""
-    from i2c_ros import I2C
+    from i2c_ros import I2C, tasks
 
     out = {}
     for name, task in (('pendulum', tasks.pendulum(horizon=60)),

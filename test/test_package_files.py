@@ -1,4 +1,5 @@
-"""The ament_python package files agree with each other and with the shipped configs."""
+"""The ament_python package files agree with each other, with the license and with the
+shipped and example parameter files."""
 import ast
 import pathlib
 import xml.etree.ElementTree as ET
@@ -47,10 +48,46 @@ def test_shipped_configs_are_valid_for_the_parameter_tables():
         assert simulator.get('wait_for_planner') is True, path.name
 
 
-def test_launch_file_starts_both_nodes_with_the_task_config():
-    source = (ROOT / 'launch' / 'demo.launch.py').read_text()
-    tree = ast.parse(source)
-    names = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
-    assert 'generate_launch_description' in names
-    assert "executable='planner_node'" in source and "executable='simulator_node'" in source
-    assert "'config', f'{task}.yaml'" in source
+def _setup_keywords() -> dict[str, object]:
+    """The literal keyword arguments of the ``setup(...)`` call in setup.py."""
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                and getattr(n.func, 'id', None) == 'setup')
+    return {k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
+
+
+def test_package_xml_and_setup_py_name_the_same_maintainer_and_license():
+    root = ET.parse(ROOT / 'package.xml').getroot()
+    maintainer = root.find('maintainer')
+    setup = _setup_keywords()
+    assert (maintainer.text, maintainer.get('email')) == \
+        (setup['maintainer'], setup['maintainer_email'])
+    license_ = root.find('license')
+    assert license_.text == setup['license'] == 'MIT'
+    assert (ROOT / license_.get('file')).is_file()
+
+
+def test_the_license_file_is_the_mit_text_of_the_package():
+    text = (ROOT / 'LICENSE').read_text()
+    assert text.startswith('MIT License\n')
+    assert 'Copyright (c) ' in text and 'i2c_ros developers' in text.splitlines()[2]
+    assert 'Permission is hereby granted, free of charge' in text
+    assert 'THE SOFTWARE IS PROVIDED "AS IS", WITHOUT WARRANTY OF ANY KIND' in text
+
+
+def test_example_parameter_files_set_only_parameters_that_do_something():
+    """The examples name declared parameters with good values, and none that the nodes
+    keep only so that older files load (rclpy would ignore an undeclared one silently)."""
+    from i2c_ros.ros import simulator_parameters
+
+    examples = sorted((ROOT / 'examples').glob('*.yaml'))
+    assert examples
+    for path in examples:
+        cfg = yaml.safe_load(path.read_text())
+        for node, table in (('planner_node', parameters.BY_NAME),
+                            ('simulator_node', simulator_parameters.BY_NAME)):
+            for name, value in cfg.get(node, {}).get('ros__parameters', {}).items():
+                assert name in table, (path.name, node, name)
+                assert 'no effect' not in table[name].description, (path.name, node, name)
+                if name not in simulator_parameters.ARRAYS:
+                    assert table[name].check(value) is None, (path.name, name, value)

@@ -47,7 +47,7 @@ def test_the_whole_suite_runs_both_parts_and_fails_if_either_does(tmp_path, firs
     assert out.returncode == code, out.stderr
     calls = log.read_text().splitlines()
     assert len(calls) == parts
-    assert calls[0] == '-m not ros -n 2 --dist loadfile'
+    assert calls[0] == '-m not ros or startup -n 2 --dist loadfile'
     if parts == 2:
-        assert calls[1] == '-m ros'
+        assert calls[1] == '-m ros and not startup'
     assert ('collected no tests' in out.stderr) == (5 in (first, second)[:parts])

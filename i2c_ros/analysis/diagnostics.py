@@ -8,6 +8,7 @@ skipped. The last statuses of the planner and of the simulator are kept as they 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -15,23 +16,14 @@ import numpy as np
 from i2c_ros.analysis.recorded import parse_float, parse_int
 from i2c_ros.analysis.result import Series
 from i2c_ros.analysis.stats import Decimator, Reservoir, RunningStats
+from i2c_ros.analysis.track import Status, Track, is_planner_status, is_simulator_status
 from i2c_ros.wire import names
 
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 """``DiagnosticStatus.level`` values by name."""
 
 
-def is_planner_status(name: str) -> bool:
-    """Whether a status name is the planner's (``i2c_planner``, maybe with a prefix)."""
-    return name == names.PLANNER_STATUS or name.endswith(names.PLANNER_STATUS)
-
-
-def is_simulator_status(name: str) -> bool:
-    """Whether a status name is the simulator's (``simulator`` or ``<node>: simulator``)."""
-    return name == names.SIMULATOR_STATUS or name.endswith(': ' + names.SIMULATOR_STATUS)
-
-
-class DiagnosticsTrack:
+class DiagnosticsTrack(Track):
     """Statistics of the planner statuses and the last status of each node."""
 
     def __init__(self, max_points: int = 4000, reservoir_size: int = 100_000) -> None:
@@ -53,20 +45,17 @@ class DiagnosticsTrack:
         self._replans_first: tuple[float, int] | None = None
         self._replans_last: tuple[float, int] | None = None
 
-    def add(self, t: float, msg: Any) -> None:
-        """Take one ``DiagnosticArray`` logged ``t`` seconds into the bag."""
-        for status in msg.status:
-            name = str(status.name)
-            values = {str(kv.key): str(kv.value) for kv in status.values}
-            if is_simulator_status(name):
-                self.simulator = values
-            if is_planner_status(name):
-                self._add_planner(t, status.level, values)
+    def on_statuses(self, t: float, statuses: Sequence[Status]) -> None:
+        """Take the statuses of one ``DiagnosticArray`` logged ``t`` seconds into the bag."""
+        for status in statuses:
+            if is_simulator_status(status.name):
+                self.simulator = status.values
+            if is_planner_status(status.name):
+                self._add_planner(t, status.level, status.values)
 
-    def _add_planner(self, t: float, level: Any, values: dict[str, str]) -> None:
+    def _add_planner(self, t: float, level: int, values: dict[str, str]) -> None:
         self.planner = values
         self.count += 1
-        level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
         label = LEVEL_NAMES.get(level, str(level))
         self._levels[label] = self._levels.get(label, 0) + 1
         solve = parse_float(values.get(names.SOLVE_MS))
@@ -109,12 +98,13 @@ class DiagnosticsTrack:
 
     def summary(self) -> dict[str, Any]:
         """Return the diagnostics part of the analysis summary (keys in report order)."""
+        solve = self.solve_time()
         return {
             'diagnostics_count': self.count,
-            'solve_ms_p50': self.solve.percentile(50),
-            'solve_ms_p99': self.solve.percentile(99),
+            'solve_ms_p50': solve[names.SOLVE_MS_P50],
+            'solve_ms_p99': solve[names.SOLVE_MS_P99],
             'solve_ms_mean': self._solve_stats.scalar('mean'),
-            'solve_ms_max': self._solve_stats.scalar('max'),
+            'solve_ms_max': solve[names.SOLVE_MS_MAX],
             'iterations_mean': self._iterations.scalar('mean'),
             'alpha_last': self._alpha_last,
             'alpha_min': self._alpha.scalar('min'),
@@ -140,6 +130,22 @@ class DiagnosticsTrack:
         return {key: parse_float(last.get(key)) for key in (
             names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99,
             names.COMMAND_LATENCY_MS_MAX)}
+
+    def solve_time(self) -> dict[str, float | None]:
+        """Solve time p50, p99 and max over every replan of the run.
+
+        The planner's own percentiles from its last status; else (a status without them)
+        those of the statuses' ``solve_ms``, which are a sample of the replans (the planner
+        sends its status about once a second, not once per replan).
+        """
+        last = self.planner or {}
+        own = {key: parse_float(last.get(key)) for key in (
+            names.SOLVE_MS_P50, names.SOLVE_MS_P99, names.SOLVE_MS_MAX)}
+        if own[names.SOLVE_MS_P50] is not None:
+            return own
+        return {names.SOLVE_MS_P50: self.solve.percentile(50),
+                names.SOLVE_MS_P99: self.solve.percentile(99),
+                names.SOLVE_MS_MAX: self._solve_stats.scalar('max')}
 
     def replan_rate(self) -> float | None:
         """Replans per second over the whole run.

@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
 from i2c_ros.analysis.result import Analysis
+from i2c_ros.tasks import outcome
 from i2c_ros.wire import names
 from i2c_ros.wire.names import PLANNER_STATUS
 
@@ -57,8 +58,8 @@ def _label(name: str, units: tuple[str, ...], i: int) -> str:
 def upright_time(a: Analysis) -> float | None:
     """The time to upright on the plots' time axis (log seconds), or ``None``.
 
-    The analysis gives it in plant seconds since the first state; one plant step of ``dt``
-    spans ``step_period`` of stamp (and log) time.
+    The analysis gives it (the rule of :mod:`i2c_ros.tasks.outcome`) in plant seconds since
+    the first state; one plant step of ``dt`` spans ``step_period`` of stamp (and log) time.
     """
     s, t_up = a.series, a.summary.get('time_to_upright_s')
     dt, period = a.summary.get('dt_s'), a.summary.get('step_period_s')
@@ -68,10 +69,13 @@ def upright_time(a: Analysis) -> float | None:
 
 
 def _upright_levels(values: np.ndarray) -> list[float]:
-    """The upright angles 2 pi k within the range of ``values``."""
-    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
-    return [2 * np.pi * k for k in range(int(np.ceil(lo / (2 * np.pi) - 0.05)),
-                                         int(np.floor(hi / (2 * np.pi) + 0.05)) + 1)]
+    """The upright angles within the range of ``values``, widened by 1/20 turn each way.
+
+    The angles are those of :func:`i2c_ros.tasks.outcome.upright_angles`.
+    """
+    margin = 0.1 * np.pi
+    return outcome.upright_angles(float(np.nanmin(values)) - margin,
+                                  float(np.nanmax(values)) + margin)
 
 
 def states_commands(a: Analysis) -> Figure:
@@ -241,7 +245,7 @@ def diagnostics(a: Analysis) -> Figure:
     axes[2].set_xlabel(TIME_LABEL)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle('Planner diagnostics (one point per replan)')
+    fig.suptitle('Planner diagnostics (one point per status)')
     fig.tight_layout()
     return fig
 

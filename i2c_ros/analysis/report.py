@@ -13,7 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from i2c_ros.analysis.result import Analysis
-from i2c_ros.solver.options import OPTIONS, zero_means
+from i2c_ros.solver.options import OPTIONS
+from i2c_ros.tasks.outcome import UPRIGHT_HOLD_S, UPRIGHT_THRESHOLD
 from i2c_ros.wire import names
 
 TITLES = {
@@ -33,8 +34,8 @@ ROWS = (
     ('message_count', 'Messages', ''),
     ('cost', 'Closed-loop cost J (running cost at dt, held commands)', ''),
     ('cost_steps', 'Steps of dt covered by the cost', ''),
-    ('time_to_upright_s', 'Time to upright (|theta| < 0.2 rad, held >= 1 s or to the end)',
-     's'),
+    ('time_to_upright_s', f'Time to upright (|theta| < {UPRIGHT_THRESHOLD:g} rad, held >= '
+     f'{UPRIGHT_HOLD_S:g} s or to the end)', 's'),
     ('state_count', 'States', ''),
     ('state_period_ms_p50', 'State period p50', 'ms'),
     ('command_count', 'Commands', ''),
@@ -116,9 +117,8 @@ def _parameter_rows(params: dict[str, Any], defaults: bool) -> list[str]:
     for name, value in params.items():
         opt = OPTIONS.get(name)
         shown = _format(value)
-        zero = zero_means(name)
-        if zero and value == 0:
-            shown += f' ({zero})'
+        if opt is not None and opt.zero and value == opt.zero_value:
+            shown += f' ({opt.zero})'
         default = '' if opt is None else _format(opt.default)
         changed = opt is not None and value != opt.default
         cell = f'<b>{esc(shown)}</b>' if changed else esc(shown)

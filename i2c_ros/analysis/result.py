@@ -1,7 +1,8 @@
 """The result of a bag analysis: the JSON-ready summary and the decimated series for plots.
 
 Built by :class:`i2c_ros.analysis.analyze.Analyzer`, drawn by :mod:`i2c_ros.analysis.plots` and
-:mod:`i2c_ros.analysis.report`; the meaning of every number is in :mod:`i2c_ros.analysis.analyze`.
+:mod:`i2c_ros.analysis.report`; :mod:`i2c_ros.analysis.analyze` lists the module that defines
+each number.
 """
 from __future__ import annotations
 

@@ -377,16 +377,12 @@ def gps(task: Task, epsilon: float | None = None, max_iter: int = 1000, tol: flo
     :func:`~i2c_ros.baselines.gps_step.step_multiplier`, the ratio rule of Levine & Abbeel
     2014 and their code (predicted against actual improvement, change per iteration in
     ``change_bounds`` = [0.1, 5], multiplier in ``step_mult_bounds`` = [0.01, 10], the
-    code's values); ``'fixed'`` keeps ``epsilon`` for every iteration (the earlier
-    behaviour). ``entropy``: the maximum-entropy weight ``nu`` (in units of ``J``); the
-    default ``nu = 10`` was measured with the fixed step (``epsilon = 50``, 100
-    iterations: ``J = 19.0e3`` on the pendulum and ``111.8e3`` on the cartpole with
-    ``nu = 1``, 17.3e3 and 76.6e3 with ``nu = 10``; ``nu = 100`` made the pendulum's
-    expected cost erratic). Stopping test (``converged``): the relative change of the
-    expected cost stays below ``tol`` for ``patience`` consecutive iterations; ``max_iter``
-    is a cap the protocol's runs do not reach (input-prior draws 0..9: 52-417 iterations
-    on the pendulum, 30-148 on the cartpole, all converged, the step multiplier at its
-    floor 0.01 by then; docs/results/gps.md). ``initial_cov``
+    code's values); ``'fixed'`` keeps ``epsilon`` for every iteration. ``entropy``: the
+    maximum-entropy weight ``nu`` (in units of ``J``), default 10 (chosen against 1 and
+    100 with the fixed step: docs/results/gps.md). Stopping test (``converged``): the
+    relative change of the expected cost stays below ``tol`` for ``patience`` consecutive
+    iterations; ``max_iter`` is a cap the protocol's runs do not reach
+    (docs/results/gps.md). ``initial_cov``
     overrides the initial controller covariance (default ``input_prior_cov``). The
     returned ``xs``, ``us``, ``cost`` are the noiseless closed-loop rollout of the mean
     policy; ``cost_history`` is the expected cost per iteration.

@@ -169,8 +169,8 @@ def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 5000, tol: f
     ``max_iter`` is a cap the protocol's runs do not reach: on input-prior draws 0..9
     the stopping test fires after 25-60 iterations on the cartpole and 31-2561 on the
     pendulum (draws 1, 2, 5, 6, 7 need 2002-2561 full Gauss-Newton steps, ``alpha = 1``,
-    ``mu = 0``, each improving ``J`` by a little more than ``tol``, draw 4 needs 232); the
-    earlier cap of 200 stopped those six unconverged (docs/results/gps.md, first section).
+    ``mu = 0``, each improving ``J`` by a little more than ``tol``, draw 4 needs 232;
+    docs/results/gps.md, first section).
 
     The returned policy is ``u = u* + K (x - x*)`` with the box-DDP gains of a final
     backward pass about the optimum (clamped directions carry no feedback). ``info``

@@ -1,7 +1,8 @@
 """``i2c-ros demo``: the closed loop, simulator and planner as two processes over DDS.
 
 Starts ``planner_node`` (waits until it has warmed up) and ``simulator_node`` with the
-shipped config on a private ``ROS_DOMAIN_ID`` with localhost-only discovery (a locked id,
+shipped config (as the launch file does: :mod:`i2c_ros.ros.bringup`) on a private
+``ROS_DOMAIN_ID`` with localhost-only discovery (a locked id,
 :mod:`i2c_ros.ros.processes`), runs for the duration, stops both with SIGINT, reads the
 recorded MCAP bag, writes the HTML report and the plots next to it and prints a summary
 (a status line on stderr while the nodes start and run).
@@ -34,7 +35,8 @@ from typing import Any
 from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
-from i2c_ros.ros.processes import ChildProcesses, DomainLock, private_ros_env
+from i2c_ros.ros import bringup
+from i2c_ros.ros.processes import ChildError, ChildProcesses, DomainLock, exited
 from i2c_ros.ros.share import config_path
 from i2c_ros.wire import names
 
@@ -69,58 +71,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', action='store_true', help='print one JSON object')
 
 
-def ros_env(domain_id: int) -> dict[str, str]:
-    """The environment of the nodes: the private graph ``domain_id``, Fast DDS by default."""
-    env = private_ros_env(domain_id)
-    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
-def node_command(module: str, params_file: Path | None, extra: list[str]) -> list[str]:
-    """The command line of one of our nodes with a parameter file and overrides."""
-    cmd = [sys.executable, '-m', f'i2c_ros.ros.{module}', '--ros-args']
-    if params_file is not None:
-        cmd += ['--params-file', str(params_file)]
-    for p in extra:
-        cmd += ['-p', p]
-    return cmd
-
-
-def failure_reason(log: Path) -> str:
-    """The node's own last ``[FATAL]``/``[ERROR]`` line, else its last line (or '')."""
-    try:
-        lines = [ln.strip() for ln in log.read_text(errors='replace').splitlines() if ln.strip()]
-    except OSError:
-        return ''
-    for line in reversed(lines):
-        if '[FATAL]' in line or '[ERROR]' in line:
-            return line.split(']: ', 1)[-1]
-    return lines[-1] if lines else ''
-
-
-def _exited(name: str, proc: subprocess.Popen[bytes], log: Path) -> CommandError:
-    reason = failure_reason(log)
-    return CommandError(f'{name} exited early ({proc.returncode})'
-                        + (f': {reason}' if reason else '') + f'; log: {log}')
-
-
-def wait_for_log(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float,
-              status: Status | None = None, doing: str = '') -> None:
-    """Wait until ``text`` appears in a node's log (it exits or times out: CommandError)."""
-    start = time.monotonic()
-    deadline = start + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise _exited(log.stem, proc, log)
-        if text in log.read_text(errors='replace'):
-            return
-        if status is not None:
-            status.update(f'{doing} ({time.monotonic() - start:.0f} s)')
-        time.sleep(0.05)
-    raise CommandError(f'{log.stem}: no {text!r} after {timeout:.0f} s; see {log}')
-
-
 class Status:
     """A status line on stderr: redrawn in place on a terminal, else milestones only."""
 
@@ -150,50 +100,41 @@ class Status:
             sys.stderr.flush()
 
 
-def task_parameters(task: str, task_args: str) -> list[str]:
-    """``task`` and ``task_args`` as ``-p`` overrides (YAML-quoted, so they stay strings)."""
-    quoted = [f'task:={task}']
-    if task_args:
-        quoted.append("task_args:='" + task_args.replace("'", "''") + "'")
-    return quoted
-
-
 def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                     params: list[str], log_dir: Path, config: Path | None = None,
                     task_args: str = '', status: Status | None = None
                     ) -> dict[str, int | None]:
-    """Run both nodes; returns their exit codes. The bag is finalised on return."""
+    """Run both nodes; returns their exit codes. The bag is finalised on return.
+
+    The nodes are those of :func:`i2c_ros.ros.bringup.node_specs` for the task, its
+    parameter file ``config`` and ``bag``; ``params`` are ``NODE:NAME:=VALUE`` overrides.
+    """
     status = status or Status(False)
-    cfg = config
-    by_node: dict[str, list[str]] = {names.PLANNER_NODE: task_parameters(task, task_args),
-                                     names.SIMULATOR_NODE: task_parameters(task, task_args)}
+    extra: dict[str, list[str]] = {names.PLANNER_NODE: [], names.SIMULATOR_NODE: []}
     for p in params:
         node, _, rest = p.partition(':')
-        if node not in by_node or ':=' not in rest:
+        if node not in extra or ':=' not in rest:
             raise CommandError(f'bad --param {p!r}; use NODE:NAME:=VALUE')
-        by_node[node].append(rest)
-    children = ChildProcesses(log_dir, env=ros_env(domain_id), stop_sequence=STOP_SEQUENCE)
+        extra[node].append(rest)
+    planner_spec, simulator_spec = bringup.node_specs(task, config, task_args=task_args,
+                                                      bag_path=str(bag))
+    children = ChildProcesses(log_dir, env=bringup.environment(domain_id),
+                              stop_sequence=STOP_SEQUENCE)
     try:
-        planner = children.start(
-            node_command(names.PLANNER_NODE, cfg, by_node[names.PLANNER_NODE]),
-            names.PLANNER_NODE)
+        planner = bringup.start(children, planner_spec, extra[names.PLANNER_NODE])
         begun = time.monotonic()
-        wait_for_log(planner, children.log_path(planner), 'ready', READY_TIMEOUT_S, status,
-                  'planner: loading the task, compiling and solving cold')
+        _wait_until_ready(children, planner, planner_spec, status,
+                          'planner: loading the task, compiling and solving cold')
         status.done(f'planner ready after {time.monotonic() - begun:.1f} s')
-        simulator = children.start(
-            node_command(names.SIMULATOR_NODE, cfg,
-                         [f'bag_path:={bag}', 'wait_for_planner:=true',
-                          *by_node[names.SIMULATOR_NODE]]),
-            names.SIMULATOR_NODE)
-        wait_for_log(simulator, children.log_path(simulator), 'planner matched', READY_TIMEOUT_S,
-                  status, 'simulator: starting, waiting for the planner')
+        simulator = bringup.start(children, simulator_spec, extra[names.SIMULATOR_NODE])
+        _wait_until_ready(children, simulator, simulator_spec, status,
+                          'simulator: starting, waiting for the planner')
         status.done(f'closed loop running for {duration:g} s')
         end = time.monotonic() + duration
         while time.monotonic() < end:
             for name, proc in ((names.PLANNER_NODE, planner), (names.SIMULATOR_NODE, simulator)):
                 if proc.poll() is not None:
-                    raise _exited(name, proc, children.log_path(proc))
+                    raise CommandError(str(exited(name, proc, children.log_path(proc))))
             status.update(f'closed loop: {duration - (end - time.monotonic()):.0f} of '
                           f'{duration:g} s')
             time.sleep(0.05)
@@ -202,6 +143,16 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         codes = children.stop_all()
         status.done('nodes stopped')
     return codes
+
+
+def _wait_until_ready(children: ChildProcesses, proc: subprocess.Popen[bytes],
+                      spec: bringup.NodeSpec, status: Status, doing: str) -> None:
+    """Wait for a node to be up, ``doing`` on the status line; a CommandError if it exits."""
+    try:
+        bringup.wait_until_ready(children, proc, spec, READY_TIMEOUT_S,
+                                 lambda waited: status.update(f'{doing} ({waited:.0f} s)'))
+    except ChildError as err:
+        raise CommandError(str(err)) from None
 
 
 def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None = None,
@@ -225,8 +176,7 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     goal: dict[str, object] = {}
     if series.states.size:
         model = analysis.task or tasks.make(task, task_args or None)
-        goal = {**outcome.upright(model, series.state_t, series.states),
-                **outcome.reach(model, series.state_t, series.states)}
+        goal = outcome.goal_figures(model, series.state_t, series.states)
     if 'upright' in goal:
         goal['time_to_upright_s'] = s.get('time_to_upright_s')
     final = series.states[-1].tolist() if series.states.size else None

@@ -115,11 +115,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError('--prior-seeds must be >= 1')
     task = tasks.make(args.task, args.task_args, optional={'seed': args.prior_seed})
     chosen = SolverOptions.from_mapping({name: getattr(args, name) for name in SOLVER_FLAGS})
-    options = chosen.to_i2c_kwargs()
-    solver = I2C(task, **options)
+    solver = I2C(task, chosen)
     solver.solve(iterations=1)
     sol = solver.solve(iterations=iterations)
-    policy = sol.policy.gated(args.execute == 'expert', solver.p)
+    policy = sol.policy.gated(args.execute == 'expert', chosen.gate_probability)
     rolls = rollout(task, policy, n=args.rollouts, seed=args.seed)
     noiseless = rollout(task, policy, n=1, process_noise=np.zeros((task.nx, task.nx)))
     p10, p50, p90 = rolls.percentiles(10, 50, 90)
@@ -133,8 +132,8 @@ def run(args: argparse.Namespace) -> int:
         'expected_cost': sol.expected_cost, 'alpha': sol.alpha,
         'ms_per_iteration': sol.ms_per_iteration,
         'rollouts': args.rollouts, 'seed': args.seed, 'prior_seed': args.prior_seed,
-        'smooth_terminal': solver.smooth_terminal, 'alpha0': solver.alpha0,
-        'alpha_adaptive': solver.alpha_adaptive, 'alpha_damping': solver.alpha_damping,
+        'smooth_terminal': chosen.smooth_terminal, 'alpha0': solver.alpha0,
+        'alpha_adaptive': chosen.alpha_adaptive, 'alpha_damping': chosen.alpha_damping,
         'alpha_max': chosen.alpha_max, 'schedule': chosen.schedule,
         'schedule_kept': sol.extras.get('schedule', {}).get('kept', chosen.schedule),
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
@@ -149,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     if args.prior_seeds > 1:
         others = [k for k in range(args.prior_seeds) if k != args.prior_seed]
         solved = {d.prior_seed: d for d in prior_draws.solve_draws(
-            args.task, others, iterations, dict(options), args.rollouts, args.seed,
+            args.task, others, iterations, chosen.values(), args.rollouts, args.seed,
             args.execute == 'expert', tasks.parse_task_args(args.task_args))}
         solved[args.prior_seed] = prior_draws.Draw(args.prior_seed, (p10, p50, p90),
                                                    result.get('final_cos_theta', math.nan))

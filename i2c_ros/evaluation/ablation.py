@@ -41,7 +41,7 @@ def run(task: str, draws: list[int], options: dict[str, Any], check_seed: int | 
     rows = []
     for seed in draws:
         problem = tasks.make(task, seed=seed)
-        sol = I2C(problem, inference='cubature', certainty_equivalent=True, p=GATE_P,
+        sol = I2C(problem, inference='cubature', certainty_equivalent=True, gate_probability=GATE_P,
                   **options).solve(iterations=ITERATIONS[task])
         lin = rollout(problem, sol.policy.gated(False), n=100, seed=0)
         exp = rollout(problem, sol.policy.gated(True, GATE_P), n=100, seed=0)
@@ -97,4 +97,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == '__main__':
+    from i2c_ros.numerics import jit
+
+    jit.setup()  # entry points set numba up explicitly (i2c_ros.numerics.jit)
     main()

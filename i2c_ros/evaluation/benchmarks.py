@@ -202,23 +202,22 @@ def replanning(task_name: str, runs: int, act_calls: int, seed: int = 0
             'act_us': median(act), 'runs': len(times), 'failed_replans': failures}
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angles wrapped to ``[-pi, pi)``."""
-    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi)
-
-
 def robot_closed_loop(task_name: str, seconds: float = 6.0, seed: int = 0,
-                      plant_args: dict[str, object] | None = None, tolerance: float = 0.01
-                      ) -> dict[str, object]:
+                      plant_args: dict[str, object] | None = None,
+                      tolerance: float | None = None) -> dict[str, object]:
     """The shipped config of a robot task in closed loop without ROS (:class:`OfflineLoop`).
 
     ``plant_args`` change the plant, e.g. ``{'mass_scale': 1.1}`` for a model mismatch.
-    Figures: the replan times; the end-effector position error
-    (``final_position_error_m``; ``reached``: within ``tolerance`` through the last second;
-    ``time_to_target_s``: from when on it stays within); ``upright``: every joint within
-    0.2 rad of zero (mod 2 pi) through the last second (the double pendulum).
+    Figures: the replan times; for a task with a Cartesian target the end-effector position
+    error (:func:`i2c_ros.tasks.outcome.reach` with ``tolerance``, by default
+    ``REACH_TOLERANCE_M``: ``final_position_error_m``; ``reached``: within through the
+    last second; ``time_to_target_s``: from when on it stays within); ``upright``: every
+    joint upright (:func:`i2c_ros.tasks.outcome.joints_upright`) through the last second
+    (the double pendulum's two links), ``max_angle_last_second_rad`` the largest joint
+    angle from upright in that second.
     """
     from i2c_ros.planner.receding_horizon import SolverError
+    from i2c_ros.tasks import outcome
 
     loop = OfflineLoop.start(task_name, seed, plant_args)
     planner, task, warm, period_s = loop.planner, loop.task, loop.warm, loop.period_s
@@ -235,26 +234,21 @@ def robot_closed_loop(task_name: str, seconds: float = 6.0, seed: int = 0,
             continue
         times.append(1e3 * (time.perf_counter() - start))
     X = np.array(xs[: total + 1])
-    n = task.nx // 2
-    last = max(1, int(round(1.0 / task.dt)))
+    t = np.arange(len(X)) * task.dt
     out: dict[str, object] = {
         'task': task_name, 'seconds': seconds, 'replan_ms': median(times),
         'replan_ms_p95': float(np.percentile(times, 95)), 'replan_ms_max': max(times),
         'period_ms': 1e3 * period_s, 'replan_hz': 1e3 / median(times),
         'warmup_ms': warm.solve_ms, 'failed_replans': failures, 'plant_args': plant_args or {},
         'final_state': X[-1].tolist()}
-    if task.nphi >= 2 * n + 3:
-        error = np.linalg.norm(task.phi(X)[:, 2 * n:2 * n + 3] - task.zT_target[2 * n:2 * n + 3],
-                               axis=1)
-        inside = error <= tolerance
-        outside = np.nonzero(~inside)[0]
-        first = 0 if outside.size == 0 else int(outside[-1]) + 1
-        out.update(final_position_error_m=float(error[-1]),
-                   max_position_error_last_second_m=float(error[-last:].max()),
-                   reached=bool(inside[-last:].all()),
-                   time_to_target_s=float(first * task.dt) if first < len(error) else None)
-    angles = np.abs(wrap_angle(X[-last:, :n]))
-    out['upright'] = bool(np.all(angles < 0.2))
+    reach = outcome.reach(task, t, X, outcome.REACH_TOLERANCE_M if tolerance is None
+                          else tolerance)
+    if reach is not None:
+        out.update(final_position_error_m=reach.final_error_m,
+                   max_position_error_last_second_m=reach.max_error_last_s_m,
+                   reached=reach.reached, time_to_target_s=reach.time_to_target_s)
+    out['upright'] = outcome.held_to_end(t, outcome.joints_upright(task, X))
+    angles = outcome.joint_angles_from_upright(task, X[outcome.last_second(t)])
     out['max_angle_last_second_rad'] = float(angles.max())
     return out
 
@@ -318,7 +312,7 @@ def user_task(runs: int, iterations: int, examples: Path = EXAMPLES_DIR) -> dict
 
     ``user_task_compiled_ms_per_iter``: its numba model through the compiled E-step;
     ``user_task_numpy_ms_per_iter``: its numpy functions through the plain path (fewer
-    runs, it is about ten times slower). Skipped, with the reason, outside a source tree.
+    runs, as it is the slower path). Skipped, with the reason, outside a source tree.
     """
     from i2c_ros import tasks
 

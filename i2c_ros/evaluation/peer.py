@@ -196,4 +196,7 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == '__main__':
+    from i2c_ros.numerics import jit
+
+    jit.setup()  # entry points set numba up explicitly (i2c_ros.numerics.jit)
     sys.exit(main(sys.argv[1:]))

@@ -44,7 +44,7 @@ def solve_draws(task: str, prior_seeds: Sequence[int], iterations: int,
         problem = tasks.make(task, seed=int(seed), **(task_options or {}))
         solver = I2C(problem, **solver_options)
         sol = solver.solve(iterations=iterations)
-        policy = sol.policy.gated(expert_execution, solver.p)
+        policy = sol.policy.gated(expert_execution, solver.options.gate_probability)
         rolls = rollout(problem, policy, n=rollouts, seed=rollout_seed)
         p10, p50, p90 = rolls.percentiles(*PERCENTILES)
         cos = float(np.cos(sol.state_mean[-1, problem.upright_index]))

@@ -244,7 +244,7 @@ def _optimise_i2c(task: Task, spec: Column, iterations: int) -> tuple[Policy, fl
 
     def solver() -> I2C:
         return I2C(task, inference='cubature', mode=mode,
-                   certainty_equivalent=spec.setting == 'CE', p=GATE_P)
+                   certainty_equivalent=spec.setting == 'CE', gate_probability=GATE_P)
 
     solver().solve(iterations=1)
     start = time.perf_counter()

@@ -10,13 +10,21 @@ commands (method section 9 on speed), and ``cache`` keeps the machine code betwe
 runs so that a node does not stall for the compilation. Numba stores that code next to
 the sources (``__pycache__``) and otherwise in ``~/.cache/numba``; when neither is
 writable (a read-only install run by a user without a home directory) it would refuse to
-import. Importing this module first picks a writable directory: an existing
-``NUMBA_CACHE_DIR`` is kept; else the in-tree cache when the package directory is
-writable; else ``$XDG_CACHE_HOME/i2c_ros/numba/<key>`` (default
-``~/.cache/i2c_ros/numba/<key>``, ``<key>`` from the package's path); else
-``<tmp>/i2c_ros-numba-<uid>/<key>``. It also drops cached code compiled from older
-kernel sources (:func:`drop_stale_cache`) and makes numba's cache files safe for
-processes that compile at the same time (:func:`lock_cache_files`).
+import. :func:`setup` picks a writable directory: an existing ``NUMBA_CACHE_DIR`` is
+kept; else the in-tree cache when the package directory is writable; else
+``$XDG_CACHE_HOME/i2c_ros/numba/<key>`` (default ``~/.cache/i2c_ros/numba/<key>``,
+``<key>`` from the package's path); else ``<tmp>/i2c_ros-numba-<uid>/<key>``. It also
+drops cached code compiled from older kernel sources (:func:`drop_stale_cache`), makes
+numba's cache files safe for processes that compile at the same time
+(:func:`lock_cache_files`) and silences numba's warning about first-class function types
+(:func:`entry` relies on them).
+
+Importing this module only defines things. :func:`setup` runs once per process, before
+the first kernel is decorated (numba fixes a kernel's cache directory when it is
+decorated): the entry points call it first (the console script, the nodes' start-up in
+:mod:`i2c_ros.ros.node_main`, the ``python -m`` modules that compile, the test suite's
+``conftest.py``), and every decorator here calls it too, so that library use without an
+entry point (``from i2c_ros import I2C`` in a notebook) gets the same cache.
 """
 from __future__ import annotations
 
@@ -186,14 +194,49 @@ def lock_cache_files() -> bool:
     return True
 
 
-CACHE_DIR = configure_cache()
-CACHE_FILES_LOCKED = lock_cache_files()
+def cache_files_locked() -> bool:
+    """Whether numba's cache files are locked in this process (:func:`lock_cache_files`)."""
+    try:
+        from numba.core.caching import IndexDataCacheFile
+    except ImportError:
+        return False
+    return bool(getattr(IndexDataCacheFile, '_i2c_ros_locked', False))
+
+
+_SETUP_LOCK = threading.Lock()
+_set_up: tuple[Path | None] | None = None
+"""``(cache directory,)`` once :func:`setup` has run in this process, else ``None``."""
+
+
+def setup() -> Path | None:
+    """Set numba up for the package's kernels, once per process; returns the cache directory.
+
+    :func:`configure_cache` (``NUMBA_CACHE_DIR`` when the in-tree cache is not writable,
+    stale code dropped), :func:`lock_cache_files` and the warnings filter for
+    :func:`entry`'s first-class function types. Idempotent: later calls return the first
+    call's directory and change nothing. ``None``: numba's in-tree cache
+    (``__pycache__`` next to the sources).
+    """
+    global _set_up
+    with _SETUP_LOCK:
+        if _set_up is None:
+            chosen = configure_cache()
+            lock_cache_files()
+            warnings.filterwarnings('ignore',
+                                    message='First-class function type feature is experimental')
+            _set_up = (chosen,)
+        return _set_up[0]
+
+
 F = TypeVar('F', bound=Callable[..., Any])
-warnings.filterwarnings('ignore', message='First-class function type feature is experimental')
 
 
-def _options() -> dict[str, Any]:
-    return {'cache': True, 'nogil': True, 'error_model': 'numpy'}
+def _njit(**options: Any) -> Callable[[Callable[..., Any]], Any]:
+    """``numba.njit`` with the package's options (and ``options``), after :func:`setup`."""
+    setup()
+    from numba import njit
+
+    return njit(**{'cache': True, 'nogil': True, 'error_model': 'numpy', **options})
 
 
 def kernel(fn: F) -> F:
@@ -202,9 +245,7 @@ def kernel(fn: F) -> F:
     ``error_model='numpy'``: a float division by zero gives ``inf``/``nan`` (caught by the
     solver's finiteness checks) instead of a branch to raise ``ZeroDivisionError``.
     """
-    from numba import njit
-
-    return cast(F, njit(**_options())(fn))
+    return cast(F, _njit()(fn))
 
 
 def _nrt_option_available() -> bool:
@@ -224,12 +265,8 @@ def leaf(fn: F) -> F:
     used when this numba offers it) such a kernel cannot allocate arrays, which the
     compiler enforces; callers own every buffer.
     """
-    from numba import njit
-
-    options = _options()
-    if _nrt_option_available():
-        options['_nrt'] = False
-    return cast(F, njit(**options)(fn))
+    options = {'_nrt': False} if _nrt_option_available() else {}
+    return cast(F, _njit(**options)(fn))
 
 
 def inline(fn: F) -> F:
@@ -239,9 +276,7 @@ def inline(fn: F) -> F:
     buffer): a kernel without reference counting (:func:`leaf`) may not return a view it
     made, but inlined code has no function boundary to return across.
     """
-    from numba import njit
-
-    return cast(F, njit(inline='always', **_options())(fn))
+    return cast(F, _njit(inline='always')(fn))
 
 
 class Entry:
@@ -259,9 +294,7 @@ class Entry:
     """
 
     def __init__(self, fn: Callable[..., Any], function_types: tuple[Any, ...]) -> None:
-        from numba import njit
-
-        self.dispatcher = njit(**_options())(fn)
+        self.dispatcher = _njit()(fn)
         self.dispatcher._can_compile = False
         self.function_types = function_types
         self._lock = threading.Lock()
@@ -300,5 +333,9 @@ def entry(*function_types: Any) -> Callable[[Callable[..., Any]], Entry]:
 
 
 def cache_location() -> str:
-    """Where the compiled kernels are cached (for diagnostics and the benchmark report)."""
-    return str(CACHE_DIR) if CACHE_DIR is not None else str(PACKAGE_DIR / '**' / '__pycache__')
+    """Where the compiled kernels are cached (for diagnostics and the benchmark report).
+
+    Runs :func:`setup` (a no-op once it has run), which decides it.
+    """
+    chosen = setup()
+    return str(chosen) if chosen is not None else str(PACKAGE_DIR / '**' / '__pycache__')

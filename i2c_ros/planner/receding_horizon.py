@@ -85,10 +85,12 @@ class RecedingHorizon:
         """
         new = options if isinstance(options, PlannerOptions) else \
             self.options.updated(options, ignore_unknown=True)
-        task = self.base_task.with_options(horizon=new.horizon or self.base_task.horizon)
-        if new.model_process_noise > 0.0:
-            task = task.with_options(process_noise=new.model_process_noise * np.eye(task.nx))
-        solver = I2C(task, **new.solver.to_i2c_kwargs())
+        task = self.base_task.with_options(
+            horizon=new.resolved('horizon', task_default=self.base_task.horizon))
+        noise = new.resolved('model_process_noise')  # None: the task's
+        if noise is not None:
+            task = task.with_options(process_noise=noise * np.eye(task.nx))
+        solver = I2C(task, new.solver)
         if self.options.cold_changes(new):
             self._cold = True
         self.options, self.task, self.solver = new, task, solver
@@ -117,8 +119,9 @@ class RecedingHorizon:
         return replace(sol, joint_cov=S)
 
     def _plan(self, sol: Solution, origin_ns: int | None) -> Plan:
-        expert = self.options.expert_execution and self.solver.mode_name == 'expert'
-        policy = sol.policy.gated(expert, self.solver.p)
+        chosen = self.solver.options
+        expert = self.options.expert_execution and chosen.mode == 'expert'
+        policy = sol.policy.gated(expert, chosen.gate_probability)
         return Plan(sol, policy, origin_ns, int(round(self.task.dt * 1e9)))
 
     def warm_up(self, x0: np.ndarray | None = None) -> ReplanResult:

@@ -7,6 +7,7 @@ to ``docs/results/reliability.md`` and the Markdown file is rebuilt from every p
 :mod:`~i2c_ros.reliability.faults`, :mod:`~i2c_ros.reliability.twohosts`,
 :mod:`~i2c_ros.reliability.fuzz`. The nodes run as processes
 (:mod:`~i2c_ros.reliability.loop`); everything is read back from their MCAP bags
-(:mod:`~i2c_ros.reliability.bagscan`) and logs. No ROS imports in this package: the one ROS
-piece, the fuzzing publisher, is :mod:`i2c_ros.ros.fuzz_publisher`, run as a process.
+(:mod:`i2c_ros.analysis.scan`, figures in :mod:`~i2c_ros.reliability.bagscan`) and logs.
+No ROS imports in this package: the one ROS piece, the fuzzing publisher, is
+:mod:`i2c_ros.ros.fuzz_publisher`, run as a process.
 """

@@ -22,6 +22,7 @@ from types import FrameType
 from typing import Any
 
 from i2c_ros.commands import dispatch
+from i2c_ros.numerics import jit
 
 NON_FINITE = re.compile(r'\b(NaN|-?Infinity)\b')
 
@@ -62,7 +63,11 @@ def run_job(index: int, argv: list[str], timeout: float) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the jobs of the file named in ``argv`` (module docstring)."""
+    """Run the jobs of the file named in ``argv`` (module docstring).
+
+    Numba is set up first (:func:`i2c_ros.numerics.jit.setup`), as by the console script.
+    """
+    jit.setup()
     args = sys.argv[1:] if argv is None else argv
     with open(args[0]) as f:
         jobs = json.load(f)

@@ -30,8 +30,9 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from i2c_ros.analysis.scan import Scan, scan
 from i2c_ros.evaluation.machine import load_text
-from i2c_ros.reliability.bagscan import Scan, answered_gap_s, scan, upright_from
+from i2c_ros.reliability.bagscan import answered_gap_s, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.mutate import mutants
 from i2c_ros.wire import names
@@ -103,7 +104,7 @@ def run_live(work_dir: Path, domain_id: int, task: str, states: int, rate: float
         'states': {**sent, **_state_figures(s, marks['states'], marks['states_end'])},
         'params': {**params, 'control_lost_s': answered_gap_s(s, marks['params'],
                                                               marks['restored']),
-                   'upright_after_restore_s': upright_from(s, task, marks['restored']),
+                   'upright_after_restore_s': upright_from(s, marks['restored']),
                    'control_lost_after_restore_s': answered_gap_s(s, marks['restored'], end)},
         'non_finite_commands': s.non_finite_commands(),
         'nodes_alive_at_the_end': alive, 'exit_codes': codes,

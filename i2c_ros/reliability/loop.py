@@ -1,10 +1,11 @@
 """The closed loop as processes for the harness: start, watch, fault and stop the nodes.
 
 :class:`Loop` starts ``planner_node`` and ``simulator_node`` (the shipped parameter file of
-the task, the demo's command lines and environment: :mod:`i2c_ros.commands.demo`) on one
-private ROS domain, optionally each inside a network namespace (a command prefix such as
-``ip netns exec NS``), and sends them signals. :func:`rss_mb` reads a process's resident
-memory from ``/proc``; :class:`Progress` prints the harness's progress lines.
+the task; the command lines and environment of :mod:`i2c_ros.ros.bringup`, as the demo and
+the launch file start them) on one private ROS domain, optionally each inside a network
+namespace (a command prefix such as ``ip netns exec NS``), and sends them signals.
+:func:`rss_mb` reads a process's resident memory from ``/proc``; :class:`Progress` prints
+the harness's progress lines.
 """
 from __future__ import annotations
 
@@ -17,10 +18,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from i2c_ros.commands import CommandError
-from i2c_ros.commands.demo import node_command, ros_env, task_parameters, wait_for_log
-from i2c_ros.ros.processes import ChildProcesses
+from i2c_ros.ros import bringup
+from i2c_ros.ros.processes import ChildError, ChildProcesses
 from i2c_ros.ros.share import config_path
-from i2c_ros.wire import names
 
 READY_TIMEOUT_S = 300.0
 STOP_SEQUENCE = ((signal.SIGINT, 20.0), (signal.SIGKILL, 5.0))
@@ -55,8 +55,9 @@ def rss_mb(pid: int) -> float | None:
 class Loop:
     """Planner and simulator processes of ``task`` on ``domain_id`` (module docstring).
 
-    ``env`` adds to the nodes' environment (the private graph of :func:`ros_env` by
-    default); ``prefix`` maps a node name to a command prefix (a network namespace).
+    ``env`` adds to the nodes' environment (the private graph of
+    :func:`i2c_ros.ros.bringup.environment` by default); ``prefix`` maps a node name to a
+    command prefix (a network namespace).
     """
 
     def __init__(self, task: str, domain_id: int, log_dir: Path,
@@ -64,9 +65,10 @@ class Loop:
                  prefix: Mapping[str, Sequence[str]] | None = None) -> None:
         self.task = task
         self.config = config_path(task)
+        self.planner, self.simulator = bringup.node_specs(task, self.config)
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        base = ros_env(domain_id)
+        base = bringup.environment(domain_id)
         here = str(Path(__file__).resolve().parents[2])  # the nodes import this i2c_ros
         base['PYTHONPATH'] = os.pathsep.join(p for p in (here, base.get('PYTHONPATH')) if p)
         self.children = ChildProcesses(self.log_dir, env={**base, **(env or {})},
@@ -78,27 +80,36 @@ class Loop:
         n = self._count[node] = self._count.get(node, 0) + 1
         return node if n == 1 else f'{node}-{n}'
 
-    def _start(self, node: str, params: Sequence[str]) -> subprocess.Popen[bytes]:
-        cmd = node_command(node, self.config, [*task_parameters(self.task, ''), *params])
-        return self.children.start([*self.prefix.get(node, ()), *cmd], self._name(node))
+    def _start(self, spec: bringup.NodeSpec, params: Sequence[str], wait: bool
+               ) -> subprocess.Popen[bytes]:
+        """Start ``spec`` with the ``NAME:=VALUE`` overrides ``params``.
+
+        With ``wait``, return once it is up (a node that exits first:
+        :class:`CommandError`).
+        """
+        proc = bringup.start(self.children, spec, params, prefix=self.prefix.get(spec.name, ()),
+                             log_name=self._name(spec.name))
+        if wait:
+            try:
+                bringup.wait_until_ready(self.children, proc, spec, READY_TIMEOUT_S)
+            except ChildError as err:
+                raise CommandError(str(err)) from None
+        return proc
 
     def start_planner(self, params: Sequence[str] = (), wait: bool = True
                       ) -> subprocess.Popen[bytes]:
         """Start a planner; with ``wait``, return once it is active (it warmed up)."""
-        proc = self._start(names.PLANNER_NODE, params)
-        if wait:
-            wait_for_log(proc, self.children.log_path(proc), 'ready', READY_TIMEOUT_S)
-        return proc
+        return self._start(self.planner, params, wait)
 
     def start_simulator(self, bag: Path | None, params: Sequence[str] = (),
                         wait_for_planner: bool = True) -> subprocess.Popen[bytes]:
-        """Start a simulator recording to ``bag``; return once it steps with a planner."""
-        extra = [f'bag_path:={bag or ""}', f'wait_for_planner:={str(wait_for_planner).lower()}',
-                 *params]
-        proc = self._start(names.SIMULATOR_NODE, extra)
-        if wait_for_planner:
-            wait_for_log(proc, self.children.log_path(proc), 'planner matched', READY_TIMEOUT_S)
-        return proc
+        """Start a simulator recording to ``bag`` (``None``: not recording).
+
+        With ``wait_for_planner``, return once it steps with a planner.
+        """
+        spec = self.simulator.with_parameters(bag_path=str(bag or ''),
+                                              wait_for_planner=wait_for_planner)
+        return self._start(spec, params, wait_for_planner)
 
     def check_alive(self, *procs: subprocess.Popen[bytes]) -> None:
         """Raise :class:`CommandError` (with the log's reason) if one of ``procs`` exited."""

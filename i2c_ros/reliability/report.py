@@ -57,7 +57,8 @@ def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
         st, pk, sk = r['stall'], r['planner_kill'], r['simulator_kill']
         return [('stall: every stale command refused',
                  st['stale_commands_refused'] >= st['stale_commands_arrived']),
-                ('stall: zero input while stalled', bool(st['zero_input_while_stalled'])),
+                ('stall: zero input from command_timeout until control is back',
+                 bool(st['zero_within_command_timeout'] and st['zero_input_while_stalled'])),
                 ('stall: upright again', st['resume_to_upright_for_good_s'] is not None),
                 ('planner kill: zero effort within command_timeout',
                  bool(pk['zero_within_command_timeout'])),
@@ -66,12 +67,12 @@ def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
                 ('planner kill: upright again', pk['kill_to_upright_for_good_s'] is not None),
                 ('simulator kill: bag read back to its last chunk',
                  sk['bag_truncated'] and sk['bag_read_to_s_before_kill'] < 1.0),
-                ('simulator kill: planner timeout output',
-                 not math.isnan(sk['planner_timeout_output_after_s'])),
+                ('simulator kill: planner timeout output before the new plant',
+                 bool(sk['planner_timeout_before_the_new_plant'])),
                 ('simulator kill: cold plan on a state of the new plant',
                  bool(sk['first_replan_cold'] and sk['first_replan_on_a_new_state'])),
                 ('simulator kill: no command from the old plan',
-                 sk['commands_from_the_old_plan'] == 0),
+                 (sk['new_states_left_unanswered'] or 0) >= 1),
                 ('no traceback', r['tracebacks'] == 0)]
     if part == 'twohosts':
         return [(f"{run['condition']}: no crash", not run['crash']) for run in r['runs']] + [
@@ -221,7 +222,7 @@ TITLES = {'soak': 'Soak', 'faults': 'Process faults', 'twohosts': 'Two hosts ove
 def write(results_dir: Path) -> Path:
     """Rebuild ``<results_dir>/reliability.md`` from the JSON files; return its path."""
     lines = ['# Reliability figures', '',
-             'Written by `i2c-ros reliability` (i2c_ros/reliability/, README "Reliability"); '
+             'Written by `i2c-ros reliability` (i2c_ros/reliability/, docs/reliability.md); '
              'each part lists its command, machine and load average. Every figure is '
              'measured by the harness from the nodes\' bags and logs.', '']
     for part in PARTS:

@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from i2c_ros.analysis.scan import Scan, scan
 from i2c_ros.evaluation.machine import load_text
-from i2c_ros.reliability.bagscan import Scan, as_dict, scan
+from i2c_ros.reliability.bagscan import as_dict
 from i2c_ros.reliability.loop import Loop, Progress, rss_mb, tracebacks
 from i2c_ros.wire import names
 
@@ -44,11 +45,11 @@ def slope_mb_per_h(samples: list[tuple[float, float]], warm_s: float) -> float |
 
 def per_minute(s: Scan) -> list[dict[str, Any]]:
     """Per whole minute of log time: commands, round trip p99 and the planner's own p99."""
-    if not s.state_log.size or not s.command_log.size:
+    stamped_log = s.command_log[s.command_stamp > 0]
+    if not s.state_log.size or not stamped_log.size:
         return []
     start = int(s.state_log[0])
     trip = s.round_trip_ms()
-    stamped_log = s.command_log[s.command_stamp > 0]
     minute = (stamped_log - start) // 60_000_000_000
     rows = []
     for m in range(int(minute.max()) + 1):

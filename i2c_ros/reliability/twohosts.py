@@ -20,15 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from i2c_ros.analysis.scan import scan
 from i2c_ros.commands import CommandError
 from i2c_ros.evaluation.machine import load_text
-from i2c_ros.reliability.bagscan import (
-    answered_gap_s,
-    running_cost,
-    scan,
-    upright_at_end,
-    upright_from,
-)
+from i2c_ros.reliability.bagscan import answered_gap_s, running_cost, upright_at_end, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.netns import NetError, TwoHosts, ensure_nft, missing_requirement, run
 
@@ -52,9 +47,9 @@ def link_figures(bag: Path, task: str) -> dict[str, Any]:
     answered = np.isin(s.state_stamp, s.command_stamp)
     start = int(s.state_log[0]) if s.state_log.size else 0
     return {
-        'upright_at_end': upright_at_end(s, task),
-        'time_to_upright_s': upright_from(s, task, start),
-        'cost': running_cost(s, task),
+        'upright_at_end': upright_at_end(s),
+        'time_to_upright_s': upright_from(s, start),
+        'cost': running_cost(s),
         'command_age_ms_p50': float(np.percentile(trip, 50)) if trip.size else None,
         'command_age_ms_p99': float(np.percentile(trip, 99)) if trip.size else None,
         'command_age_ms_max': float(trip.max()) if trip.size else None,

@@ -12,7 +12,7 @@ scale; no stamp can then hold control for longer than ``state_timeout``), newer 
 previous one) and answered at once from the current
 plan; a bad one is refused with a throttled warning and a counter and changes nothing.
 Its wait set holds one subscription, so a state is not held up behind the planning side's
-timers, services and replans (README, "Design"). Time is the planning node's clock (ROS
+timers, services and replans (docs/design.md). Time is the planning node's clock (ROS
 time: sim time under ``use_sim_time``), read here without a ``/clock`` subscription of
 its own.
 
@@ -217,6 +217,24 @@ class ControlSide:
         if x is not None:
             x[self._n:] = 0.0
         self.publish(u, np.zeros((nu, nu)), self.clock.now().nanoseconds, x, None)
+
+    def status_values(self, now_ns: int) -> dict[str, object]:
+        """The control side's part of the planner status (``/diagnostics``).
+
+        The latencies are over every command of the run, not since the last status, so a
+        status once a ``diagnostics_period`` loses none of them.
+        """
+        newest, latency = self.newest, self.latency_ms
+        return {
+            'lifecycle_state': 'active' if self.active else 'inactive',
+            'command_format': self.format,
+            'gate_inside': bool(self.last_inside),
+            'state_age_ms': (now_ns - newest[1]) * 1e-6 if newest else float('nan'),
+            names.COMMAND_LATENCY_MS_P50: latency.percentile(50),
+            names.COMMAND_LATENCY_MS_P99: latency.percentile(99),
+            names.COMMAND_LATENCY_MS_MAX: latency.max if latency.count else float('nan'),
+            'command_callback_ms_p99': self.callback_ms.percentile(99),
+        }
 
     def destroy(self) -> None:
         """Destroy the control node (its subscription and publishers)."""

@@ -1,9 +1,11 @@
 """``plan_markers``: the plan's visual points and their covariance ellipses, for RViz/Foxglove.
 
-A task's *visual points* are the places in space a viewer wants to see: the pendulum's tip
-(``theta = 0`` upright, in the x-z plane, z up), the cartpole's cart and pole tip, for any
-other task its first three joint positions as ``(x, y, z)``; a task object with a
-``visual_points(states) -> (N, P, 3)`` method (a URDF task's frames, say) gives its own.
+A task's *visual points* are the places in space, in metres, that a viewer wants to see:
+the pendulum's tip (``theta = 0`` upright, in the x-z plane, z up) and the cartpole's cart
+and pole tip; a task object with a ``visual_points(states) -> (N, P, 3)`` method (a
+:class:`~i2c_ros.tasks.Task` subclass) gives its own. Any other task (the URDF robots, a
+user's task) has none, and the planner publishes no markers for it: its state holds joint
+angles, which are no places in space (the ``plan`` topic carries its joint trajectory).
 :func:`plan_markers` turns a plan (the posterior state means and covariances over the
 horizon) into a ``MarkerArray``: first a ``DELETEALL`` (so that a shorter plan leaves no
 stale markers), then per visual point a ``LINE_STRIP`` of the planned path (namespace
@@ -41,8 +43,8 @@ def _param(task: Task, index: int, default: float) -> float:
     return float(compiled.params[index])
 
 
-def visual_points(task: Task) -> PointFunction:
-    """The function ``states (N, nx) -> points (N, P, 3)`` of ``task`` (module docstring)."""
+def visual_points(task: Task) -> PointFunction | None:
+    """``states (N, nx) -> points (N, P, 3)`` of ``task``; ``None``: it has none (above)."""
     own = getattr(task, 'visual_points', None)
     if callable(own):
         return lambda xs: np.asarray(own(xs), dtype=float)
@@ -64,14 +66,7 @@ def visual_points(task: Task) -> PointFunction:
             tip = np.stack([x + pole * np.sin(th), zero, pole * np.cos(th)], axis=-1)
             return np.stack([cart, tip], axis=1)
         return cartpole
-    n = len(task.joint_names) or task.nx // 2
-
-    def joints(xs: np.ndarray) -> np.ndarray:
-        out = np.zeros((xs.shape[0], 1, 3))
-        k = min(n, 3)
-        out[:, 0, :k] = xs[:, :k]
-        return out
-    return joints
+    return None
 
 
 def point_covariances(points: PointFunction, means: np.ndarray, covs: np.ndarray,

@@ -1,11 +1,15 @@
-"""``planner_node --help``, ``simulator_node --help`` and the README's parameter tables.
+"""``planner_node --help``, ``simulator_node --help`` and the node reference's tables.
 
-Both are made from the nodes' one declaration: :data:`i2c_ros.ros.parameters.PLANNER`
-(the solver and planner options of :mod:`i2c_ros.solver.options` and the node's own) with
-``joint_names``, and :data:`i2c_ros.ros.simulator_parameters.SIMULATOR`. Each parameter is
-shown with its type, default, range or choices, when a change applies and its
-description. Nothing here starts ROS: ``--help`` prints and the process exits 0 before
-``rclpy.init``.
+The parameters are made from the nodes' one declaration:
+:data:`i2c_ros.ros.parameters.PLANNER` (the solver and planner options of
+:mod:`i2c_ros.solver.options` and the node's own) with ``joint_names``, and
+:data:`i2c_ros.ros.simulator_parameters.SIMULATOR`. Each parameter is shown with its type,
+default, range or choices, when a change applies and its description. The topics
+(:data:`TOPICS`) are shown with their message, their QoS from :mod:`i2c_ros.ros.qos` and
+whether the ``qos_overrides.*`` parameters change it (:data:`i2c_ros.ros.qos.OVERRIDABLE`);
+``test/ros/test_parameter_help.py`` checks both against the entities the nodes create.
+``i2c-ros readme`` writes the tables into ``docs/nodes.md``. Nothing here starts ROS:
+``--help`` prints and the process exits 0 before ``rclpy.init``.
 """
 from __future__ import annotations
 
@@ -13,7 +17,9 @@ import textwrap
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from i2c_ros.ros import parameters, simulator_parameters
+from rclpy.qos import QoSProfile
+
+from i2c_ros.ros import parameters, qos, simulator_parameters
 from i2c_ros.solver.options import Option
 from i2c_ros.wire import names
 
@@ -21,18 +27,16 @@ HELP_FLAGS = ('-h', '--help')
 
 _TYPES = {bool: 'bool', int: 'integer', float: 'double', str: 'string'}
 
-QOS_TOPICS = {
-    names.PLANNER_NODE: 'state (subscription), command, command_covariance, plan, '
-                        'plan_markers (publisher)',
-    names.SIMULATOR_NODE: 'state, /clock (publisher), command (subscription)',
-}
-"""The topics whose QoS each node takes from ``qos_overrides.*`` parameters."""
+
+def qos_topics(node: str) -> str:
+    """The topics whose QoS ``node`` takes from ``qos_overrides.*``, as text."""
+    return ', '.join(f'{topic} ({entity})' for topic, entity in qos.OVERRIDABLE[node])
 
 SUMMARY = {
     names.PLANNER_NODE: 'Receding-horizon i2c planner (a lifecycle node): answers every '
                         'message on the `state` topic with one on `command`, replans on a '
-                        'timer or on new states, publishes `plan`, `plan_markers` and '
-                        '`/diagnostics`.',
+                        'timer or on new states, publishes `policy`, `plan`, `plan_markers` '
+                        'and `/diagnostics`.',
     names.SIMULATOR_NODE: "Steps a task's stochastic plant, holds the latest message on "
                           '`command`, publishes `state` (and `/clock` with publish_clock) '
                           'and records an MCAP bag.',
@@ -41,7 +45,7 @@ SUMMARY = {
 
 @dataclass(frozen=True)
 class Entry:
-    """One parameter as help and the README show it (every field is display text)."""
+    """One parameter as help and docs/nodes.md show it (every field is display text)."""
 
     name: str
     type: str
@@ -77,8 +81,8 @@ def entry(spec: Option, default: str | None = None, kind: str | None = None) -> 
 
 def planner_entries() -> list[Entry]:
     """Every parameter ``planner_node`` declares, in declaration order."""
-    joints = Entry(parameters.JOINT_NAMES, 'string[]', "unset: the task's joint names", '',
-                   '', parameters.AT_CONFIGURE, parameters.JOINT_NAMES_HELP)
+    joints = Entry(parameters.JOINT_NAMES, 'string[]', '[]', '', '', parameters.AT_CONFIGURE,
+                   parameters.JOINT_NAMES_HELP)
     return [entry(spec) for spec in parameters.PLANNER] + [joints]
 
 
@@ -93,11 +97,117 @@ def simulator_entries() -> list[Entry]:
 ENTRIES = {names.PLANNER_NODE: planner_entries, names.SIMULATOR_NODE: simulator_entries}
 
 
+@dataclass(frozen=True)
+class Topic:
+    """One topic of a node as the node reference shows it."""
+
+    name: str
+    """As the node names it: relative (under its namespace), absolute, or ``~/`` private."""
+    entity: str
+    """:data:`~i2c_ros.ros.qos.PUBLISHER` or :data:`~i2c_ros.ros.qos.SUBSCRIPTION`."""
+    type: str
+    """The message type, ``pkg/msg/Name``; a phrase where a parameter chooses it."""
+    qos: QoSProfile | str
+    """The profile the node creates it with; a phrase where rclpy or rcl chooses it."""
+    when: str
+    holder: str = ''
+    """The node of the process that holds it when not the one described (``_control``...)."""
+    optional: bool = False
+    """Whether it exists only under the condition ``when`` names."""
+
+
+_PUB, _SUB = qos.PUBLISHER, qos.SUBSCRIPTION
+_JOINT_STATE, _ARRAY = 'sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray'
+_TRAJECTORY, _DIAGNOSTICS = 'trajectory_msgs/msg/JointTrajectory', \
+    'diagnostic_msgs/msg/DiagnosticArray'
+_COMMAND = 'by `command_format`: JointState (effort), Float64MultiArray or JointTrajectory'
+_CONTROL = f'{names.PLANNER_NODE}_control'
+_URDF = ('at start-up (the planner: at configure), for task `urdf` without a URDF in '
+         '`task_args` or `robot_description`; latched, as robot_state_publisher offers it')
+
+TOPICS: dict[str, tuple[Topic, ...]] = {
+    names.PLANNER_NODE: (
+        Topic(names.STATE_TOPIC, _SUB, _JOINT_STATE, qos.STATE_SUBSCRIPTION_QOS,
+              'every state, read by joint name; best effort, so that reliable and '
+              'sensor-data publishers both match', _CONTROL),
+        Topic(names.COMMAND_TOPIC, _PUB, _COMMAND, qos.COMMAND_QOS,
+              "once per accepted state (stamped with the state's stamp); zero effort at "
+              '20 Hz after `state_timeout` without a state; the safe output at deactivate',
+              _CONTROL),
+        Topic(names.COVARIANCE_TOPIC, _PUB, _ARRAY, qos.COMMAND_QOS,
+              'with every command: nu x nu, row major, dims `rows`/`cols`', _CONTROL),
+        Topic(names.POLICY_TOPIC, _PUB, _ARRAY, qos.POLICY_QOS,
+              'after each replan (before `plan`), and for the warm-up plan at the first '
+              'state (docs/policy.md)'),
+        Topic(names.PLAN_TOPIC, _PUB, _TRAJECTORY, qos.PLAN_QOS,
+              'after each replan: the posterior means, efforts on the actuated joints, at '
+              'most `plan_points` points'),
+        Topic(names.MARKERS_TOPIC, _PUB, 'visualization_msgs/msg/MarkerArray',
+              qos.MARKERS_QOS, 'after each replan, while someone subscribes and the task '
+              'has visual points (the pendulum, the cartpole)'),
+        Topic(names.DIAGNOSTICS_TOPIC, _PUB, _DIAGNOSTICS, qos.DIAGNOSTICS_QOS,
+              f'status `{names.PLANNER_STATUS}` (hardware_id: the node\'s full name) every '
+              '`diagnostics_period` s while configured; at once on a change of level, an '
+              'error, the first plan of an activation and at deactivate'),
+        Topic(names.ROBOT_DESCRIPTION_TOPIC, _SUB, 'std_msgs/msg/String',
+              qos.ROBOT_DESCRIPTION_QOS, _URDF, f'{names.PLANNER_NODE}_robot_description',
+              optional=True),
+        Topic(names.CLOCK_TOPIC, _SUB, 'rosgraph_msgs/msg/Clock', "rclpy's TimeSource",
+              'with `use_sim_time`', optional=True),
+        Topic('~/transition_event', _PUB, 'lifecycle_msgs/msg/TransitionEvent',
+              "rcl_lifecycle's", 'after every lifecycle transition', optional=True),
+    ),
+    names.SIMULATOR_NODE: (
+        Topic(names.STATE_TOPIC, _PUB, _JOINT_STATE, qos.STATE_QOS,
+              "every step: the task's joints, positions and velocities"),
+        Topic(names.CLOCK_TOPIC, _PUB, 'rosgraph_msgs/msg/Clock', qos.CLOCK_QOS,
+              'with `publish_clock`: every step, before the state (and while waiting for '
+              'the planner)', optional=True),
+        Topic(names.DIAGNOSTICS_TOPIC, _PUB, _DIAGNOSTICS, qos.DIAGNOSTICS_QOS,
+              f'status `{names.SIMULATOR_STATUS}` (hardware_id `i2c_ros/<task>`) every '
+              '`diagnostics_period` s; at once after a step that changes its level'),
+        Topic(names.COMMAND_TOPIC, _SUB, _COMMAND, qos.RECORDER_QOS,
+              'held until the next one (zero after `command_timeout`); recorded raw'),
+        Topic(names.POLICY_TOPIC, _SUB, _ARRAY, qos.POLICY_QOS,
+              'recorded as received; executed with `control_source: policy`'),
+        Topic(names.COVARIANCE_TOPIC, _SUB, _ARRAY, qos.RECORDER_QOS,
+              'recorded only (with a `bag_path`)', optional=True),
+        Topic(names.PLAN_TOPIC, _SUB, _TRAJECTORY, qos.RECORDER_QOS,
+              'recorded only (with a `bag_path`)', optional=True),
+        Topic(names.DIAGNOSTICS_TOPIC, _SUB, _DIAGNOSTICS, qos.RECORDER_QOS,
+              "recorded only (with a `bag_path`): every node's statuses, its own included",
+              optional=True),
+        Topic(names.ROBOT_DESCRIPTION_TOPIC, _SUB, 'std_msgs/msg/String',
+              qos.ROBOT_DESCRIPTION_QOS, _URDF, f'{names.SIMULATOR_NODE}_robot_description',
+              optional=True),
+    ),
+}
+"""Every topic each node publishes or subscribes, besides ``/rosout`` and
+``/parameter_events`` (every rclpy node's)."""
+
+
+def overridable(node: str, topic: Topic) -> bool:
+    """Whether ``topic``'s QoS takes ``qos_overrides.*`` parameters on ``node``."""
+    return (topic.name, topic.entity) in qos.OVERRIDABLE[node]
+
+
+def topic_table(node: str) -> str:
+    """The node reference's table of ``node``'s topics (docs/nodes.md)."""
+    rows = ['| topic | entity, message | QoS | `qos_overrides` | when |', '|---|---|---|---|---|']
+    for t in TOPICS[node]:
+        kind = f'`{t.type}`' if '/msg/' in t.type else t.type
+        held = f' (node `{t.holder}`)' if t.holder else ''
+        profile = t.qos if isinstance(t.qos, str) else qos.describe(t.qos)
+        rows.append(f'| `{t.name}` | {t.entity}{held}, {kind} | {profile} | '
+                    f"{'yes' if overridable(node, t) else 'no: fixed'} | {_cell(t.when)} |")
+    return '\n'.join(rows)
+
+
 def standard_parameters(node: str) -> str:
     """The standard ROS parameters a node also takes (sim time, QoS overrides)."""
     return ('use_sim_time (bool, default false, read-only): follow /clock (rclpy). '
             'qos_overrides.<topic>.<publisher|subscription>.<history|depth|reliability> '
-            f'(read-only), with <topic> fully qualified, for {QOS_TOPICS[node]}.')
+            f'(read-only), with <topic> fully qualified, for {qos_topics(node)} only.')
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -137,11 +247,11 @@ def _cell(text: str) -> str:
 
 
 def markdown_table(entries: Iterable[Entry]) -> str:
-    """The README's table of ``entries``."""
+    """The node reference's table of ``entries`` (docs/nodes.md)."""
     rows = ['| name | type | default | range or choices | applies | meaning |',
             '|---|---|---|---|---|---|']
     for e in entries:
-        default = f'`{e.default}`' if e.default.startswith("'") or e.default[:1].isdigit() \
+        default = f'`{e.default}`' if e.default[:1] in ("'", '[') or e.default[:1].isdigit() \
             or e.default in ('true', 'false') else e.default
         allowed = e.range or ', '.join(f'`{c}`' for c in e.choices.split(', ') if c)
         rows.append(f'| `{e.name}` | {e.type} | {_cell(default)} | {_cell(allowed)} | '
@@ -157,6 +267,6 @@ def print_help_if_asked(node: str, argv: Sequence[str]) -> bool:
     return True
 
 
-__all__ = ['ENTRIES', 'Entry', 'entry', 'help_text',
-           'markdown_table', 'planner_entries', 'print_help_if_asked', 'simulator_entries',
-           'standard_parameters', 'wants_help']
+__all__ = ['ENTRIES', 'TOPICS', 'Entry', 'Topic', 'entry', 'help_text', 'markdown_table',
+           'overridable', 'planner_entries', 'print_help_if_asked', 'qos_topics',
+           'simulator_entries', 'standard_parameters', 'topic_table', 'wants_help']

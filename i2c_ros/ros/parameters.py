@@ -4,9 +4,9 @@ The solver and planner options (method sections 2-6) come from
 :data:`~i2c_ros.solver.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
 node's own parameters (:data:`NODE`: the task, the replan timer, the published plan, the
 state timeouts, the lifecycle start, the command format, the markers, the policy message and
-the control thread's scheduling) are declared here
+the control thread's scheduling, the diagnostics period) are declared here
 the same way, as :class:`~i2c_ros.solver.options.Option` records; :data:`JOINT_NAMES` (a string
-array, unset: the task's joint names) is declared by :func:`declare_arrays`.
+array, empty by default: the task's joint names) is declared by :func:`declare_arrays`.
 :func:`declare` declares them with ``ParameterDescriptor`` (ranges as
 ``FloatingPointRange``/``IntegerRange``); :func:`validate` refuses bad values with a
 reason, as the parameter services report it; :func:`planner_options` turns the node's
@@ -56,10 +56,10 @@ NODE = (
     Option('plan_points', 101, 'Most points of a published plan (every k-th step is sent); '
            '0 sends every step.', 0, 100000),
     Option('state_timeout', 0.5, 'Seconds without a state before commands go to zero effort.',
-           0.01, 60.0, applies='at once'),
+           0.01, 60.0),
     Option('max_state_age', 1.0, 'States stamped more than this many seconds before the '
            'receive time (node clock: ROS time, sim time with use_sim_time) are refused.',
-           0.001, 60.0, applies='at once'),
+           0.001, 60.0),
     Option('autostart', True, 'Configure and activate at start-up (as a plain node); false: '
            'stay unconfigured until a lifecycle manager calls ~/change_state.',
            read_only=True),
@@ -86,6 +86,9 @@ NODE = (
            'thread asks for at start-up, as ros2_control\'s controller_manager does for its '
            'loop; 0: normal scheduling. Where the OS refuses it (no CAP_SYS_NICE nor an '
            'rtprio limit), one warning and normal scheduling.', 0, 99, read_only=True),
+    Option('diagnostics_period', 1.0, 'Seconds of wall time between planner statuses on '
+           '/diagnostics (ROS convention: about 1 Hz); a change of level (OK, WARN, ERROR) '
+           'and every error are sent at once.', 0.05, 60.0, read_only=True),
 )
 """The node's own parameters: not options of the solver or the planner."""
 
@@ -99,21 +102,36 @@ BY_NAME = {s.name: s for s in PLANNER}
 
 JOINT_NAMES = 'joint_names'
 """String array: the wire names of the task's joints, in the task's order, as a robot's
-``/joint_states`` names them (the commands name the actuated joints the same way); unset:
-the task's joint names."""
+``/joint_states`` names them (the commands name the actuated joints the same way); empty
+(the default): the task's joint names."""
 
 JOINT_NAMES_HELP = ("Names of the task's joints in the state JointState (a robot's "
                     '/joint_states may hold other joints, in any order) and in the commands, '
-                    "in the task's joint order; unset: the task's names. Applies "
-                    + AT_CONFIGURE + '.')
+                    "in the task's joint order; empty (the default): the task's names. "
+                    'Applies ' + AT_CONFIGURE + '.')
 
 
 def declare_arrays(node: Any) -> dict[str, Any]:
-    """Declare :data:`JOINT_NAMES` on ``node``; returns its value (``None`` when unset)."""
+    """Declare :data:`JOINT_NAMES` on ``node``; returns its names (``None``: the task's).
+
+    The default is a typed empty string array, so that every parameter has a value (``ros2
+    param dump`` and a recorder's ``get_parameters`` fail on an unset one). rclpy infers
+    the type of a default from the value, and an empty list reads as a byte array; so the
+    parameter is declared by type and then given the empty string array. An empty array in
+    a parameter file or on the command line arrives unset and gets the same default.
+    """
     param = node.declare_parameter(JOINT_NAMES, Parameter.Type.STRING_ARRAY,
                                    ParameterDescriptor(name=JOINT_NAMES,
                                                        description=JOINT_NAMES_HELP))
-    return {JOINT_NAMES: None if param.value is None else list(param.value)}
+    if param.value is None:
+        node.set_parameters([Parameter(JOINT_NAMES, Parameter.Type.STRING_ARRAY, [])])
+    return {JOINT_NAMES: joint_names(node.get_parameter(JOINT_NAMES).value)}
+
+
+def joint_names(value: Any) -> list[str] | None:
+    """The wire names a :data:`JOINT_NAMES` value gives: ``None`` (the task's) when empty."""
+    return list(value) if value else None
+
 
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}

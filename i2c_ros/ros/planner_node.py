@@ -10,20 +10,25 @@ or the last command again); *cleanup* destroys what configure made; *shutdown* (
 state) does the same and ends the process. ``autostart`` (default true) configures and
 activates at start-up, as a plain node would.
 
-After each replan the planning side publishes ``plan`` (``JointTrajectory`` of the
-posterior means), ``plan_markers`` (``MarkerArray``, only while someone subscribes) and
-``/diagnostics``. Timers, state ages, timeouts and stamps are in ROS time (sim time under
-``use_sim_time``). Parameters: :mod:`i2c_ros.ros.parameters` (generated from
-:mod:`i2c_ros.solver.options`); QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused
-with a throttled warning and a counter; no non-finite command is ever published.
+After each replan the planning side publishes ``policy``, ``plan`` (``JointTrajectory`` of
+the posterior means) and ``plan_markers`` (``MarkerArray``, only while someone subscribes
+and the task has visual points). Its status ``i2c_planner`` goes to ``/diagnostics`` every
+``diagnostics_period`` seconds of wall time while configured (ROS convention: about 1 Hz,
+not once per replan), and at once when its level changes, on an error, for the first plan
+of an activation and at deactivate.
+Timers, state ages, timeouts and stamps are in ROS time (sim time under ``use_sim_time``).
+Parameters: :mod:`i2c_ros.ros.parameters` (generated from :mod:`i2c_ros.solver.options`);
+QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused with a throttled warning and
+a counter; no non-finite command is ever published.
 """
 from __future__ import annotations
 
+import contextlib
 import gc
-import signal
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from functools import partial
 from typing import Any
 
@@ -32,7 +37,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import (
     Executor,
     ExternalShutdownException,
@@ -40,9 +45,7 @@ from rclpy.executors import (
     SingleThreadedExecutor,
 )
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.logging import get_logger
 from rclpy.publisher import Publisher
-from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
@@ -50,12 +53,17 @@ from visualization_msgs.msg import MarkerArray
 
 from i2c_ros import tasks
 from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon, ReplanResult, SolverError
-from i2c_ros.ros import parameters, robot_description
+from i2c_ros.ros import node_main, parameters, robot_description
 from i2c_ros.ros.control import ControlSide
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg, policy_to_msg
-from i2c_ros.ros.lifecycle_support import Deferred, refuse_invalid_transitions
+from i2c_ros.ros.latency import LatencyHistogram
+from i2c_ros.ros.lifecycle_support import (
+    Deferred,
+    deliver_responses,
+    refuse_invalid_transitions,
+)
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
-from i2c_ros.ros.parameter_help import print_help_if_asked
+from i2c_ros.ros.node_main import Spin, StartError
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS, POLICY_QOS
 from i2c_ros.ros.realtime import request_fifo
 from i2c_ros.wire import names
@@ -97,17 +105,21 @@ class PlannerNode(LifecycleNode):
         self._run_publishers: list[Publisher] = []
         self._run_timers: list[Timer] = []
         self._timer: Timer | None = None
+        self._diag_timer: Timer | None = None
         self.configure_error = ''
         self.finalized = threading.Event()
         self._reset_run()
         service = self._service_change_state
         service.callback = partial(refuse_invalid_transitions, service.callback,
                                    self.get_logger())
+        deliver_responses(self.services, self.get_logger())  # lifecycle and parameters
 
     def _reset_run(self) -> None:
         self._planned_stamp = -1
         self._last_result: ReplanResult | None = None
         self._status = ('OK', 'unconfigured')
+        self._sent_level: str | None = None
+        self._solve_ms = LatencyHistogram()
         self._plan_points: dict = {}
         self._last_replan_ns = -(2 ** 62)
 
@@ -134,10 +146,7 @@ class PlannerNode(LifecycleNode):
     def _configure(self) -> None:
         for spec in parameters.PLANNER:
             self._values[spec.name] = self.get_parameter(spec.name).value
-        try:
-            joints = self.get_parameter(parameters.JOINT_NAMES).value
-        except ParameterUninitializedException:
-            joints = None
+        joints = parameters.joint_names(self.get_parameter(parameters.JOINT_NAMES).value)
         v = self._values
         task = robot_description.make_task(self, v['task'], v['task_args'],
                                            v['robot_description'],
@@ -168,7 +177,10 @@ class PlannerNode(LifecycleNode):
         self._control_executor.add_node(self.control.node)
         self._points = visual_points(planner.task)
         self._reset_run()
-        self._status = ('OK', 'configured: inactive')
+        self._diag_timer = self.create_timer(
+            float(self._values['diagnostics_period']), self.publish_diagnostics,
+            callback_group=self._planning, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._report('OK', 'configured: inactive')
         gc.collect()
         gc.freeze()
         self.get_logger().info('configured')
@@ -186,7 +198,7 @@ class PlannerNode(LifecycleNode):
         self._run_timers = [self.create_timer(0.05, self._check_timeout,
                                           callback_group=self._planning)]
         self._make_timer()
-        self._status = ('OK', 'active: warming up')
+        self._status, self._sent_level = ('OK', 'active: warming up'), None  # first plan: at once
         self.get_logger().info('ready')
         return SUCCESS
 
@@ -197,7 +209,7 @@ class PlannerNode(LifecycleNode):
             self.control.publish_safe(str(self.get_parameter('inactive_output').value))
         self._destroy_timers()
         self._status = ('OK', 'inactive')
-        self.publish_diagnostics()
+        self.publish_diagnostics()  # at once: the last status before the node goes quiet
         self.get_logger().info(
             f"deactivated: sent {self.get_parameter('inactive_output').value} output")
         return SUCCESS
@@ -237,6 +249,10 @@ class PlannerNode(LifecycleNode):
         spins (:class:`Deferred`).
         """
         self._destroy_timers()
+        diag_timer, self._diag_timer = self._diag_timer, None
+        if diag_timer is not None:
+            diag_timer.cancel()
+            self.deferred_planning.add(lambda: self.destroy_timer(diag_timer))
         control, publishers = self.control, self._run_publishers
         self.control, self._run_publishers = None, []
         self.task = self.planner = None
@@ -305,8 +321,7 @@ class PlannerNode(LifecycleNode):
             planner.reset()
             control.stale_plan = planner.plan  # no command from it: wait for the cold plan
             control.newest = None
-            self._status = ('WARN', f'no state for {idle:.2f} s: zero effort')
-            self.publish_diagnostics()
+            self._report('WARN', f'no state for {idle:.2f} s: zero effort')
         self._warn('timeout', f'no state for {idle:.2f} s; commanding zero effort')
         control.publish(np.zeros(task.nu), np.zeros((task.nu, task.nu)), now, None, None)
 
@@ -336,9 +351,8 @@ class PlannerNode(LifecycleNode):
             result = planner.replan(x, stamp)
         except SolverError as err:
             self.counters['solver_failures'] += 1
-            self._status = ('ERROR', f'solver failed ({err}); kept the last good policy')
-            self.get_logger().error(self._status[1])
-            self.publish_diagnostics()
+            self.get_logger().error(f'solver failed ({err}); kept the last good policy')
+            self._report('ERROR', f'solver failed ({err}); kept the last good policy')
             return
         control.stale_plan = None
         self.counters['replans'] += 1
@@ -347,7 +361,7 @@ class PlannerNode(LifecycleNode):
         if result.solve_ms > period_ms:
             self.counters['overruns'] += 1
         self._last_result = result
-        self._status = ('OK', 'cold start' if result.cold else 'replanned')
+        self._solve_ms.add(result.solve_ms)
         sol = result.plan.solution
         self.pub_plan.publish(plan_to_msg(planner.task, sol.state_mean, sol.input_mean,
                                           stamp, max_points=int(self._values['plan_points']),
@@ -355,7 +369,7 @@ class PlannerNode(LifecycleNode):
         if self._points is not None and self.pub_markers.get_subscription_count() > 0:
             self.pub_markers.publish(plan_markers(self._points, sol.state_mean, sol.state_cov,
                                                   stamp, str(self._values['frame_id'])))
-        self.publish_diagnostics()
+        self._report('OK', 'cold start' if result.cold else 'replanned')
 
     def _publish_policy(self, plan: Plan) -> None:
         """``policy``: the plan's policy message (docs/policy.md), ``policy_steps`` long."""
@@ -365,33 +379,33 @@ class PlannerNode(LifecycleNode):
         except ValueError as err:
             self._warn('policy', f'policy not sent: {err}')
 
+    def _report(self, level: str, message: str) -> None:
+        """Set the status; sent at once on a new level or an error, else by the timer."""
+        self._status = (level, message)
+        if level != self._sent_level or level == 'ERROR':
+            self.publish_diagnostics()
+
     def publish_diagnostics(self) -> None:
-        """One ``DiagnosticStatus`` named ``i2c_planner`` with the planner's figures."""
-        control, r = self.control, self._last_result
-        if control is None or self.task is None:
+        """Send ``i2c_planner``: the last replan's figures, the run's percentiles, counters."""
+        control, r, task, solve = self.control, self._last_result, self.task, self._solve_ms
+        if control is None or task is None:
             return
-        latency, callback = control.latency_ms, control.callback_ms
-        newest = control.newest
         now = self.get_clock().now().nanoseconds
         values = {
-            'task': self.task.name,
-            'lifecycle_state': 'active' if control.active else 'inactive',
-            'command_format': control.format,
+            'task': task.name,
             'solve_ms': r.solve_ms if r else float('nan'),
+            names.SOLVE_MS_P50: solve.percentile(50), names.SOLVE_MS_P99: solve.percentile(99),
+            names.SOLVE_MS_MAX: solve.max if solve.count else float('nan'),
             'iterations': r.iterations if r else 0,
             'alpha': r.plan.solution.alpha if r else float('nan'),
             'expected_cost': r.plan.solution.expected_cost if r else float('nan'),
-            'gate_inside': bool(control.last_inside),
             'cold_start': bool(r.cold) if r else True,
             'shift': r.shift if r else 0,
-            'state_age_ms': (now - newest[1]) * 1e-6 if newest else float('nan'),
-            names.COMMAND_LATENCY_MS_P50: latency.percentile(50),
-            names.COMMAND_LATENCY_MS_P99: latency.percentile(99),
-            names.COMMAND_LATENCY_MS_MAX: latency.max if latency.count else float('nan'),
-            'command_callback_ms_p99': callback.percentile(99),
+            **control.status_values(now),
             **self.counters,
         }
         level, message = self._status
+        self._sent_level = level
         self.pub_diag.publish(diagnostics_to_msg(names.PLANNER_STATUS,
                                                  self.get_fully_qualified_name(), level,
                                                  message, values, now))
@@ -401,25 +415,20 @@ def main(args: list[str] | None = None) -> int:
     """Run the planner until SIGINT, SIGTERM or the lifecycle shutdown; then exit 0.
 
     With ``autostart`` a failed configure (a bad task, say) ends the process with one
-    FATAL line and exit code 1.
+    FATAL line and exit code 1 (:mod:`i2c_ros.ros.node_main`).
     """
-    argv = sys.argv[1:] if args is None else args[1:]
-    if print_help_if_asked(names.PLANNER_NODE, argv):
-        return 0
-    reason = parameters.params_file_error(argv)
-    if reason:
-        print(f'[FATAL] [{names.PLANNER_NODE}]: cannot start: {reason}', file=sys.stderr)
-        return 1
+    return node_main.run(names.PLANNER_NODE, args, _session, fatal_prefix='cannot start: ')
+
+
+@contextlib.contextmanager
+def _session(stop: threading.Event) -> Iterator[Spin]:
+    """The planner's process: its node, with two executors and the control thread.
+
+    The planning side is on a two-thread executor that :func:`~i2c_ros.ros.node_main.run`
+    spins, the control side's node on one of its own, spun by the control thread
+    (:func:`_spin`); at exit the lifecycle shutdown, then both executors.
+    """
     sys.setswitchinterval(1e-4)
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as error:  # noqa: BLE001 - rclpy raises its own error types here
-        print(f'[FATAL] [{names.PLANNER_NODE}]: cannot start: {parameters.init_error(error)}',
-              file=sys.stderr)
-        return 1
     planning = MultiThreadedExecutor(num_threads=2)
     control = SingleThreadedExecutor()
     node = None
@@ -428,8 +437,7 @@ def main(args: list[str] | None = None) -> int:
         try:
             node = PlannerNode(control)
         except ValueError as error:
-            get_logger(names.PLANNER_NODE).fatal(f'cannot start: {error}')
-            return 1
+            raise StartError(str(error)) from None
         priority = int(node.get_parameter(names.REALTIME_PRIORITY).value)
         control_thread = threading.Thread(target=_spin, daemon=True, name='control',
                                           args=(control, stop, node.deferred_control,
@@ -438,16 +446,11 @@ def main(args: list[str] | None = None) -> int:
         control_thread.start()
         if node.autostart:
             if node.trigger_configure() != SUCCESS:
-                get_logger(names.PLANNER_NODE).fatal(f'cannot start: {node.configure_error}')
-                return 1
+                raise StartError(node.configure_error)
             node.trigger_activate()
         else:
             node.get_logger().info('unconfigured: waiting for ~/change_state')
-        while not stop.is_set() and rclpy.ok() and not node.finalized.is_set():
-            planning.spin_once(timeout_sec=0.1)
-            node.deferred_planning.run()
-    except ExternalShutdownException:
-        pass
+        yield Spin(planning, done=node.finalized.is_set, between=node.deferred_planning.run)
     finally:
         stop.set()
         if control_thread is not None and control_thread.is_alive():
@@ -461,8 +464,6 @@ def main(args: list[str] | None = None) -> int:
         planning.shutdown(timeout_sec=None)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
 
 
 def _spin(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Deferred,

@@ -8,7 +8,10 @@ belongs to the open file, so it goes away when the holder closes it or dies.
 
 :class:`ChildProcesses` starts children with their output in log files and stops every
 one of them on exit: SIGINT first (our nodes finalise their bags on it), then SIGTERM,
-then SIGKILL. No ROS imports here.
+then SIGKILL. :func:`wait_for_log` waits for a child's log line (a node saying it is up);
+a child that exits first is a :class:`ChildError` with the reason from its log
+(:func:`failure_reason`: the node's own ``[FATAL]`` or ``[ERROR]`` line). No ROS imports
+here.
 """
 from __future__ import annotations
 
@@ -19,7 +22,7 @@ import signal
 import subprocess
 import tempfile
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import IO
 
@@ -138,6 +141,49 @@ def tail(path: Path, lines: int = 5) -> str:
     return ' | '.join(text[-lines:])
 
 
+class ChildError(RuntimeError):
+    """A child did not get where it was waited for: it exited, or its log stayed silent."""
+
+
+def failure_reason(log: Path) -> str:
+    """The node's own last ``[FATAL]``/``[ERROR]`` line, else its last line (or '')."""
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors='replace').splitlines() if ln.strip()]
+    except OSError:
+        return ''
+    for line in reversed(lines):
+        if '[FATAL]' in line or '[ERROR]' in line:
+            return line.split(']: ', 1)[-1]
+    return lines[-1] if lines else ''
+
+
+def exited(name: str, proc: subprocess.Popen[bytes], log: Path) -> ChildError:
+    """The error for ``proc`` (``name``) having exited early, with the reason from its log."""
+    reason = failure_reason(log)
+    return ChildError(f'{name} exited early ({proc.returncode})'
+                      + (f': {reason}' if reason else '') + f'; log: {log}')
+
+
+def wait_for_log(proc: subprocess.Popen[bytes], log: Path, text: str, timeout: float,
+                 progress: Callable[[float], None] | None = None) -> None:
+    """Wait until ``text`` appears in the log of ``proc``; :class:`ChildError` if it exits.
+
+    Also a :class:`ChildError` when ``timeout`` seconds pass first. ``progress`` is called
+    with the seconds waited so far at every look (a status line).
+    """
+    start = time.monotonic()
+    deadline = start + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise exited(log.stem, proc, log)
+        if text in log.read_text(errors='replace'):
+            return
+        if progress is not None:
+            progress(time.monotonic() - start)
+        time.sleep(0.05)
+    raise ChildError(f'{log.stem}: no {text!r} after {timeout:.0f} s; see {log}')
+
+
 class ChildProcesses:
     """Child processes with their output in ``<log_dir>/<name>.log``, all stopped on exit.
 
@@ -226,5 +272,6 @@ class ChildProcesses:
         self.kill_all()
 
 
-__all__ = ['CLEARED_VARIABLES', 'DOMAIN_IDS', 'LOCK_DIRECTORY', 'STOP_SEQUENCE', 'ChildProcesses',
-           'DomainError', 'DomainLock', 'private_ros_env', 'private_ros_environ', 'tail']
+__all__ = ['CLEARED_VARIABLES', 'DOMAIN_IDS', 'LOCK_DIRECTORY', 'STOP_SEQUENCE', 'ChildError',
+           'ChildProcesses', 'DomainError', 'DomainLock', 'exited', 'failure_reason',
+           'private_ros_env', 'private_ros_environ', 'tail', 'wait_for_log']

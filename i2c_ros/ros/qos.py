@@ -8,11 +8,14 @@ well as the simulator's reliable ``state``, and a late state is worth nothing an
 recorder keeps a deeper queue than control subscribers so that bursts are not dropped while
 a chunk is being compressed.
 
-Every topic's history, depth and reliability can be overridden by the standard parameters
-``qos_overrides.<topic>.<publisher|subscription>.<policy>`` (read-only, read at start-up;
-``<topic>`` fully qualified): rclpy's ``QoSOverridingOptions`` on a node's own entities,
-and :func:`declare_overrides` for the entities of the planner's control node, whose
-parameters live on ``planner_node``.
+The history, depth and reliability of the topics in :data:`OVERRIDABLE` can be overridden
+by the standard parameters ``qos_overrides.<topic>.<publisher|subscription>.<policy>``
+(read-only, read at start-up; ``<topic>`` fully qualified): rclpy's
+``QoSOverridingOptions`` on a node's own entities, and :func:`declare_overrides` for the
+entities of the planner's control node, whose parameters live on ``planner_node``. The QoS
+of ``/diagnostics`` is fixed (:data:`DIAGNOSTICS_QOS`, as ``diagnostic_updater`` publishes
+and aggregators subscribe), as are the simulator's recording-only subscriptions
+(:data:`RECORDER_QOS`) and the latched ``robot_description`` subscription.
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ from typing import Any
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
+
+from i2c_ros.wire import names
 
 
 def reliable(depth: int) -> QoSProfile:
@@ -76,7 +81,32 @@ RECORDER_QOS = reliable(200)
 OVERRIDES = QoSOverridingOptions.with_default_policies()
 """History, depth and reliability of an entity, overridable by parameters."""
 
+PUBLISHER, SUBSCRIPTION = 'publisher', 'subscription'
+
+OVERRIDABLE: dict[str, tuple[tuple[str, str], ...]] = {
+    names.PLANNER_NODE: ((names.STATE_TOPIC, SUBSCRIPTION), (names.COMMAND_TOPIC, PUBLISHER),
+                         (names.COVARIANCE_TOPIC, PUBLISHER), (names.POLICY_TOPIC, PUBLISHER),
+                         (names.PLAN_TOPIC, PUBLISHER), (names.MARKERS_TOPIC, PUBLISHER)),
+    names.SIMULATOR_NODE: ((names.STATE_TOPIC, PUBLISHER), (names.CLOCK_TOPIC, PUBLISHER),
+                           (names.COMMAND_TOPIC, SUBSCRIPTION),
+                           (names.POLICY_TOPIC, SUBSCRIPTION)),
+}
+"""Per node, the (topic, entity) pairs whose QoS takes ``qos_overrides.*`` parameters: those
+the nodes create with :data:`OVERRIDES` or :func:`declare_overrides`, and no other (the
+planner's ``state``, ``command`` and ``command_covariance`` belong to its control node and
+are overridden through ``planner_node``; the simulator's ``/clock`` exists with
+``publish_clock``)."""
+
 _POLICIES = {'history': HistoryPolicy, 'reliability': ReliabilityPolicy}
+
+
+def describe(qos: QoSProfile) -> str:
+    """``qos`` in words, as the node reference shows it: ``reliable, keep last 10``."""
+    history = f'keep last {qos.depth}' if qos.history == HistoryPolicy.KEEP_LAST \
+        else qos.history.name.lower().replace('_', ' ')
+    durability = ', transient local' if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL \
+        else ''
+    return f"{qos.reliability.name.lower().replace('_', ' ')}, {history}{durability}"
 
 
 def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> QoSProfile:
@@ -110,6 +140,7 @@ def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> Qo
     return result
 
 
-__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'MARKERS_QOS', 'OVERRIDES',
-           'PLAN_QOS', 'POLICY_QOS', 'RECORDER_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS',
-           'best_effort', 'declare_overrides', 'reliable']
+__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'MARKERS_QOS', 'OVERRIDABLE',
+           'OVERRIDES', 'PLAN_QOS', 'POLICY_QOS', 'PUBLISHER', 'RECORDER_QOS',
+           'ROBOT_DESCRIPTION_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS', 'SUBSCRIPTION',
+           'best_effort', 'declare_overrides', 'describe', 'reliable']

@@ -28,3 +28,8 @@ def config_path(task: str) -> Path:
         if path.is_file():
             return path
     raise FileNotFoundError(f'no shipped config for task {task!r}')
+
+
+def shipped_tasks() -> list[str]:
+    """The tasks with a shipped parameter file (each a ``config_path`` finds), sorted."""
+    return sorted({path.stem for d in share_dirs() for path in (d / 'config').glob('*.yaml')})

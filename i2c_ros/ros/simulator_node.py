@@ -24,50 +24,47 @@ through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``co
 with the metadata records ``i2c_ros.simulator_parameters`` (at start and after each change,
 :mod:`i2c_ros.ros.simulator_record`), ``i2c_ros.planner_parameters`` (once matched) and
 ``i2c_ros.simulator_summary`` (counters, at close). The status ``simulator`` goes to
-``/diagnostics`` every ``diagnostics_period`` seconds, and so into the bag.
+``/diagnostics`` every ``diagnostics_period`` seconds of wall time (ROS convention: about
+1 Hz), and at once after a step that changes its level (a command or policy timed out,
+or back), and so into the bag.
 
-Topics are relative (``/diagnostics``, ``/clock`` aside), their QoS overridable
-(``qos_overrides.<topic>.<publisher|subscription>.<policy>``). SIGINT and SIGTERM stop
-the node cleanly (bag finalised, exit code 0).
+Topics are relative (``/diagnostics``, ``/clock`` aside); the QoS of ``state``, ``/clock``,
+``command`` and ``policy`` can be overridden with the parameters
+``qos_overrides.<topic>.<publisher|subscription>.<policy>``
+(:data:`i2c_ros.ros.qos.OVERRIDABLE`); that of ``/diagnostics`` and of the recording-only
+subscriptions is fixed. SIGINT and SIGTERM stop the node cleanly (bag finalised, exit code
+0).
 """
 from __future__ import annotations
 
-import signal
+import contextlib
 import sys
 import threading
 import time
-from collections.abc import Sequence
-from types import FrameType
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import tasks
-from i2c_ros.ros import simulator_parameters
+from i2c_ros.ros import node_main, simulator_parameters
 from i2c_ros.ros.command_source import CommandSource
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
+from i2c_ros.ros.lifecycle_support import deliver_responses
+from i2c_ros.ros.node_main import Spin, StartError
 from i2c_ros.ros.node_recorder import NodeRecorder
-from i2c_ros.ros.parameter_help import print_help_if_asked
-from i2c_ros.ros.parameters import (
-    accept_integers_for_doubles,
-    init_error,
-    params_file_error,
-    validate,
-)
+from i2c_ros.ros.parameters import accept_integers_for_doubles, validate
 from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
@@ -106,6 +103,7 @@ class SimulatorNode(Node):
         self._lock = threading.Lock()
         self._declare_parameters()
         accept_integers_for_doubles(self)
+        deliver_responses(self.services, self.get_logger())  # its parameter services
 
         self._state_pub = self.create_publisher(JointState, names.STATE_TOPIC, STATE_QOS,
                                                 qos_overriding_options=OVERRIDES)
@@ -176,6 +174,7 @@ class SimulatorNode(Node):
         self._u_applied = self._zero
         self._steps = 0
         self._diagnostics_sent = 0
+        self._sent_level = 'OK'  # its level at the start (no command yet): the timer sends it
         self._nonfinite = 0
         self._rate_mark = (time.monotonic(), 0)
         self._step_rate = 0.0
@@ -336,6 +335,8 @@ class SimulatorNode(Node):
         if self._recorder is not None:
             self._recorder.write(self._state_topic, serialize(msg), now_ns, now_ns,
                                  sequence=sequence)
+        if self._status()[0] != self._sent_level:  # a new level goes out at once
+            self._publish_diagnostics()
 
     def counters(self) -> dict[str, Any]:
         """Return the simulator's counters and current input and state."""
@@ -357,6 +358,12 @@ class SimulatorNode(Node):
                 **self._policy.counters(),
             }
 
+    def _status(self) -> tuple[str, str]:
+        """The level and text of the status: of the held commands, or of the policies."""
+        if self._control_source == names.CONTROL_SOURCE_POLICY:
+            return self._policy.status()
+        return self._commands.status(self.now_ns())
+
     def _publish_diagnostics(self) -> None:
         values = self.counters()
         now = time.monotonic()
@@ -369,9 +376,8 @@ class SimulatorNode(Node):
         values['bag_path'] = self._bag_path or ''
         if self._recorder is not None:
             values['recorded_messages'] = sum(self._recorder.message_counts().values())
-        level, text = (self._policy.status()
-                       if self._control_source == names.CONTROL_SOURCE_POLICY
-                       else self._commands.status(self.now_ns()))
+        level, text = self._status()
+        self._sent_level = level
         with self._lock:
             self._diagnostics_sent += 1
         values['diagnostics_published'] = self._diagnostics_sent
@@ -409,51 +415,36 @@ class SimulatorNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run ``simulator_node`` until SIGINT or SIGTERM; finalise the bag and return 0.
 
-    ``--help`` prints every parameter and returns 0 without starting ROS.
+    ``--help`` prints every parameter and returns 0 without starting ROS
+    (:mod:`i2c_ros.ros.node_main`).
     """
-    argv = sys.argv[1:] if args is None else args[1:]
-    if print_help_if_asked(NODE_NAME, argv):
-        return 0
-    reason = params_file_error(argv)
-    if reason:
-        print(f'[FATAL] [{NODE_NAME}]: {reason}', file=sys.stderr)
-        return 1
-    stop = threading.Event()
+    return node_main.run(NODE_NAME, args, _session)
 
-    def request_stop(signum: int, frame: FrameType | None) -> None:
-        stop.set()
 
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as error:  # noqa: BLE001 - rclpy raises its own error types here
-        print(f'[FATAL] [{NODE_NAME}]: {init_error(error)}', file=sys.stderr)
-        return 1
+@contextlib.contextmanager
+def _session(stop: threading.Event) -> Iterator[Spin]:
+    """The simulator's process: its node on one executor.
+
+    Once stepping stops, what is already on its way (its own last status included) is
+    recorded for :data:`DRAIN_SECONDS`; then the bag is finalised.
+    """
     node: SimulatorNode | None = None
     executor = SingleThreadedExecutor()
     try:
         try:
             node = SimulatorNode()
         except (ValueError, OSError, ParameterException) as err:
-            get_logger(NODE_NAME).fatal(str(err))
-            return 1
+            raise StartError(str(err)) from None
         executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        # Record what is already on its way (our own last status included), then close.
+        yield Spin(executor)
         node.stop_stepping()
-        drain_until = time.monotonic() + DRAIN_SECONDS
-        while rclpy.ok() and time.monotonic() < drain_until:
-            executor.spin_once(timeout_sec=0.02)
+        node_main.drain(executor, DRAIN_SECONDS)
     finally:
         if node is not None:
             node.close()
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown()
-        rclpy.try_shutdown()
-    return 0
 
 
 if __name__ == '__main__':

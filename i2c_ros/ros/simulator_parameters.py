@@ -2,7 +2,7 @@
 
 Each parameter is an :class:`~i2c_ros.solver.options.Option` record (default, range or choices,
 description, read-only or when a change applies), as the planner's are
-(:mod:`i2c_ros.ros.parameters`); ``simulator_node --help`` and the README's table are
+(:mod:`i2c_ros.ros.parameters`); ``simulator_node --help`` and docs/nodes.md's table are
 generated from the same records (:mod:`i2c_ros.ros.parameter_help`). Defaults that depend
 on the task (:data:`TASK_DEFAULTS`) are computed from it at start-up.
 
@@ -74,8 +74,9 @@ SIMULATOR = (
            'is matched (a subscriber on state and a publisher on command), so that DDS '
            'discovery does not eat the start of a run; then record the parameters of '
            'planner_node in the same namespace.', read_only=True),
-    Option('diagnostics_period', 1.0, 'Seconds between simulator statuses on /diagnostics.',
-           0.05, 60.0, read_only=True),
+    Option('diagnostics_period', 1.0, 'Seconds of wall time between simulator statuses on '
+           '/diagnostics (ROS convention: about 1 Hz); a change of level (OK, WARN) is sent '
+           'at once.', 0.05, 60.0, read_only=True),
     Option(names.CONTROL_SOURCE, names.CONTROL_SOURCE_COMMAND, "What drives the plant: "
            "'command' holds the latest command (each state answered by the planner), 'policy' "
            "executes the latest message of the planner's policy topic at every plant step "

@@ -49,11 +49,9 @@ hard constraint from the start.
 The old iteration fails on both counts: re-applying ``alpha R`` every iteration gives
 the inputs a precision ``i alpha R`` after ``i`` iterations (no fixed point), and the
 noise-conditioned smoother fused with the filtered prediction targets the posterior, not
-the closed loop. Measured on the linear system (``alpha = 1e-3``, S setting): this
-scheme reaches KL 1.7e-4 after 15 iterations (the authors' code: about 2e-4) and 7e-7
-after 30, and its converged policy equals an independent root-find of the multiplier
-(dual) to 1e-12; the S-setting smoother without the cost re-applied also meets the
-constraint but at 2 % more input cost (31.85 vs 32.46).
+the closed loop. Its converged policy equals an independent root-find of the multiplier
+(dual); the S-setting smoother without the cost re-applied also meets the constraint but
+at a higher input cost (docs/results/covariance.md has both measured).
 
 Every iteration after the first uses the FB prior whatever ``mode`` the solver has (the
 multiplier lives in the conditional) and keeps ``alpha`` fixed (it is the temperature of
@@ -68,6 +66,7 @@ import numpy as np
 
 from i2c_ros.solver.conditionals import conditionals
 from i2c_ros.solver.constants import FB, FF, SolverError
+from i2c_ros.solver.options import SolverOptions
 from i2c_ros.solver.passes import Pass
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
@@ -79,8 +78,8 @@ class Solver(Protocol):
     """What covariance control needs of the solver (:class:`~i2c_ros.solver.i2c.I2C`)."""
 
     task: Task
+    options: SolverOptions
     alpha0: float
-    covariance_schedule: str
 
     @property
     def model_noise(self) -> np.ndarray:
@@ -171,7 +170,7 @@ def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray,
     if goal is None:
         raise ValueError(f'task {task.name!r} has no covariance target')
     target = (np.asarray(goal.mean, float), np.asarray(goal.cov, float))
-    schedule = solver.covariance_schedule
+    schedule = solver.options.covariance_control
     if warm_start is None:
         pm, pS = solver.cold_prior()
         offset = 0

@@ -7,9 +7,12 @@ the prior update between iterations) and 6 (covariance control). The public cont
               alpha=1.0, alpha_adaptive=False, input_prior_mean=0.0,
               input_prior_cov=1e8).solve(iterations=1)
     sol.policy.K, sol.policy.k
+
+or, with the options as one object, ``I2C(task, SolverOptions(mode='feedback'))``.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 
@@ -23,7 +26,7 @@ from i2c_ros.solver.constants import SolverError, status_message
 from i2c_ros.solver.em import em_compiled
 from i2c_ros.solver.induced import induced_compiled, induced_states
 from i2c_ros.solver.mstep import alpha_update, expected_cost
-from i2c_ros.solver.options import SolverOptions
+from i2c_ros.solver.options import SOLVER_DEFAULTS, OptionsError, SolverOptions
 from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
 from i2c_ros.solver.plain import forward_backward_plain
 from i2c_ros.solver.policy import Policy, chi2_threshold
@@ -32,16 +35,8 @@ from i2c_ros.tasks import Task
 from i2c_ros.tasks.validation import check_covariance, validate_task
 
 COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
-_D = SolverOptions().to_i2c_kwargs()  # the option defaults: one source, i2c_ros.solver.options
 
 __all__ = ['I2C', 'Solution', 'SolverError']
-
-
-def _choice(kind: str, value: str, table: dict[str, int]) -> int:
-    try:
-        return table[value]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown {kind} {value!r}; choose one of {', '.join(table)}") from None
 
 
 def _sqrt_factor(W: np.ndarray) -> np.ndarray:
@@ -58,79 +53,57 @@ def _sqrt_factor(W: np.ndarray) -> np.ndarray:
 class I2C:
     """Input inference for control (method sections 2-6).
 
-    Options: ``inference`` in ``linearize|cubature|unscented``; ``mode`` in
-    ``open_loop|feedback|expert``; ``certainty_equivalent`` (CE: the planner's model
-    has no process noise; S otherwise); ``alpha`` (initial, default the task's),
-    ``alpha_adaptive`` and ``alpha_damping`` ``c`` (M-step, section 5) with a ceiling
-    ``alpha_max`` (``inf`` for none; near a zero-cost optimum the expected cost is all
-    posterior covariance, which scales as ``1/alpha``, so the M-step alone would grow
-    alpha without bound, as in receding-horizon use once the task is solved); the input
-    prior; ``gate`` in ``chi2|soft`` and ``p`` for the expert (sections 2 and 4);
-    ``covariance_control`` uses the task's target terminal distribution (section 6):
-    ``True``/``'anneal'`` with ``beta = 1 / iteration``, ``'exact'`` with ``beta = 0``
-    (:mod:`~i2c_ros.solver.covariance_control` has the iteration and its derivation).
-    Every default is that of :class:`~i2c_ros.solver.options.SolverOptions`, the one place
-    option defaults live. ``smooth_terminal=False`` is an ablation: the smoother starts
-    from the prediction of ``x_H``, so the terminal cost never reaches it, as in the
-    research code's quadrature path (method section 2, step 4); the M-step still counts
-    the terminal cost. The cells' posteriors are then not conditioned on it, while
-    ``state_mean[-1]`` is still the terminal posterior. ``schedule``,
-    ``open_loop_iterations`` and ``tempered_prior_scale``: how a cold expert-mode solve starts
-    (:mod:`~i2c_ros.solver.schedule`); ``execution_gate`` and ``gate_per_trajectory``: the
-    region of the expert policy's gate at run time (:mod:`~i2c_ros.solver.induced`).
+    ``options`` (:class:`~i2c_ros.solver.options.SolverOptions`, default its defaults) are
+    the method's settings: there each option is declared once with its default, range or
+    choices, meaning and what its zero value stands for. Keywords named as the options
+    (``I2C(task, mode='feedback', alpha=1.0)``) change those of ``options``; the declaration
+    validates them, so an unknown or bad one raises
+    :class:`~i2c_ros.solver.options.OptionsError` (a ``ValueError``) with one reason per
+    name. The other keywords are problem data and numerics, not options:
+    ``input_prior_mean`` (broadcast to ``(H, nu)``; default the task's), ``unscented``
+    (``alpha, beta, kappa`` of the unscented rule), ``linearize_eps`` (the central
+    differences' step) and ``compiled`` (the compiled model or the numpy path; default
+    compiled where the task has a compiled model). An input prior covariance matrix is task
+    data (``task.with_options(input_prior_cov=...)``); the option ``input_prior_cov`` is a
+    variance times identity.
+
+    Derived once here and read by the schedules and covariance control: ``alpha0`` (the
+    initial alpha, the task's where the option's 0 says so), ``alpha_ceiling`` (``inf`` for
+    none: near a zero-cost optimum the expected cost is all posterior covariance, which
+    scales as ``1/alpha``, so the M-step alone would grow alpha without bound, as in
+    receding-horizon use once the task is solved), ``input_prior_cov`` (the ``(nu, nu)``
+    matrix), ``covariance_controlled`` (the task's target terminal distribution replaces
+    the terminal cost, section 6; :mod:`~i2c_ros.solver.covariance_control`) and the
+    kernels' integer codes and gate threshold. ``smooth_terminal=False`` is an ablation: the
+    smoother starts from the prediction of ``x_H``, so the terminal cost never reaches it,
+    as in the research code's quadrature path (method section 2, step 4); the M-step still
+    counts the terminal cost. The cells' posteriors are then not conditioned on it, while
+    ``state_mean[-1]`` is still the terminal posterior. ``schedule``: how a cold expert-mode
+    solve starts (:mod:`~i2c_ros.solver.schedule`); ``execution_gate`` and
+    ``gate_per_trajectory``: the region of the expert policy's gate at run time
+    (:mod:`~i2c_ros.solver.induced`).
     """
 
-    def __init__(self, task: Task, inference: str = _D['inference'], mode: str = _D['mode'],
-                 certainty_equivalent: bool = _D['certainty_equivalent'],
-                 alpha: float | None = _D['alpha'],
-                 alpha_adaptive: bool = _D['alpha_adaptive'],
-                 alpha_damping: float = _D['alpha_damping'],
-                 alpha_max: float = _D['alpha_max'],
+    def __init__(self, task: Task, options: SolverOptions | None = None, *,
                  input_prior_mean: object = None,
-                 input_prior_cov: object = _D['input_prior_cov'],
-                 gate: str = _D['gate'], p: float = _D['p'],
                  unscented: tuple[float, float, float] = (1.0, 2.0, 1.0),
-                 linearize_eps: float = 1e-6,
-                 covariance_control: bool | str = _D['covariance_control'],
-                 smooth_terminal: bool = _D['smooth_terminal'],
-                 schedule: str = _D['schedule'],
-                 open_loop_iterations: int = _D['open_loop_iterations'],
-                 tempered_prior_scale: float = _D['tempered_prior_scale'],
-                 execution_gate: str = _D['execution_gate'],
-                 gate_per_trajectory: bool = _D['gate_per_trajectory'],
-                 compiled: bool | None = None) -> None:
+                 linearize_eps: float = 1e-6, compiled: bool | None = None,
+                 **changes: object) -> None:
+        if options is None:
+            options = SOLVER_DEFAULTS
+        elif not isinstance(options, SolverOptions):
+            raise OptionsError({'options': f'options must be a SolverOptions, got {options!r}'})
+        if changes:
+            options = options.updated(changes)
         validate_task(task)
         self.task = task
-        self.rule = rule_id(inference)
-        self.inference = inference
-        self.mode_name = mode
-        self.mode = _choice('mode', mode, constants.MODES)
-        self.gate = _choice('gate', gate, constants.GATES)
-        self.p = float(p)
-        self.threshold = chi2_threshold(self.p, task.nx)
-        self.certainty_equivalent = bool(certainty_equivalent)
-        _choice('schedule', schedule, dict.fromkeys(constants.OPT_SCHEDULES, 0))
-        _choice('execution_gate', execution_gate, dict.fromkeys(constants.EXECUTION_GATES, 0))
-        if isinstance(open_loop_iterations, bool) or int(open_loop_iterations) < 1:
-            raise ValueError(f'open_loop_iterations must be >= 1, got {open_loop_iterations!r}')
-        self.schedule = schedule
-        self.open_loop_iterations = int(open_loop_iterations)
-        if not tempered_prior_scale >= 1.0:
-            raise ValueError(f'tempered_prior_scale must be >= 1, got {tempered_prior_scale!r}')
-        self.tempered_prior_scale = float(tempered_prior_scale)
-        self.execution_gate = execution_gate
-        self.gate_per_trajectory = bool(gate_per_trajectory)
-        alpha = task.alpha0 if alpha is None else alpha
-        if not np.isfinite(alpha) or alpha <= 0.0:
-            raise ValueError(f'alpha must be a positive number, got {alpha!r}')
-        self.alpha0 = float(alpha)
-        self.alpha_adaptive = bool(alpha_adaptive)
-        if not 0.0 <= alpha_damping <= 1.0:
-            raise ValueError(f'alpha_damping must be in [0, 1], got {alpha_damping}')
-        self.alpha_damping = float(alpha_damping)
-        if not alpha_max > 0.0:
-            raise ValueError(f'alpha_max must be positive, got {alpha_max}')
-        self.alpha_max = float(alpha_max)
+        self.options = options
+        self.rule = rule_id(options.inference)
+        self.mode = constants.MODES[options.mode]
+        self.gate = constants.GATES[options.gate]
+        self.threshold = chi2_threshold(options.gate_probability, task.nx)
+        self.alpha0 = float(options.resolved('alpha', task_default=task.alpha0))
+        self.alpha_ceiling = float(options.resolved('alpha_max', none=math.inf))
         H, nu = task.horizon, task.nu
         mean = task.input_prior_mean if input_prior_mean is None else input_prior_mean
         mean = np.asarray(mean, dtype=float)
@@ -138,26 +111,17 @@ class I2C:
             self.input_prior_mean = np.broadcast_to(mean, (H, nu)).astype(float)
         except ValueError:
             raise ValueError(f'input_prior_mean must broadcast to {(H, nu)}') from None
-        cov = task.input_prior_cov if input_prior_cov is None else input_prior_cov
-        cov = np.asarray(cov, dtype=float)
-        cov = np.eye(nu) * float(cov) if cov.ndim == 0 else cov
-        self.input_prior_cov = check_covariance('input_prior_cov', cov, nu)
         if not np.all(np.isfinite(self.input_prior_mean)):
             raise ValueError('input_prior_mean must be finite')
+        cov = np.asarray(options.resolved('input_prior_cov', task_default=task.input_prior_cov),
+                         dtype=float)
+        cov = np.eye(nu) * float(cov) if cov.ndim == 0 else cov
+        self.input_prior_cov = check_covariance('input_prior_cov', cov, nu)
         a, b, k = (float(v) for v in unscented)
         self.prm = np.array([a, b, k, float(linearize_eps)])
-        if covariance_control and task.covariance_target is None:
+        self.covariance_controlled = options.resolved('covariance_control') is not None
+        if self.covariance_controlled and task.covariance_target is None:
             raise ValueError(f'task {task.name!r} has no covariance target')
-        if isinstance(covariance_control, str):
-            _choice('covariance_control', covariance_control,
-                    dict.fromkeys(constants.SCHEDULES, 0))
-        self.covariance_schedule = covariance_control if isinstance(covariance_control, str) \
-            else 'anneal'
-        self.covariance_control = bool(covariance_control)
-        self.smooth_terminal = bool(smooth_terminal)
-        if self.covariance_control and not self.smooth_terminal:
-            raise ValueError('smooth_terminal=False applies to the terminal cost, '
-                             'not to covariance control')
         use_compiled = task.compiled is not None if compiled is None else bool(compiled)
         if use_compiled and task.compiled is None:
             raise ValueError(f'task {task.name!r} has no compiled model')
@@ -165,7 +129,7 @@ class I2C:
         self._F = _sqrt_factor(task.W)
         self._FT = _sqrt_factor(task.Qf)
         nz, nzt = task.nz, task.nzT
-        self._n_obs = nz * H + (0 if self.covariance_control else nzt)
+        self._n_obs = nz * H + (0 if self.covariance_controlled else nzt)
         self._x0_cov = check_covariance('x0_cov', task.x0_cov, task.nx)
         self._zstar = np.ascontiguousarray(task.z_target, dtype=float)
         self._zTstar = np.ascontiguousarray(task.zT_target, dtype=float)
@@ -177,8 +141,9 @@ class I2C:
     @property
     def model_noise(self) -> np.ndarray:
         """The planner model's process noise: zero under certainty equivalence."""
-        return np.zeros_like(self.task.process_noise) if self.certainty_equivalent else \
-            np.asarray(self.task.process_noise, dtype=float)
+        if self.options.certainty_equivalent:
+            return np.zeros_like(self.task.process_noise)
+        return np.asarray(self.task.process_noise, dtype=float)
 
     def cold_prior(self) -> tuple[np.ndarray, np.ndarray]:
         """The iteration-one prior joint: independent state and the user's input prior."""
@@ -217,10 +182,10 @@ class I2C:
             raise ValueError(f'x0 must be {nx} finite numbers')
         S0 = self._x0_cov if x0_cov is None else check_covariance('x0_cov', np.asarray(x0_cov), nx)
         S0 = np.ascontiguousarray(S0)
-        if self.covariance_control:
+        if self.covariance_controlled:
             return cc.solve(self, int(iterations), x0, S0, warm_start, shift)
         if warm_start is None and self.mode == constants.EXPERT \
-                and self.schedule != 'expert' and iterations >= 2:
+                and self.options.schedule != 'expert' and iterations >= 2:
             return schedule.solve(self, int(iterations), x0, S0)
         if warm_start is None:
             pm, pS = self.cold_prior()
@@ -254,7 +219,7 @@ class I2C:
         ``Qf`` is empty under covariance control: the M-step counts no terminal cost there.
         """
         task = self.task
-        Qf = np.zeros((0, 0)) if self.covariance_control else task.Qf
+        Qf = np.zeros((0, 0)) if self.covariance_controlled else task.Qf
         r = 1.0 if alpha is None else float(np.sqrt(alpha))
         return Cost(np.ascontiguousarray(r * self._F), self._zstar,
                     np.ascontiguousarray(r * self._FT), self._zTstar,
@@ -263,9 +228,9 @@ class I2C:
     def terminal(self, target: tuple[np.ndarray, np.ndarray] | None = None) -> Terminal:
         """The terminal treatment: target fusion (covariance control) or the terminal cost."""
         task = self.task
-        if self.covariance_control:
+        if self.covariance_controlled:
             kind = constants.TERMINAL_TARGET
-        elif self.smooth_terminal:
+        elif self.options.smooth_terminal:
             kind = constants.TERMINAL_COST
         else:
             kind = constants.TERMINAL_COST_UNSMOOTHED
@@ -295,7 +260,8 @@ class I2C:
 
     def alpha_rule(self) -> AlphaRule:
         """The M-step's settings (method section 5)."""
-        return AlphaRule(self.alpha_adaptive, self.alpha_damping, self.alpha_max, self._n_obs)
+        return AlphaRule(self.options.alpha_adaptive, self.options.alpha_damping,
+                         self.alpha_ceiling, self._n_obs)
 
     def _em_compiled(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
                      alpha: float, betas: np.ndarray, out: Pass
@@ -332,10 +298,11 @@ class I2C:
                 raise SolverError(f'{error} (iteration {it})') from None
             running, terminal = self.expected_cost(out)
             alphas.append(alpha)
-            costs.append(running + (0.0 if self.covariance_control else terminal))
-            if self.alpha_adaptive:
-                alpha = min(alpha_update(alpha, costs[-1], self._n_obs, self.alpha_damping),
-                            max(self.alpha_max, alpha))
+            costs.append(running + (0.0 if self.covariance_controlled else terminal))
+            if self.options.alpha_adaptive:
+                alpha = min(alpha_update(alpha, costs[-1], self._n_obs,
+                                         self.options.alpha_damping),
+                            max(self.alpha_ceiling, alpha))
             pm, pS = out.ms.copy(), out.Ss.copy()
         alphas.append(alpha)
         return np.array(alphas), np.array(costs)
@@ -346,22 +313,23 @@ class I2C:
         ``execution_gate='induced'``: the gate region of step ``t`` is ``N(m_t, S_t +
         Sp_x(t))``, the closed-loop state distribution under the task's process noise
         (:func:`~i2c_ros.solver.induced.induced_states`) widened by the posterior's;
-        ``'posterior'``: the paper's ``N(mp_x, Sp_x)``. ``gate_per_trajectory``: ``p`` is
-        the probability for the whole trajectory (union bound).
+        ``'posterior'``: the paper's ``N(mp_x, Sp_x)``. ``gate_per_trajectory``: the gate
+        probability ``p`` is the probability for the whole trajectory (union bound).
         """
-        if self.execution_gate == 'induced':
+        per_trajectory = self.options.gate_per_trajectory
+        if self.options.execution_gate == 'induced':
             m, S = self._induced(policy, x0, S0)
             if not (np.all(np.isfinite(m)) and np.all(np.isfinite(S))):
                 raise SolverError('the induced state distribution of the expert gate is not '
                                   'finite (the dynamics gave NaN or inf along the plan)')
             try:
-                policy = policy.with_gate(m, S + policy.Sx, self.gate_per_trajectory)
+                policy = policy.with_gate(m, S + policy.Sx, per_trajectory)
             except np.linalg.LinAlgError:
                 raise SolverError('the induced state covariance of the expert gate is '
                                   'singular') from None
-        elif self.gate_per_trajectory:
+        elif per_trajectory:
             policy = replace(policy, per_trajectory=True)
-        return policy.gated(True, self.p)
+        return policy.gated(True, self.options.gate_probability)
 
     def expected_cost(self, out: Pass) -> tuple[float, float]:
         """Expected running and terminal cost of a pass (the M-step's reference, section 5)."""

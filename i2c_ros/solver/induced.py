@@ -6,7 +6,7 @@ as the ``p``-confidence region of a Gaussian over ``x_t``. The paper takes the p
 state marginal ``N(mp_x, Sp_x)``. Under certainty equivalence that posterior holds no
 process noise and is about ten times narrower than the plant's per-step noise, so
 executed on the noisy plant the gate is almost always "outside" and falls back to the
-open-loop inputs (README, "The expert gate under certainty equivalence").
+open-loop inputs (docs/design.md, "The expert gate under certainty equivalence").
 
 The region where the local controller is used by the plant is the distribution of
 states the closed loop visits under the plant's noise. :func:`induced_states` predicts it

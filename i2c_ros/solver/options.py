@@ -1,7 +1,7 @@
 """The solver's and the receding-horizon planner's options: one typed source (ROS-free).
 
 Two frozen dataclasses. :class:`SolverOptions` holds the settings of the i2c method that
-:class:`~i2c_ros.solver.i2c.I2C` takes as keywords (method sections 2-6);
+:class:`~i2c_ros.solver.i2c.I2C` takes (method sections 2-6);
 :class:`PlannerOptions` holds the receding-horizon planner's own settings (warm starts and
 replans, section 5) and a ``solver`` section, the :class:`SolverOptions` it passes whole to
 ``I2C``. Two objects, because the solver runs without the planner (``i2c-ros solve``, the
@@ -10,30 +10,32 @@ Names are unique across both, so the flat front ends (ROS parameters, the YAML f
 CLI flags) address each option by one name: :data:`OPTIONS`.
 
 Each field's default is the one place that default lives; its metadata (an :class:`Option`)
-gives the range or choices, the description, whether a change restarts the plan cold,
-whether it is read-only and when a change applies. The ROS parameter descriptors
-(:mod:`i2c_ros.ros.parameters`), the ``i2c-ros solve`` flags and
+gives the range or choices, the description, what its zero value stands for, whether a
+change restarts the plan cold, whether it is read-only and when a change applies. The ROS
+parameter descriptors (:mod:`i2c_ros.ros.parameters`), the ``i2c-ros solve`` flags,
+:class:`~i2c_ros.solver.i2c.I2C` and
 :class:`~i2c_ros.planner.receding_horizon.RecedingHorizon` are generated from or validated by it.
 Constructing an options object validates it: :class:`OptionsError` carries one readable
 reason per bad value (an int given for a float is accepted and converted, a bool is never
-an int). Front ends carry scalars only, so ``0`` stands for "the task's default" (``alpha``,
-``input_prior_cov``, ``horizon``, ``model_process_noise``) or "none" (``alpha_max``);
-:meth:`SolverOptions.to_i2c_kwargs` translates to ``I2C``'s keywords.
+an int), and the checks between two options are made there too. Front ends carry scalars
+only, so an option's zero value (``0``; ``'off'`` for a choice) may stand for
+:data:`TASK_DEFAULT` (``alpha``, ``input_prior_cov``, ``horizon``, ``model_process_noise``)
+or :data:`NONE` (``alpha_max``, ``covariance_control``): :attr:`Option.zero` says which, and
+:meth:`Option.resolve` (:meth:`SolverOptions.resolved`) gives what a value stands for to
+whoever reads it.
 
 ``alpha_max`` has one default, 1.0, offline and in the node. In a receding horizon the
-M-step grows alpha geometrically near a solved task, so the node needs the ceiling (README,
-"Alpha in a receding horizon"). Offline it changes nothing measured: over the Table 1 i2c
-columns (pendulum 200, cartpole 100 iterations; CE and S; expert, open loop, feedback;
-input-prior draws 0-9 in (CE, E), and c = 0) alpha never exceeded 0.045.
+M-step grows alpha geometrically near a solved task, so the node needs the ceiling
+(docs/design.md, "Alpha in a receding horizon", also for the offline runs, which stay far
+below it).
 """
 from __future__ import annotations
 
 import dataclasses
-import math
 import numbers
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, TypedDict, TypeVar, cast
+from typing import Any, TypeVar, cast
 
 from i2c_ros.inference.rules import RULES
 from i2c_ros.solver.constants import (
@@ -49,9 +51,10 @@ T = TypeVar('T', bool, int, float, str)
 _META = 'i2c_ros.option'
 
 _KINDS = {bool: 'true or false', int: 'an integer', float: 'a number', str: 'a string'}
-SOLVER_ARGUMENTS = ('input_prior_mean', 'unscented', 'linearize_eps', 'compiled')
-"""``I2C`` keywords that are not options: problem data (the ``(H, nu)`` input prior mean),
-the rules' numerical constants and the implementation switch (compiled or numpy path)."""
+TASK_DEFAULT = 'the task default'
+"""What an option's zero value may stand for: the task's own value of that setting."""
+NONE = 'none'
+"""What an option's zero value may stand for: no value at all (no ceiling, no control)."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,9 @@ class Option:
     """One option: name, default (which fixes its type), range or choices and meaning.
 
     ``cold``: a change restarts the receding-horizon plan cold. ``applies``: when a change
-    takes effect in the planner node.
+    takes effect in the planner node. ``zero``: what the zero value (:attr:`zero_value`)
+    stands for, :data:`TASK_DEFAULT` or :data:`NONE`; ``None`` where it is a value like any
+    other. The description says the same in words ("0 means the task default").
     """
 
     name: str
@@ -71,11 +76,35 @@ class Option:
     cold: bool = False
     read_only: bool = False
     applies: str = 'at the next replan'
+    zero: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.zero is not None and (self.zero not in (TASK_DEFAULT, NONE)
+                                      or self.kind is bool
+                                      or (self.kind is str and 'off' not in self.choices)):
+            raise ValueError(f'option {self.name}: zero must be {TASK_DEFAULT!r} or {NONE!r}, '
+                             f"on a number or a choice with 'off', got {self.zero!r}")
 
     @property
     def kind(self) -> type:
         """``bool``, ``int``, ``float`` or ``str``: the type of the default."""
         return type(self.default)
+
+    @property
+    def zero_value(self) -> Scalar:
+        """The value :attr:`zero` gives a meaning: ``0`` for a number, ``'off'`` for a choice."""
+        return 'off' if self.kind is str else cast(Scalar, self.kind())
+
+    def resolve(self, value: Any, task_default: Any = None, none: Any = None) -> Any:
+        """What ``value`` of this option stands for, as :attr:`zero` says.
+
+        ``value`` itself, or for the zero value (where :attr:`zero` is set) ``task_default``
+        (:data:`TASK_DEFAULT`) or ``none`` (:data:`NONE`): the reader passes what the task's
+        default and "none" are where it reads the option.
+        """
+        if self.zero is None or value != self.zero_value:
+            return value
+        return task_default if self.zero == TASK_DEFAULT else none
 
     def coerce(self, value: object) -> object:
         """``value`` with a number given for a float converted to ``float``."""
@@ -111,11 +140,12 @@ class Option:
 
 def option(default: T, description: str, *, low: float | None = None,
            high: float | None = None, choices: Iterable[str] = (), cold: bool = False,
-           read_only: bool = False, applies: str = 'at the next replan') -> T:
+           read_only: bool = False, applies: str = 'at the next replan',
+           zero: str | None = None) -> T:
     """A dataclass field with its default and :class:`Option` metadata."""
     meta = {'description': description, 'low': low, 'high': high,
             'choices': tuple(choices), 'cold': cold, 'read_only': read_only,
-            'applies': applies}
+            'applies': applies, 'zero': zero}
     return field(default=default, metadata={_META: meta})
 
 
@@ -160,31 +190,9 @@ def _validate(obj: object, cls: type) -> None:
         object.__setattr__(obj, name, table[name].coerce(value))
 
 
-class I2CKwargs(TypedDict):
-    """``I2C``'s keyword options, as :meth:`SolverOptions.to_i2c_kwargs` gives them."""
-
-    inference: str
-    mode: str
-    gate: str
-    p: float
-    certainty_equivalent: bool
-    alpha: float | None
-    alpha_adaptive: bool
-    alpha_damping: float
-    alpha_max: float
-    input_prior_cov: float | None
-    smooth_terminal: bool
-    covariance_control: bool | str
-    schedule: str
-    open_loop_iterations: int
-    tempered_prior_scale: float
-    execution_gate: str
-    gate_per_trajectory: bool
-
-
 @dataclass(frozen=True)
 class SolverOptions:
-    """The i2c solver's options (method sections 2-6); see :class:`I2CKwargs`."""
+    """The i2c solver's options (method sections 2-6), the ones ``I2C`` takes."""
 
     inference: str = option('cubature', 'Approximate inference rule (method section 3).',
                             choices=RULES)
@@ -197,24 +205,25 @@ class SolverOptions:
     certainty_equivalent: bool = option(True, 'Plan without process noise (CE) instead of '
                                         'with the model noise (S).')
     alpha: float = option(0.0, 'Initial alpha (cost-to-likelihood scale); 0 means the task '
-                          'default (method section 7).', low=0.0, high=1e6, cold=True)
+                          'default (method section 7).', low=0.0, high=1e6, cold=True,
+                          zero=TASK_DEFAULT)
     alpha_adaptive: bool = option(True, 'Learn alpha by the M-step (method section 5).')
     alpha_damping: float = option(0.95, 'M-step damping c: the ratio of 1/alpha per '
                                   'iteration is clipped to [c, 2 - c]; 1 freezes alpha '
                                   '(method section 5).', low=0.0, high=1.0)
     alpha_max: float = option(1.0, 'Ceiling of the learned alpha; 0 means none. Near a '
                               'solved task the M-step alone grows alpha without bound.',
-                              low=0.0, high=1e6)
+                              low=0.0, high=1e6, zero=NONE)
     input_prior_cov: float = option(0.0, 'Input prior variance for the cold start and the '
                                     'padded tail; 0 means the task default.', low=0.0,
-                                    high=1e8, cold=True)
+                                    high=1e8, cold=True, zero=TASK_DEFAULT)
     smooth_terminal: bool = option(True, "Smooth from the terminal cost; false is the "
                                    "ablation of the research code's smoother, which never "
                                    "sees it (method section 2, step 4).")
     covariance_control: str = option('off', 'Covariance control towards the task\'s target '
                                      'terminal distribution (method section 6): anneal '
                                      '(beta = 1 / iteration) or exact (beta = 0).',
-                                     choices=('off', *SCHEDULES))
+                                     choices=('off', *SCHEDULES), zero=NONE)
     schedule: str = option('best', 'Optimisation schedule of a cold expert-mode solve '
                            '(docs/results/claim.md): expert (expert mode from the first '
                            'iteration), open_loop_first (open_loop_iterations open-loop '
@@ -242,27 +251,25 @@ class SolverOptions:
 
     def __post_init__(self) -> None:
         _validate(self, SolverOptions)
-
-    def to_i2c_kwargs(self) -> I2CKwargs:
-        """``I2C``'s keywords: 0 becomes ``None`` (task default) or ``inf`` (no ceiling)."""
-        return I2CKwargs(
-            inference=self.inference, mode=self.mode, gate=self.gate, p=self.gate_probability,
-            certainty_equivalent=self.certainty_equivalent, alpha=self.alpha or None,
-            alpha_adaptive=self.alpha_adaptive, alpha_damping=self.alpha_damping,
-            alpha_max=self.alpha_max or math.inf, input_prior_cov=self.input_prior_cov or None,
-            smooth_terminal=self.smooth_terminal,
-            covariance_control=self.covariance_control != 'off' and self.covariance_control,
-            schedule=self.schedule, open_loop_iterations=self.open_loop_iterations,
-            tempered_prior_scale=self.tempered_prior_scale,
-            execution_gate=self.execution_gate, gate_per_trajectory=self.gate_per_trajectory)
+        if self.covariance_control != 'off' and not self.smooth_terminal:
+            raise OptionsError({'smooth_terminal': 'smooth_terminal=False applies to the '
+                                'terminal cost, not to covariance_control'})
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> SolverOptions:
         """Options from flat ``values`` (defaults for the rest); unknown names are refused."""
-        reasons = check(values, {o.name: o for o in SOLVER_OPTIONS})
+        return cls().updated(values)
+
+    def updated(self, changes: Mapping[str, object]) -> SolverOptions:
+        """A copy with ``changes`` applied (validated: :class:`OptionsError`, unknown names too)."""
+        reasons = check(changes, _SOLVER_TABLE)
         if reasons:
             raise OptionsError(reasons)
-        return cls(**cast(dict[str, Any], dict(values)))
+        return dataclasses.replace(self, **cast(dict[str, Any], dict(changes)))
+
+    def resolved(self, name: str, task_default: Any = None, none: Any = None) -> Any:
+        """What option ``name`` stands for here (:meth:`Option.resolve` of its declaration)."""
+        return _SOLVER_TABLE[name].resolve(getattr(self, name), task_default, none)
 
     def values(self) -> dict[str, Scalar]:
         """Every option by name."""
@@ -274,7 +281,8 @@ class PlannerOptions:
     """The receding-horizon planner's options and its solver's (method section 5)."""
 
     horizon: int = option(0, 'Planning horizon in steps of the task dt; 0 means the task '
-                          'default.', low=0, high=5000, cold=True)
+                          'default.', low=0, high=5000, cold=True,
+                          zero=TASK_DEFAULT)
     iterations_per_replan: int = option(10, 'EM iterations of each warm-started replan.',
                                         low=1, high=1000)
     warmup_iterations: int = option(200, 'EM iterations of the cold solve made before the '
@@ -282,7 +290,8 @@ class PlannerOptions:
                                     'timeout.', low=1, high=10000)
     model_process_noise: float = option(0.0, 'Process noise variance of the planning model '
                                         'in the S setting (times identity); 0 means the '
-                                        'task default.', low=0.0, high=10.0, cold=True)
+                                        'task default.', low=0.0, high=10.0, cold=True,
+                                        zero=TASK_DEFAULT)
     refresh_input_cov: bool = option(True, 'Warm starts keep the previous means and gains '
                                      'but reset the conditional input covariance to the '
                                      'input prior, so that replans do not stiffen the plan '
@@ -323,20 +332,14 @@ class PlannerOptions:
         own = {o.name: getattr(self, o.name) for o in options_of(PlannerOptions)}
         return {**own, **self.solver.values()}
 
+    def resolved(self, name: str, task_default: Any = None, none: Any = None) -> Any:
+        """What the planner's own option ``name`` stands for (:meth:`Option.resolve`)."""
+        return _PLANNER_TABLE[name].resolve(getattr(self, name), task_default, none)
+
     def cold_changes(self, other: PlannerOptions) -> tuple[str, ...]:
         """Names of the cold options (:attr:`Option.cold`) whose values differ in ``other``."""
         mine, theirs = self.values(), other.values()
         return tuple(name for name in COLD_OPTIONS if mine[name] != theirs[name])
-
-
-def zero_means(name: str) -> str | None:
-    """What ``0`` stands for in option ``name`` ('the task default', 'none'), or None."""
-    opt = OPTIONS.get(name)
-    if opt is not None and '0 means the task default' in opt.description:
-        return 'the task default'
-    if opt is not None and '0 means none' in opt.description:
-        return 'none'
-    return None
 
 
 SOLVER_OPTIONS = options_of(SolverOptions)
@@ -344,10 +347,12 @@ PLANNER_OPTIONS = options_of(PlannerOptions) + SOLVER_OPTIONS
 OPTIONS: dict[str, Option] = {o.name: o for o in PLANNER_OPTIONS}
 """Every solver and planner option by its (flat, unique) name."""
 COLD_OPTIONS = tuple(o.name for o in PLANNER_OPTIONS if o.cold)
-_SOLVER_NAMES = frozenset(o.name for o in SOLVER_OPTIONS)
+_SOLVER_TABLE = {o.name: o for o in SOLVER_OPTIONS}
+_PLANNER_TABLE = {o.name: o for o in options_of(PlannerOptions)}
+_SOLVER_NAMES = frozenset(_SOLVER_TABLE)
 SOLVER_DEFAULTS = SolverOptions()
-"""The solver's defaults; ``SOLVER_DEFAULTS.to_i2c_kwargs()`` gives ``I2C``'s."""
+"""The solver's defaults, what ``I2C(task)`` solves with."""
 
-__all__ = ['COLD_OPTIONS', 'I2CKwargs', 'OPTIONS', 'Option', 'OptionsError', 'PLANNER_OPTIONS',
-           'PlannerOptions', 'SOLVER_ARGUMENTS', 'SOLVER_DEFAULTS', 'SOLVER_OPTIONS',
-           'SolverOptions', 'check', 'option', 'options_of', 'zero_means']
+__all__ = ['COLD_OPTIONS', 'NONE', 'OPTIONS', 'Option', 'OptionsError', 'PLANNER_OPTIONS',
+           'PlannerOptions', 'SOLVER_DEFAULTS', 'SOLVER_OPTIONS', 'SolverOptions',
+           'TASK_DEFAULT', 'check', 'option', 'options_of']

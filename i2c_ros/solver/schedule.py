@@ -21,11 +21,13 @@ phase; ``extras['schedule']`` records what ran and what was kept.
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 from typing import Protocol, TypeVar
 
 import numpy as np
 
 from i2c_ros.solver import constants
+from i2c_ros.solver.options import SolverOptions
 from i2c_ros.solver.policy import Policy
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
@@ -37,12 +39,9 @@ class Solver(Protocol):
     """What a schedule needs of the solver (:class:`~i2c_ros.solver.i2c.I2C`)."""
 
     task: Task
+    options: SolverOptions
     mode: int
-    mode_name: str
-    schedule: str
     input_prior_cov: np.ndarray
-    tempered_prior_scale: float
-    open_loop_iterations: int
 
     def solve(self, iterations: int = 1, x0: object = None,
               warm_start: Solution | None = None, shift: int = 0,
@@ -67,26 +66,27 @@ def model_cost(task: Task, policy: Policy, x0: np.ndarray) -> float:
 def variant(solver: S, mode: str) -> S:
     """A copy of ``solver`` in ``mode`` with the plain (expert-only) schedule."""
     other = copy.copy(solver)
-    other.mode_name, other.mode = mode, constants.MODES[mode]
-    other.schedule = 'expert'
+    other.options = replace(solver.options, mode=mode, schedule='expert')
+    other.mode = constants.MODES[mode]
     return other
 
 
 def tempered(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> Solution:
     """Expert mode from the input prior with its variance times ``tempered_prior_scale``."""
-    other = variant(solver, solver.mode_name)
-    other.input_prior_cov = solver.input_prior_cov * float(solver.tempered_prior_scale)
+    scale = solver.options.tempered_prior_scale
+    other = variant(solver, solver.options.mode)
+    other.input_prior_cov = solver.input_prior_cov * float(scale)
     sol = other.solve(iterations=iterations, x0=x0, x0_cov=S0)
-    sol.extras['schedule'] = {'ran': 'tempered', 'scale': solver.tempered_prior_scale}
+    sol.extras['schedule'] = {'ran': 'tempered', 'scale': scale}
     return sol
 
 
 def open_loop_first(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray
                     ) -> Solution:
     """``n`` FF iterations, then expert iterations warm-started from them (``n + m = it``)."""
-    n = min(int(solver.open_loop_iterations), iterations - 1)
+    n = min(int(solver.options.open_loop_iterations), iterations - 1)
     ff = variant(solver, 'open_loop').solve(iterations=n, x0=x0, x0_cov=S0)
-    sol = variant(solver, solver.mode_name).solve(iterations=iterations - n, x0=x0,
+    sol = variant(solver, solver.options.mode).solve(iterations=iterations - n, x0=x0,
                                                   x0_cov=S0, warm_start=ff, shift=0)
     sol.seconds += ff.seconds
     sol.extras['schedule'] = {'ran': 'open_loop_first', 'open_loop_iterations': n}
@@ -94,13 +94,14 @@ def open_loop_first(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndar
 
 
 def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> Solution:
-    """A cold solve under ``solver.schedule`` (``open_loop_first``, ``tempered``, ``best``)."""
-    if solver.schedule == 'open_loop_first':
+    """A cold solve under the ``schedule`` option (``open_loop_first``, ``tempered``, ``best``)."""
+    options = solver.options
+    if options.schedule == 'open_loop_first':
         return open_loop_first(solver, iterations, x0, S0)
-    if solver.schedule == 'tempered':
+    if options.schedule == 'tempered':
         return tempered(solver, iterations, x0, S0)
     candidates = {
-        'expert': variant(solver, solver.mode_name).solve(iterations=iterations, x0=x0,
+        'expert': variant(solver, options.mode).solve(iterations=iterations, x0=x0,
                                                           x0_cov=S0),
         'open_loop_first': open_loop_first(solver, iterations, x0, S0),
         'tempered': tempered(solver, iterations, x0, S0)}
@@ -109,7 +110,7 @@ def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> So
     sol = candidates[keep]
     sol.seconds = sum(c.seconds for c in candidates.values())
     sol.extras['schedule'] = {'ran': 'best', 'kept': keep, 'model_costs': costs,
-                              'open_loop_iterations': min(solver.open_loop_iterations,
+                              'open_loop_iterations': min(options.open_loop_iterations,
                                                           iterations - 1),
-                              'tempered_prior_scale': solver.tempered_prior_scale}
+                              'tempered_prior_scale': options.tempered_prior_scale}
     return sol

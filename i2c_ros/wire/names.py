@@ -73,6 +73,12 @@ SIMULATOR_STATUS = 'simulator'
 
 # Keys of the planner status (``DiagnosticStatus.values``, all strings).
 SOLVE_MS = 'solve_ms'
+SOLVE_MS_P50 = 'solve_ms_p50'
+"""Solve time of a replan, the planner's own percentiles over every replan of the run (its
+status goes out about once a second, ``solve_ms`` is the last replan's). The same name in
+``i2c-ros analyze``."""
+SOLVE_MS_P99 = 'solve_ms_p99'
+SOLVE_MS_MAX = 'solve_ms_max'
 ITERATIONS = 'iterations'
 ALPHA = 'alpha'
 EXPECTED_COST = 'expected_cost'
@@ -99,7 +105,7 @@ PLANNER_COUNTERS = (REPLANS, OVERRUNS, REJECTED_STATES)
 
 PLANNER_KEYS = (TASK, SOLVE_MS, ITERATIONS, ALPHA, EXPECTED_COST, GATE_INSIDE, *PLANNER_COUNTERS,
                 STATE_AGE_MS, COMMAND_LATENCY_MS_P50, COMMAND_LATENCY_MS_P99,
-                COMMAND_LATENCY_MS_MAX)
+                COMMAND_LATENCY_MS_MAX, SOLVE_MS_P50, SOLVE_MS_P99, SOLVE_MS_MAX)
 """Every planner status key the bag tools and the demo read (the planner sends them all)."""
 
 # Keys of the simulator status.
@@ -112,6 +118,7 @@ __all__ = ['ALPHA', 'CLOCK_TOPIC', 'COMMAND_LATENCY_MS_MAX', 'COMMAND_LATENCY_MS
            'PLANNER_KEYS', 'PLANNER_NODE', 'PLANNER_PARAMETERS', 'PLANNER_STATUS', 'PLAN_TOPIC',
            'REJECTED_COMMANDS', 'REJECTED_STATES', 'REPLANS', 'SIMULATOR_NODE',
            'SIMULATOR_PARAMETERS', 'SIMULATOR_STATUS', 'SIMULATOR_SUMMARY', 'SOLVE_MS',
+           'SOLVE_MS_MAX', 'SOLVE_MS_P50', 'SOLVE_MS_P99',
            'STATE_AGE_MS', 'STATE_TOPIC', 'STEP_PERIOD', 'TASK', 'TASK_DT']
 
 # ---------------------------------------------------------------------------- the policy (appended)

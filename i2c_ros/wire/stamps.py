@@ -1,4 +1,4 @@
-"""Which message stamps a node trusts: the stamp-trust rule (README, "Stamp trust").
+"""Which message stamps a node trusts: the stamp-trust rule (docs/nodes.md, "Stamp trust").
 
 A stamp is judged against the receiving node's own clock at the moment the message is
 handled (``now``, ROS time: sim time under ``use_sim_time``), never against another

@@ -9,7 +9,7 @@ import pytest
 from bagdata import DT_NS, STATE_DELAY_NS, T0_NS, Run, make_run, write_mcap
 
 from i2c_ros import tasks
-from i2c_ros.analysis.analyze import Analyzer, analyze_bag, wrap_angle
+from i2c_ros.analysis.analyze import Analyzer, analyze_bag
 from i2c_ros.analysis.stats import Decimator, Reservoir, RunningStats
 from i2c_ros.bag.reader import BagMessage
 
@@ -24,7 +24,7 @@ def expected_cost(run: Run) -> float:
 
 
 def expected_upright(run: Run, scale: float = 1.0) -> float | None:
-    th = np.array([wrap_angle(v) for v in run.xs[:, 0]])
+    th = np.angle(np.exp(1j * run.xs[:, 0]))
     up = np.abs(th) < 0.2
     t = scale * (run.stamps - run.stamps[0]) / 1e9
     for k in range(len(up)):
@@ -211,6 +211,3 @@ def test_helpers() -> None:
         rs.add(row)
     np.testing.assert_allclose(rs.mean, data.mean(0))
     np.testing.assert_allclose(rs.std, data.std(0))
-    assert wrap_angle(2 * np.pi - 0.1) == pytest.approx(-0.1)
-    assert wrap_angle(np.pi) == pytest.approx(np.pi)
-    assert wrap_angle(-np.pi) == pytest.approx(np.pi)

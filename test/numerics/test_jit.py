@@ -1,10 +1,86 @@
-"""The numba cache directory: in-tree when writable, else a user or temporary directory."""
+"""The numba set-up: nothing on import, once by ``setup()``; the cache directory: in-tree when
+writable, else a user or temporary directory."""
+import json
 import os
 import pathlib
 import subprocess
 import sys
 
 from i2c_ros.numerics import jit
+
+READ_ONLY_PACKAGE = r'''
+import json, os, sys
+import i2c_ros.numerics.jit as j
+
+real = j._writable
+j._writable = lambda p: p != j.PACKAGE_DIR / '__pycache__' and real(p)  # a read-only install
+'''
+"""The start of a fresh interpreter whose package directory counts as read-only, so that
+``setup()`` has to choose a ``NUMBA_CACHE_DIR`` (under the test's ``XDG_CACHE_HOME``)."""
+
+
+def _fresh(tmp_path, code):
+    env = {k: v for k, v in os.environ.items() if k != 'NUMBA_CACHE_DIR'}
+    env['XDG_CACHE_HOME'] = str(tmp_path / 'xdg')
+    out = subprocess.run([sys.executable, '-c', READ_ONLY_PACKAGE + code], env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_importing_jit_sets_nothing_up_and_setup_does_it_once(tmp_path):
+    state = _fresh(tmp_path, r'''
+import warnings
+imported = {'numba_loaded': 'numba' in sys.modules,
+            'cache_dir': os.environ.get('NUMBA_CACHE_DIR'), 'locked': j.cache_files_locked()}
+from numba.core import config
+from numba.core.caching import IndexDataCacheFile
+chosen = j.setup()
+save, filters = IndexDataCacheFile.save, list(warnings.filters)
+first = {'chosen': str(chosen), 'cache_dir': os.environ.get('NUMBA_CACHE_DIR'),
+         'numba_cache_dir': config.CACHE_DIR, 'locked': j.cache_files_locked(),
+         'wrapped_once': not hasattr(save.__wrapped__, '__wrapped__'),
+         'silenced': any('First-class function' in str(f[1]) for f in filters)}
+os.environ['NUMBA_CACHE_DIR'] = '/nowhere'
+again = j.setup()
+second = {'same': again == chosen, 'save_kept': IndexDataCacheFile.save is save,
+          'filters_kept': list(warnings.filters) == filters, 'location': j.cache_location()}
+print(json.dumps({'imported': imported, 'first': first, 'second': second}))
+''')
+    assert state['imported'] == {'numba_loaded': False, 'cache_dir': None, 'locked': False}
+    first = state['first']
+    assert first['chosen'].startswith(str(tmp_path / 'xdg' / 'i2c_ros' / 'numba') + '/')
+    assert first['cache_dir'] == first['numba_cache_dir'] == first['chosen']
+    assert first['locked'] and first['wrapped_once'] and first['silenced']
+    assert state['second'] == {'same': True, 'save_kept': True, 'filters_kept': True,
+                               'location': first['chosen']}
+    assert (pathlib.Path(first['chosen']) / jit.FINGERPRINT_FILE).is_file()
+
+
+def test_the_first_kernel_defined_sets_numba_up_and_caches_where_it_chose(tmp_path):
+    """Library use without an entry point (``from i2c_ros import tasks``, a notebook)."""
+    state = _fresh(tmp_path, r'''
+before = j._set_up
+import i2c_ros.tasks
+step = sys.modules['i2c_ros.tasks.pendulum'].pendulum_step
+print(json.dumps({'before': before, 'chosen': str(j.setup()), 'locked': j.cache_files_locked(),
+                  'kernel_cache': step._cache._cache_path}))
+''')
+    assert state['before'] is None and state['locked']
+    assert state['chosen'].startswith(str(tmp_path / 'xdg') + '/')
+    assert state['kernel_cache'].startswith(state['chosen'] + '/')
+
+
+def test_kernel_sources_are_found_in_the_installed_package():
+    """The fingerprint covers the package's kernels (``PACKAGE_DIR`` is ``i2c_ros/``)."""
+    found = {str(p.relative_to(jit.PACKAGE_DIR)) for p in jit.kernel_sources()}
+    assert (jit.PACKAGE_DIR / 'cli.py').is_file()
+    assert {'solver/estep.py', 'numerics/jit.py', 'numerics/linalg.py',
+            'tasks/pendulum.py'} <= found
+    users = {str(p.relative_to(jit.PACKAGE_DIR)) for p in jit.PACKAGE_DIR.rglob('*.py')
+             if any(line.startswith('from i2c_ros.numerics.jit import')
+                    for line in p.read_text().splitlines())}  # at the top, with kernels
+    assert len(users) > 10 and users <= found
 
 
 def test_an_explicit_numba_cache_dir_is_kept(monkeypatch, tmp_path):
@@ -122,7 +198,8 @@ def test_concurrent_cache_saves_keep_every_entry_with_its_own_data(tmp_path):
 
     from numba.core.caching import IndexDataCacheFile
 
-    assert jit.CACHE_FILES_LOCKED and IndexDataCacheFile._i2c_ros_locked
+    jit.setup()
+    assert jit.cache_files_locked() and IndexDataCacheFile._i2c_ros_locked
     cache = IndexDataCacheFile(str(tmp_path), 'kernel-1.py311', 'stamp')
 
     def save(worker):

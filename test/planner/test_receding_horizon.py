@@ -99,6 +99,7 @@ def test_a_bad_option_is_refused_with_its_reason_and_changes_nothing(planner):
 def test_an_options_object_replaces_the_options_and_zero_means_no_ceiling():
     options = PlannerOptions(warmup_iterations=12, solver=SolverOptions(alpha_max=0.0))
     planner = RecedingHorizon(tasks.pendulum(horizon=30), options)
-    assert planner.options is options and planner.solver.alpha_max == np.inf
+    assert planner.options is options and planner.solver.options is options.solver
+    assert planner.solver.alpha_ceiling == np.inf
     assert planner.warm_up().iterations == 12
-    assert RecedingHorizon(tasks.pendulum(horizon=30)).solver.alpha_max == 1.0
+    assert RecedingHorizon(tasks.pendulum(horizon=30)).solver.alpha_ceiling == 1.0

@@ -71,7 +71,17 @@ def upright_at_end(states: list[JointState], seconds: float = 1.0, tol: float = 
 
 
 class Lifecycle:
-    """Clients of a lifecycle node's ``change_state`` and ``get_state`` services."""
+    """Clients of a lifecycle node's ``change_state`` and ``get_state`` services.
+
+    Each call waits for its answer once, for ``CALL_TIMEOUT_S``; configure for
+    ``CONFIGURE_TIMEOUT_S``: the planner compiles its kernels and solves cold there, tens of
+    seconds on a cold numba cache and more on a loaded machine (the harness's
+    ``READY_TIMEOUT_S`` for a planner to become ready).
+    """
+
+    CALL_TIMEOUT_S = 60.0
+    CONFIGURE_TIMEOUT_S = 300.0
+    PROBE_S = 2.0
 
     def __init__(self, ros, node: str) -> None:
         self.ros = ros
@@ -79,13 +89,30 @@ class Lifecycle:
         self.get = ros.node.create_client(GetState, f'{node}/get_state')
 
     def wait(self, timeout: float = 60.0) -> bool:
-        """Wait for both services."""
-        return self.ros.spin_until(lambda: self.change.service_is_ready()
-                                   and self.get.service_is_ready(), timeout)
+        """Wait until the node hears this client: both services matched, a ``get_state`` answered.
 
-    def _call(self, client, request, timeout: float = 60.0):
+        ``service_is_ready`` tells only that this client's endpoints matched the node's; the
+        node matches this client's endpoints on its own discovery, and a request sent
+        before that can go unanswered (the first call after a start-up on a loaded
+        machine). An answer shows that both sides matched, for ``change_state`` too (a
+        node learns another participant's endpoints in the order they were made, this
+        client's ``change_state`` ones first). ``get_state`` changes nothing, so it is
+        sent again every ``PROBE_S`` until one is answered; no check runs before that.
+        """
+        end = time.monotonic() + timeout
+        if not self.ros.spin_until(lambda: self.change.service_is_ready()
+                                   and self.get.service_is_ready(), timeout):
+            return False
+        while time.monotonic() < end:
+            future = self.get.call_async(GetState.Request())
+            if self.ros.spin_until(future.done, min(self.PROBE_S, end - time.monotonic())):
+                return True
+        return False
+
+    def _call(self, client, request, timeout: float = CALL_TIMEOUT_S):
         future = client.call_async(request)
-        assert self.ros.spin_until(future.done, timeout), 'lifecycle service timed out'
+        assert self.ros.spin_until(future.done, timeout), \
+            f'lifecycle service {client.srv_name} unanswered for {timeout:g} s'
         return future.result()
 
     def state(self) -> str:
@@ -95,7 +122,9 @@ class Lifecycle:
     def transition(self, transition_id: int) -> bool:
         """Request a transition (``lifecycle_msgs/Transition`` id); whether it succeeded."""
         request = ChangeState.Request(transition=Transition(id=transition_id))
-        return self._call(self.change, request).success
+        timeout = self.CONFIGURE_TIMEOUT_S if transition_id == Transition.TRANSITION_CONFIGURE \
+            else self.CALL_TIMEOUT_S
+        return self._call(self.change, request, timeout).success
 
 
 class PendulumDriver:

@@ -57,11 +57,14 @@ def _closed_loop(ros, processes, tmp_path, scale: float, seconds: float = 8.0):
     planner = start_planner(processes, *(['use_sim_time:=true', *timeouts] if sim_time else []),
                             params_file=PENDULUM_CONFIG, name=f'planner{scale:g}')
     listen = Listener(ros)
-    wait_log(ros, processes, planner, 'ready')
+    if sim_time:  # the planner refuses states until it has heard /clock: plant once ready
+        wait_log(ros, processes, planner, 'ready')
+    # else started beside the planner: it holds the plant until the planner is matched
     sim = start_simulator(processes, f'bag_path:={bag}', 'wait_for_planner:=true',
                           f'time_scale:={scale}', f'publish_clock:={str(sim_time).lower()}',
                           f'command_timeout:={0.5 * scale}',
                           params_file=PENDULUM_CONFIG, name=f'sim{scale:g}')
+    wait_log(ros, processes, planner, 'ready')
     assert ros.spin_until(lambda: listen.states, 60.0), processes.log(sim)[-2000:]
     started = time.monotonic()
     assert ros.spin_until(lambda: listen.span() >= seconds, 4 * seconds / scale + 30)
@@ -95,16 +98,17 @@ def _status(listen: Listener, name: str, node: str) -> dict[str, str]:
 
 def test_two_namespaced_pairs_on_one_domain_run_without_crosstalk(ros, processes, tmp_path):
     pairs = {'/robot1': '[3.14159, 0.0]', '/robot2': '[2.6, 0.5]'}
-    listeners, commands = {}, {}
-    for ns, x0 in pairs.items():
+    listeners, commands, planners = {}, {}, []
+    for ns, x0 in pairs.items():  # all four at once: each simulator waits for its planner
         listeners[ns] = Listener(ros, ns)
         commands[ns] = []
         ros.node.create_subscription(JointState, f'{ns}/command', commands[ns].append, 50)
-        planner = start_planner(processes, *PLANNER, ns=ns, name=f'planner{ns[1:]}')
-        wait_log(ros, processes, planner, 'ready')
+        planners.append(start_planner(processes, *PLANNER, ns=ns, name=f'planner{ns[1:]}'))
         start_simulator(processes, *SIMULATOR, f'initial_state:={x0}',
                         f"bag_path:={tmp_path / (ns[1:] + '.mcap')}", ns=ns,
                         name=f'sim{ns[1:]}')
+    for planner in planners:
+        wait_log(ros, processes, planner, 'ready')
     assert ros.spin_until(lambda: all(len(v.states) > 150 for v in listeners.values()), 60)
     ros.spin_for(1.0)
     topics = {name for name, _ in ros.node.get_topic_names_and_types()}
@@ -135,9 +139,9 @@ def test_each_command_format_drives_the_pendulum_upright(ros, processes, tmp_pat
     planner = start_planner(processes, f'command_format:={fmt}', 'command_points:=3',
                             params_file=PENDULUM_CONFIG, remaps=remap)
     listen = Listener(ros)
-    wait_log(ros, processes, planner, 'ready')
     sim = start_simulator(processes, f'command_format:={fmt}', f"bag_path:={tmp_path / 'a.mcap'}",
                           'wait_for_planner:=true', params_file=PENDULUM_CONFIG, remaps=remap)
+    wait_log(ros, processes, planner, 'ready')
     assert ros.spin_until(lambda: listen.span() >= 7.0, 60.0), processes.log(sim)[-2000:]
     assert upright_at_end(listen.states)
     status = [v for k, v in listen.status.items() if k.startswith('simulator@')]

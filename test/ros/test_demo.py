@@ -49,6 +49,7 @@ def test_demo_swings_the_pendulum_up_within_5_s_and_holds_it(tmp_path, ros_domai
     assert sorted(p.name for p in plots.glob('*.png')) == sorted(f'{n}.png' for n in FIGURES)
 
 
+@pytest.mark.startup
 def test_demo_refuses_bad_arguments_cleanly(tmp_path):
     out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'demo', '--duration', '-1',
                           '--bag', str(tmp_path / 'x.mcap')], capture_output=True, text=True,
@@ -56,6 +57,27 @@ def test_demo_refuses_bad_arguments_cleanly(tmp_path):
     assert out.returncode != 0
     assert 'Traceback' not in out.stderr
     assert 'duration' in out.stderr
+
+
+@pytest.mark.startup
+@pytest.mark.parametrize(('extra', 'reason'), [
+    (['--param', 'planner_node-horizon=50'],
+     "bad --param 'planner_node-horizon=50'; use NODE:NAME:=VALUE"),
+    (['--param', 'someone:horizon:=50'], "bad --param 'someone:horizon:=50'"),
+    (['--config', 'BAD_YAML'], 'the parameter file BAD_YAML is not YAML: '),
+])
+def test_demo_refuses_a_bad_param_or_parameter_file_before_starting_a_node(tmp_path, extra,
+                                                                         reason):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('planner_node: {ros__parameters: [unclosed\n')
+    extra = [str(bad) if a == 'BAD_YAML' else a for a in extra]
+    out = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'demo', '--duration', '1',
+                          '--bag', str(tmp_path / 'x.mcap'), *extra],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and 'Traceback' not in out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith('i2c-ros demo: error: ' + reason.replace('BAD_YAML', str(bad)))
+    assert 'planner ready' not in out.stderr and not (tmp_path / 'x.mcap').exists()
 
 
 def test_demo_runs_a_user_task_from_its_module(tmp_path, ros_domain_id, monkeypatch):

@@ -34,6 +34,7 @@ def _run_help(module: str, flag: str) -> subprocess.CompletedProcess[str]:
                           text=True, env=env, timeout=120, check=False)
 
 
+@pytest.mark.startup
 @pytest.mark.parametrize('flag', ['--help', '-h'])
 @pytest.mark.parametrize('node', sorted(NODES))
 def test_help_lists_every_parameter_without_starting_ros(node, flag):
@@ -51,6 +52,7 @@ def test_help_lists_every_parameter_without_starting_ros(node, flag):
     assert 'qos_overrides.' in text and 'use_sim_time' in text
 
 
+@pytest.mark.startup
 def test_help_shows_ranges_and_task_defaults():
     planner = _run_help(NODES['planner_node'], '--help').stdout
     assert ('  replan_rate  double, default 20, range [0.5, 500]; at the next replan'
@@ -115,6 +117,7 @@ CASES = [
 ]
 
 
+@pytest.mark.startup
 @pytest.mark.parametrize(('node', 'args', 'reason'), CASES,
                          ids=[f'{n}-{" ".join(a)}' for n, a, _ in CASES])
 def test_start_up_errors_are_one_fatal_line(processes, tmp_path, node, args, reason):

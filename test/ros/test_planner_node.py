@@ -21,8 +21,10 @@ PENDULUM = tasks.pendulum()
 
 
 def start_planner(processes, *params: str, name: str = 'planner'):
+    # statuses at 20 Hz, as fast as the replans: the checks read the last one after a drive
     args = [sys.executable, '-m', 'i2c_ros.ros.planner_node', '--ros-args',
-            '-p', 'warmup_iterations:=40', '-p', 'state_timeout:=0.4']
+            '-p', 'warmup_iterations:=40', '-p', 'state_timeout:=0.4',
+            '-p', 'diagnostics_period:=0.05']
     for p in params:
         args += ['-p', p]
     return processes.start(args, name)
@@ -226,6 +228,7 @@ def test_planner_runs_a_user_task_from_an_import_path(ros, processes):
     assert command.effort[0] > 0.1 and command.effort[1] > 0.05, list(command.effort)
 
 
+@pytest.mark.startup
 @pytest.mark.parametrize(('task', 'reason'), [
     ('point_mass:absent', "'point_mass' has no 'absent'"),
     ('no_such_module:make', "cannot import 'no_such_module'"),

@@ -169,6 +169,7 @@ def test_control_source_validation_stale_and_refused_policies(ros, processes, tm
     assert len([t for t, *_ in messages if t == '/policy']) == 3  # recorded as received
 
 
+@pytest.mark.startup
 def test_a_bad_control_source_at_start_up_is_one_fatal_line(processes):
     proc = start_simulator(processes, 'control_source:=plan', "bag_path:=''", name='bad')
     assert proc.wait(timeout=60) == 1

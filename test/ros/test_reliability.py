@@ -46,22 +46,14 @@ def test_soak_smoke(tmp_path, ros_domain_id):
     assert json.loads(recorded['horizon']) == 100 and json.loads(recorded['task']) == 'pendulum'
 
 
-def _faults(tmp_path: Path, domain: int) -> None:
-    r = harness('faults', tmp_path, domain)
-    assert r['planner_kill']['zero_effort_after_last_command_s'] <= 0.5 + 0.2
-    assert r['simulator_kill']['bag_truncated'] is True
-    assert r['simulator_kill']['commands_from_the_old_plan'] == 0
-
-
 def test_faults_smoke(tmp_path, ros_domain_id):
-    """The faults' checks read timings of one closed loop on a shared machine from its
-    bags and logs (a check failed in about one run in four in fresh clones): a failed run
-    is printed and run once more, and the second must pass every check."""
-    try:
-        _faults(tmp_path / 'first', ros_domain_id)
-    except AssertionError as first:
-        print(f'first faults run failed, running it again: {str(first)[-3000:]}')
-        _faults(tmp_path / 'second', ros_domain_id)
+    """One run passes every check of the faults part (each check, and how it fails on the
+    broken behaviour: test/reliability/test_faults.py)."""
+    r = harness('faults', tmp_path, ros_domain_id)
+    pk, sk = r['planner_kill'], r['simulator_kill']
+    assert r['command_timeout_s'] < pk['command_age_when_zeroed_s'] <= r['zero_bound_s']
+    assert pk['zero_held_until_new_planner'] and sk['bag_truncated'] is True
+    assert sk['first_replan_cold'] and sk['new_states_left_unanswered'] >= 1
 
 
 @pytest.mark.skipif(os.geteuid() != 0 or shutil.which('ip') is None,

@@ -90,6 +90,7 @@ def test_the_parameter_gives_the_robot_to_a_shipped_task(ros, processes, renamed
     assert 'waiting' not in processes.log(planner)
 
 
+@pytest.mark.startup
 def test_no_description_in_time_is_one_fatal_line(processes):
     proc = processes.start([sys.executable, '-m', 'i2c_ros.ros.planner_node', '--ros-args',
                             '-p', 'task:=urdf', '-p', 'robot_description_timeout:=0.5'],

@@ -311,6 +311,7 @@ def test_sigkill_keeps_completed_chunks(ros, processes, tmp_path: Path, mcap_pre
     assert commands[:len(older)] == pytest.approx(older)
 
 
+@pytest.mark.startup
 def test_invalid_parameters_fail_cleanly(processes, tmp_path: Path) -> None:
     bad_task = processes.simulator('task:=acrobot', "bag_path:=''", name='bad_task')
     bad_state = processes.simulator('initial_state:=[1.0, 2.0, 3.0]', "bag_path:=''",

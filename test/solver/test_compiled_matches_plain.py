@@ -10,7 +10,8 @@ from i2c_ros import I2C, tasks
 def test_fast_and_plain_paths_agree(name, mode):
     task = tasks.make(name, horizon=20)
     covariance = name == 'linear_covariance'
-    kwargs = dict(inference='cubature', mode=mode, covariance_control=covariance,
+    kwargs = dict(inference='cubature', mode=mode,
+                  covariance_control='anneal' if covariance else 'off',
                   alpha_adaptive=not covariance)
     fast = I2C(task, compiled=True, **kwargs).solve(iterations=4)
     plain = I2C(task, compiled=False, **kwargs).solve(iterations=4)

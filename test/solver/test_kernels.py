@@ -133,7 +133,8 @@ def _pass_inputs(solver, sol):
 def test_fused_mstep_equals_the_reference_expected_cost(name, inference):
     task = tasks.make(name, horizon=25)
     covariance = name == 'linear_covariance'
-    solver = I2C(task, inference=inference, covariance_control=covariance,
+    solver = I2C(task, inference=inference,
+                 covariance_control='anneal' if covariance else 'off',
                  alpha_adaptive=not covariance)
     sol = solver.solve(iterations=3)
     out = Pass.empty(task.horizon, task.nx, task.nu)
@@ -168,7 +169,7 @@ def test_compiled_em_loop_equals_python_driven_esteps():
         running, terminal = solver.expected_cost(out)
         alphas.append(alpha)
         costs.append(running + terminal)
-        alpha = alpha_update(alpha, costs[-1], solver._n_obs, solver.alpha_damping)
+        alpha = alpha_update(alpha, costs[-1], solver._n_obs, solver.options.alpha_damping)
         pm, pS = out.ms.copy(), out.Ss.copy()
     np.testing.assert_allclose(fast.alpha_history, alphas + [alpha], rtol=1e-9)
     np.testing.assert_allclose(fast.expected_cost_history, costs, rtol=1e-9)

@@ -19,9 +19,10 @@ def test_one_estep_is_lqr(lq_system, riccati, inference, alpha, compiled):
     H = 25
     task = tasks.linear_quadratic(A, B, Q, R, Qf, horizon=H, x0=[1.0, -0.5, 0.3],
                                   x0_cov=0.1 * np.eye(3))
-    sol = I2C(task, inference=inference, mode='feedback', certainty_equivalent=True,
+    flat = task.with_options(input_prior_cov=np.eye(2) * (1e8 / alpha))
+    sol = I2C(flat, inference=inference, mode='feedback', certainty_equivalent=True,
               alpha=alpha, alpha_adaptive=False, input_prior_mean=0.0,
-              input_prior_cov=1e8 / alpha, compiled=compiled).solve(iterations=1)
+              compiled=compiled).solve(iterations=1)
     K_lqr, _ = riccati(A, B, Q, R, Qf, H)
     rel = np.abs(sol.policy.K + K_lqr).max() / np.abs(K_lqr).max()
     assert rel < 1e-6

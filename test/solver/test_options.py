@@ -5,32 +5,39 @@ import inspect
 import math
 import pathlib
 
+import numpy as np
 import pytest
 import yaml
 
 from i2c_ros import tasks
 from i2c_ros.commands import solve
+from i2c_ros.inference.rules import rule_id
 from i2c_ros.planner.receding_horizon import RecedingHorizon
 from i2c_ros.ros import parameters
+from i2c_ros.solver import constants
 from i2c_ros.solver.i2c import I2C
 from i2c_ros.solver.options import (
     COLD_OPTIONS,
+    NONE,
     OPTIONS,
-    SOLVER_ARGUMENTS,
+    SOLVER_OPTIONS,
+    TASK_DEFAULT,
+    Option,
     OptionsError,
     PlannerOptions,
     SolverOptions,
     check,
 )
+from i2c_ros.solver.policy import chi2_threshold
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 NODE_OWN = {'task', 'task_args', 'robot_description', 'robot_description_timeout',
             'replan_rate', 'replan_trigger', 'plan_points', 'state_timeout',
             'max_state_age', 'autostart', 'command_format', 'command_points', 'inactive_output',
-            'frame_id', 'policy_steps', 'realtime_priority'}
+            'frame_id', 'policy_steps', 'realtime_priority', 'diagnostics_period'}
 SOLVE_OWN = {'help', 'task', 'task_args', 'iterations', 'execute', 'rollouts', 'seed', 'prior_seed',
              'prior_seeds', 'json'}
-I2C_ARGUMENTS = {'input_prior_mean', 'unscented', 'linearize_eps', 'compiled'}
+I2C_ARGUMENTS = {'options', 'input_prior_mean', 'unscented', 'linearize_eps', 'compiled'}
 STATED_SCHEDULE = {'task', 'replan_rate', 'replan_trigger', 'iterations_per_replan',
                    'warmup_iterations'}
 
@@ -105,13 +112,14 @@ def test_the_receding_horizon_takes_every_planner_option_to_its_solver():
     assert planner.options.values() == {**changes, 'covariance_control': 'off'}
     s = planner.solver
     assert planner.task.horizon == 20 and planner.task.process_noise[0, 0] == 0.2
-    assert (s.inference, s.mode_name, s.p, s.certainty_equivalent) == (
-        'unscented', 'feedback', 0.9, False)
-    assert (s.alpha0, s.alpha_adaptive, s.alpha_damping, s.alpha_max) == (
-        0.02, False, 0.5, math.inf)
-    assert s.input_prior_cov[0, 0] == 3.0 and s.smooth_terminal is False
-    assert (s.schedule, s.open_loop_iterations, s.tempered_prior_scale, s.execution_gate,
-            s.gate_per_trajectory) == ('open_loop_first', 3, 2.0, 'posterior', False)
+    assert s.options is planner.options.solver
+    assert s.options.values() == {n: v for n, v in planner.options.values().items()
+                                  if n in {o.name for o in SOLVER_OPTIONS}}
+    assert (s.rule, s.mode, s.gate) == (rule_id('unscented'), constants.FB,
+                                        constants.GATES['chi2'])
+    assert s.threshold == chi2_threshold(0.9, 2)
+    assert (s.alpha0, s.alpha_ceiling) == (0.02, math.inf)
+    np.testing.assert_array_equal(s.input_prior_cov, [[3.0]])
     planner.warm_up()
     assert planner.plan.solution.iterations == 7
 
@@ -128,22 +136,16 @@ def test_the_config_files_set_known_options_and_restate_no_default():
                 f'{task}.yaml restates the default of {name}'
 
 
-def test_i2c_takes_its_option_defaults_from_the_options_object():
-    defaults = SolverOptions().to_i2c_kwargs()
+def test_i2c_spells_no_option_itself():
+    """``I2C`` takes the options object; its own keywords are problem data, not options."""
     params = dict(inspect.signature(I2C.__init__).parameters)
     params.pop('self'), params.pop('task')
-    for name, p in params.items():
-        if name in I2C_ARGUMENTS or p.kind is p.VAR_KEYWORD:
-            continue
-        if name == 'options':
-            assert p.default in (None, SolverOptions())
-            continue
-        assert name in defaults, f'I2C declares {name!r}, which the options object does not know'
-        assert p.default == defaults[name], f'I2C default {name}={p.default!r}, options say ' \
-            f'{defaults[name]!r}'
-    assert set(SOLVER_ARGUMENTS) == I2C_ARGUMENTS
-    if 'options' not in params:
-        assert set(defaults) <= set(params)
+    changes = params.pop('changes')
+    assert changes.kind is changes.VAR_KEYWORD
+    assert set(params) == I2C_ARGUMENTS and not set(params) & set(OPTIONS)
+    assert params['options'].default is None
+    assert all(p.kind is p.KEYWORD_ONLY for n, p in params.items() if n != 'options')
+    assert I2C(tasks.pendulum(horizon=10)).options == SolverOptions()
 
 
 @pytest.mark.parametrize('name, value, reason', [
@@ -214,14 +216,61 @@ def test_cold_options_and_their_changes():
         'alpha', 'horizon'}
 
 
-def test_the_i2c_keywords_translate_the_zero_sentinels():
-    kwargs = SolverOptions().to_i2c_kwargs()
-    assert kwargs['alpha'] is None and kwargs['input_prior_cov'] is None
-    assert kwargs['p'] == 0.95 and kwargs['covariance_control'] is False
-    kwargs = SolverOptions(alpha=0.2, alpha_max=0.0, input_prior_cov=4.0,
-                           gate_probability=0.9, covariance_control='exact').to_i2c_kwargs()
-    assert (kwargs['alpha'], kwargs['alpha_max'], kwargs['input_prior_cov']) == (
-        0.2, math.inf, 4.0)
-    assert kwargs['p'] == 0.9 and kwargs['covariance_control'] == 'exact'
-    solver = I2C(tasks.linear_covariance(), **kwargs)
-    assert solver.covariance_control and solver.covariance_schedule == 'exact'
+def test_what_zero_stands_for_is_declared_and_the_description_says_it():
+    """The field says what 0 stands for; the text says the same (fails if either changes)."""
+    zeros = {name: o.zero for name, o in OPTIONS.items() if o.zero is not None}
+    assert zeros == {'alpha': TASK_DEFAULT, 'input_prior_cov': TASK_DEFAULT,
+                     'horizon': TASK_DEFAULT, 'model_process_noise': TASK_DEFAULT,
+                     'alpha_max': NONE, 'covariance_control': NONE}
+    for name, o in OPTIONS.items():
+        if o.kind is str:
+            assert (o.zero is not None) == ('off' in o.choices), name
+        else:
+            assert ('0 means' in o.description) == (o.zero is not None), name
+            assert o.zero is None or f'0 means {o.zero}' in o.description, name
+    assert OPTIONS['covariance_control'].zero_value == 'off'
+    assert OPTIONS['horizon'].zero_value == 0 and OPTIONS['alpha'].zero_value == 0.0
+
+
+def test_the_meaning_of_zero_comes_from_the_field_not_the_text():
+    worded = Option('x', 0.0, 'Some value; 0 means the task default.')
+    assert worded.resolve(0.0, task_default=5.0) == 0.0
+    declared = Option('x', 0.0, 'Some value.', zero=TASK_DEFAULT)
+    assert declared.resolve(0.0, task_default=5.0, none=7.0) == 5.0
+    assert declared.resolve(2.0, task_default=5.0) == 2.0
+    assert Option('x', 1.0, 'A ceiling.', zero=NONE).resolve(0, task_default=5.0,
+                                                           none=math.inf) == math.inf
+    for bad in (dict(default=True, zero=NONE), dict(default='a', choices=('a',), zero=NONE),
+                dict(default=0.0, zero='nothing')):
+        with pytest.raises(ValueError, match='zero'):
+            Option('x', description='d', **bad)
+
+
+def test_the_solver_reads_zero_as_its_declaration_says():
+    task = tasks.linear_covariance()
+    default = I2C(task)
+    assert default.alpha0 == task.alpha0 and default.alpha_ceiling == 1.0
+    np.testing.assert_array_equal(default.input_prior_cov, task.input_prior_cov)
+    assert not default.covariance_controlled
+    zeros = I2C(task, alpha=0.0, alpha_max=0.0, input_prior_cov=0.0, covariance_control='off')
+    assert (zeros.alpha0, zeros.alpha_ceiling) == (task.alpha0, math.inf)
+    np.testing.assert_array_equal(zeros.input_prior_cov, task.input_prior_cov)
+    given = I2C(task, alpha=0.2, alpha_max=3.0, input_prior_cov=4.0,
+                covariance_control='exact')
+    assert (given.alpha0, given.alpha_ceiling) == (0.2, 3.0) and given.covariance_controlled
+    np.testing.assert_array_equal(given.input_prior_cov, [[4.0]])
+    assert given.solve(iterations=2).extras['schedule'] == 'exact'
+    options = PlannerOptions(model_process_noise=0.0, horizon=0)
+    assert options.resolved('horizon', task_default=50) == 50
+    assert options.resolved('model_process_noise') is None
+    assert PlannerOptions(horizon=20).resolved('horizon', task_default=50) == 20
+
+
+def test_a_check_between_two_options_is_the_declarations():
+    with pytest.raises(OptionsError) as err:
+        SolverOptions(covariance_control='exact', smooth_terminal=False)
+    assert err.value.reasons == {'smooth_terminal': 'smooth_terminal=False applies to the '
+                                 'terminal cost, not to covariance_control'}
+    with pytest.raises(OptionsError, match='smooth_terminal'):
+        SolverOptions(smooth_terminal=False).updated({'covariance_control': 'anneal'})
+    assert SolverOptions(smooth_terminal=False).covariance_control == 'off'

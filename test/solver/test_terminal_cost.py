@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from i2c_ros import I2C, tasks
+from i2c_ros.solver.options import OptionsError
 
 
 def _gains(lq, riccati, Qf, H=8, **options):
@@ -40,6 +41,8 @@ def test_unsmoothed_ablation_drops_the_terminal_cost_from_the_gains(lq_system, r
 
 
 def test_unsmoothed_ablation_is_refused_with_covariance_control():
-    with pytest.raises(ValueError, match='smooth_terminal'):
-        I2C(tasks.linear_covariance(), covariance_control=True, alpha_adaptive=False,
+    with pytest.raises(OptionsError, match='smooth_terminal=False applies to the terminal '
+                       'cost, not to covariance_control') as err:
+        I2C(tasks.linear_covariance(), covariance_control='anneal', alpha_adaptive=False,
             smooth_terminal=False)
+    assert set(err.value.reasons) == {'smooth_terminal'}

@@ -215,7 +215,7 @@ def host_flags() -> tuple[str, ...]:
     """``-mavx2 -mfma`` when this CPU has both, else none (also when LLVM cannot tell).
 
     The generated scalar code then uses the three-operand encodings and fused
-    multiply-adds: the step's Jacobian 25 % faster on an AMD EPYC (5.1 -> 3.8 us).
+    multiply-adds (docs/results/robots.md has the measured gain).
     The flags are part of the library's hash, so that a cache shared with a CPU without
     them never serves it there. With fused multiply-adds the results depend on the CPU at
     the level of rounding (about 1e-12 relative).
