@@ -108,6 +108,16 @@ def _first_replan_status(s: Scan) -> Status | None:
     return None
 
 
+def _last_simulator_status(s: Scan, before_ns: float) -> Status | None:
+    """The last simulator status logged before ``before_ns``.
+
+    Its counters include every command logged before it: the simulator records a command
+    and checks it in one callback, on one thread, and publishes its status from another.
+    """
+    return next((st for st in reversed(s.statuses) if st.name.endswith(
+        names.SIMULATOR_STATUS) and st.t * 1e9 < before_ns), None)
+
+
 def _last_planner_status(s: Scan) -> Status | None:
     return next((st for st in reversed(s.statuses)
                  if st.name.endswith(names.PLANNER_STATUS)), None)
@@ -136,18 +146,21 @@ def stall_figures(s: Scan, stop_ns: int, cont_ns: int, timeout_s: float,
                   end_ns: float, bound_s: float) -> dict[str, Any]:
     """Figures of the SIGSTOP fault (module docstring, 1); ``bound_s``: :func:`zero_bound_s`.
 
-    The last command before the stall is the last one logged before the resume (those
-    logged after the stop were in flight); control is back at the first command logged
+    Stale commands are counted up to the last simulator status before ``end_ns``, whose
+    count of refused ones covers exactly those. The last command before the stall is the
+    last one logged before the resume (those logged after the stop were in flight); control is back at the first command logged
     after the resume that is not older than ``command_timeout`` by the bag, the first the
     simulator may take (its own age of a command is the larger: it reads its clock after
     the recorder did).
     """
-    window = (s.command_log >= stop_ns) & (s.command_log < end_ns) & (s.command_stamp > 0)
+    counted = _last_simulator_status(s, end_ns)
+    counted_ns = counted.t * 1e9 if counted is not None else -math.inf
+    window = (s.command_log >= stop_ns) & (s.command_log < counted_ns) & (s.command_stamp > 0)
     age_s = (s.command_log[window] - s.command_stamp[window]) * 1e-9
     stale = int(np.sum(age_s > timeout_s))
     before = int(s.last_status(names.SIMULATOR_STATUS, stop_ns).get(
         'untrusted_command_stamps', 0))
-    after = int(s.last_status(names.SIMULATOR_STATUS, end_ns).get('untrusted_command_stamps', 0))
+    after = int(counted.values.get('untrusted_command_stamps', 0)) if counted else before
     last_cmd = s.command_log[s.command_log < cont_ns]
     last_ns = float(last_cmd[-1]) if last_cmd.size else math.nan
     zeroed = _first_zeroed(s, last_ns)

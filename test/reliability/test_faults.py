@@ -48,7 +48,7 @@ def _simulator(commands: list[tuple[int, int]], end_ns: int, timeout_s: float = 
     """
     out, taken, refused, i = [], None, 0, 0
     for t in range(0, end_ns, int(PERIOD * S)):
-        while i < len(commands) and commands[i][0] <= t:
+        while i < len(commands) and commands[i][0] < t:
             log, stamp = commands[i]
             if stale_input or log - stamp <= TIMEOUT * S:
                 taken = log
@@ -106,7 +106,7 @@ def test_a_planner_kill_check_fails_on_a_broken_simulator(simulator, failing):
 STOP, CONT = 10 * S, 12 * S
 
 
-def _stall(**simulator: object) -> dict:
+def _stall(end_ns: int = END, **simulator: object) -> dict:
     states = np.arange(0, END, STEP * S)
     commands = _answers(states, 0, STOP)
     # after the resume: the states of the stall answered late (stale), then fresh ones
@@ -114,7 +114,7 @@ def _stall(**simulator: object) -> dict:
         states[(states >= STOP) & (states < CONT - 0.6 * S)][-5:])]
     commands += _answers(states, CONT + 0.1 * S, END)
     s = _scan(states, commands, _simulator(commands, END, **simulator))  # type: ignore[arg-type]
-    return stall_figures(s, STOP, CONT, TIMEOUT, END, BOUND)
+    return stall_figures(s, STOP, CONT, TIMEOUT, end_ns, BOUND)
 
 
 def test_a_stall_zeroes_refuses_the_stale_commands_and_holds_zero():
@@ -122,6 +122,12 @@ def test_a_stall_zeroes_refuses_the_stale_commands_and_holds_zero():
     assert r['stale_commands_arrived'] == 5 and r['stale_commands_refused'] == 5
     assert r['zero_within_command_timeout'] and r['zero_input_while_stalled']
     assert r['first_takeable_command_after_resume_s'] == pytest.approx(0.105)
+
+
+def test_stale_commands_count_up_to_the_last_simulator_status():
+    # the window ends between the stale commands' arrival and the status that counts them
+    r = _stall(end_ns=CONT + int(0.05 * S))
+    assert r['stale_commands_arrived'] == r['stale_commands_refused'] == 0
 
 
 def test_a_stall_check_fails_when_a_stale_command_is_taken():
