@@ -148,10 +148,10 @@ def stall_figures(s: Scan, stop_ns: int, cont_ns: int, timeout_s: float,
 
     Stale commands are counted up to the last simulator status before ``end_ns``, whose
     count of refused ones covers exactly those. The last command before the stall is the
-    last one logged before the resume (those logged after the stop were in flight); control is back at the first command logged
-    after the resume that is not older than ``command_timeout`` by the bag, the first the
-    simulator may take (its own age of a command is the larger: it reads its clock after
-    the recorder did).
+    last one logged before the resume (those logged after the stop were in flight);
+    control is back at the first command logged after the resume that is not older than
+    ``command_timeout`` by the bag, the first the simulator may take (its own age of a
+    command is the larger: it reads its clock after the recorder did).
     """
     counted = _last_simulator_status(s, end_ns)
     counted_ns = counted.t * 1e9 if counted is not None else -math.inf
