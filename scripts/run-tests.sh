@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
 # Run the test suite in .venv. With no arguments: first the solver's numba kernels are
-# compiled once (a table1 --quick and a covariance run; a fresh clone has no cache, and
-# every worker and every process a test starts would otherwise compile the same kernels
-# at the same time; a failure there only costs time, the tests report it), then the tests
-# that start no ROS nodes, with the `startup` ones (nodes that stop at start-up: no closed
-# loop, no timing check), on every core (pytest-xdist, one test file per worker at a
-# time), then the other tests marked `ros` one at a time, since their timing checks assume
-# nothing else runs beside their nodes. With arguments: one pytest run of those. pytest's
-# exit code 5 ("no tests collected") is a failure; an interrupted or misconfigured first
-# part (exit 2, 3 or 4) skips the second. I2C_ROS_PYTEST replaces the pytest command
-# (test/test_run_tests.py uses a stand-in) and skips the compilation.
+# compiled once (a table1 --quick and a covariance run, side by side; a fresh clone has no
+# cache, and every worker and every process a test starts would otherwise compile the same
+# kernels at the same time; a failure there only costs time, the tests report it). Then two
+# parts at once: the tests marked `ros` (they start ROS nodes and check closed loops) one at
+# a time at normal priority, and beside them, at the lowest priority (nice 19), the tests
+# that start no ROS nodes with the `startup` ones (nodes that stop at start-up: no closed
+# loop, no timing check) on every core (pytest-xdist, one test file per worker at a time).
+# The ROS tests leave most of the CPU idle (their nodes wait for states and timers); the
+# other part takes only what they leave, as any low-priority load on a robot's computer
+# would. Its output follows the ROS part's. I2C_ROS_TEST_SERIAL=1 runs the parts one after
+# the other instead. With arguments: one pytest run of those. pytest's exit code 5 ("no
+# tests collected") is a failure; the exit code is the first part's when it was
+# interrupted or misconfigured (2, 3 or 4), else the first failure of the two.
+# I2C_ROS_PYTEST replaces the pytest command (test/test_run_tests.py uses a stand-in) and
+# skips the compilation.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 trap 'exit 130' INT
@@ -24,11 +29,13 @@ run() {
   return "$rc"
 }
 compile_kernels() {
-  local dir rc
+  local dir rc=0
   dir=$(mktemp -d) || return 0
   .venv/bin/python -m i2c_ros.cli table1 --quick --workers 1 --out "$dir/table1" \
-    > "$dir/log" 2>&1 && .venv/bin/python -m i2c_ros.cli covariance --json >> "$dir/log" 2>&1
-  rc=$?
+    > "$dir/table1.log" 2>&1 &
+  local table1=$!
+  .venv/bin/python -m i2c_ros.cli covariance --json > "$dir/covariance.log" 2>&1 || rc=$?
+  wait "$table1" || rc=$?
   if [ "$rc" != 0 ]; then
     echo "note: compiling the kernels first failed (exit $rc); the tests compile them" >&2
   fi
@@ -42,13 +49,31 @@ if [ -z "${I2C_ROS_PYTEST:-}" ]; then
   compile_kernels
 fi
 workers=${I2C_ROS_TEST_WORKERS:-$(nproc)}
-run -m "not ros or startup" -n "$workers" --dist loadfile
-first=$?
-case "$first" in
-  2|3|4) exit "$first" ;;
-esac
-run -m "ros and not startup"
-second=$?
+others=(-m "not ros or startup" -n "$workers" --dist loadfile)
+if [ -n "${I2C_ROS_TEST_SERIAL:-}" ]; then
+  run "${others[@]}"
+  first=$?
+  case "$first" in
+    2|3|4) exit "$first" ;;
+  esac
+  run -m "ros and not startup"
+  second=$?
+else
+  log=$(mktemp)
+  ( renice -n 19 -p "$BASHPID" > /dev/null; run "${others[@]}" ) > "$log" 2>&1 &
+  background=$!
+  trap 'pkill -INT -P "$background"; kill "$background" 2> /dev/null; rm -f "$log"; exit 130' INT
+  run -m "ros and not startup"
+  second=$?
+  wait "$background"
+  first=$?
+  echo "---- the tests that start no ROS nodes (run beside the ROS tests, nice 19) ----"
+  cat "$log"
+  rm -f "$log"
+  case "$first" in
+    2|3|4) exit "$first" ;;
+  esac
+fi
 if [ "$first" != 0 ]; then
   exit "$first"
 fi

@@ -7,6 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=.venv
+uv_version=0.13.15
 python=${PYTHON:-python3}
 system_ros=0
 if [ "${ROS_DISTRO:-}" = "jazzy" ] && "$python" -c 'import rclpy' 2>/dev/null; then
@@ -37,6 +38,17 @@ fi
 if [ "$with_tests" = 1 ]; then
   reqs+=(-r requirements/test.txt)
 fi
-"${pip[@]}" "${reqs[@]}"
+# uv installs the same pinned requirements from the same indexes as pip, in a tenth of the
+# time; where it cannot be installed or fails, pip does it (I2C_ROS_PIP_ONLY=1: pip only).
+if [ -z "${I2C_ROS_PIP_ONLY:-}" ] && "${pip[@]}" "uv==$uv_version" 2>/dev/null; then
+  read -r -a indexes <<< "$("$venv/bin/python" scripts/pip_indexes.py)"
+  if ! "$venv/bin/python" -m uv pip install -q --python "$venv/bin/python" --compile-bytecode \
+      --index-strategy unsafe-best-match "${indexes[@]}" "${reqs[@]}"; then
+    echo "note: uv could not install the requirements; pip installs them" >&2
+    "${pip[@]}" "${reqs[@]}"
+  fi
+else
+  "${pip[@]}" "${reqs[@]}"
+fi
 "${pip[@]}" --no-deps -e .
 touch "$stamp"
