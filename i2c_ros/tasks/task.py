@@ -41,6 +41,8 @@ class Task:
     ``upright_index``: the state coordinate whose upright is ``0`` (swing-up tasks);
     ``target_position_index``: where a Cartesian target sits in ``phi`` (three entries,
     the target in ``z_target``), for tasks that reach a point (the URDF tasks).
+    ``locked_joints``: joints of the robot that the task does not plan, held at
+    ``locked_positions`` (URDF tasks with ``planned_joints``; not in ``joint_names``).
     """
 
     name: str
@@ -67,6 +69,8 @@ class Task:
     state_names: tuple[str, ...] = ()
     joint_names: tuple[str, ...] = ()
     actuated_joints: tuple[str, ...] = ()
+    locked_joints: tuple[str, ...] = ()
+    locked_positions: tuple[float, ...] = ()
     angle_indices: tuple[int, ...] = ()
     upright_index: int | None = None
     target_position_index: int | None = None

@@ -85,6 +85,13 @@ def _fields(task: Task) -> None:
             raise TaskError(f'{name} must index the state (0..{nx - 1}), got {value!r}')
     if task.state_names and len(task.state_names) != nx:
         raise TaskError(f'state_names must name the {nx} states, got {len(task.state_names)}')
+    if len(task.locked_positions) != len(task.locked_joints) \
+            or not np.all(np.isfinite(np.asarray(task.locked_positions, dtype=float))):
+        raise TaskError(f'locked_positions must be {len(task.locked_joints)} finite numbers, '
+                        f'one per locked joint, got {task.locked_positions!r}')
+    both = sorted(set(task.locked_joints) & set(task.joint_names))
+    if both:
+        raise TaskError(f'joints {both} are both planned (joint_names) and locked')
 
 
 def _evaluate(name: str, function: Any, args: tuple[np.ndarray, ...], shape: tuple[int, ...]

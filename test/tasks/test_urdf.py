@@ -18,13 +18,19 @@ DT = 0.01
 
 
 def reference_step(robot_name: str, x: np.ndarray, u: np.ndarray, dt: float,
-                   mass_scale: float = 1.0) -> np.ndarray:
-    """Semi-implicit Euler on ``pinocchio.aba`` with the URDF's damping (written here)."""
+                   mass_scale: float = 1.0, implicit: bool = True,
+                   armature: np.ndarray | float = 0.0) -> np.ndarray:
+    """Semi-implicit Euler on ``pinocchio.aba`` with the URDF's damping (written here).
+
+    ``implicit``: the damping backward Euler, ``(M + armature + dt b) (v' - v) = dt (u - b v
+    - h)``, Pinocchio's armature standing in for ``dt b``.
+    """
     robot = load_robot(robot_name)
     model = robot.model.copy()
     for j in range(1, model.njoints):
         model.inertias[j] = pin.Inertia.FromDynamicParameters(
             mass_scale * model.inertias[j].toDynamicParameters())
+    model.armature = np.zeros(robot.nj) + armature + (dt * robot.damping if implicit else 0.0)
     data = model.createData()
     n = robot.nj
     q, v = x[:n], x[n:]
@@ -62,14 +68,20 @@ def test_velocity_bound_is_the_identity_below_and_increasing_above(compiled: boo
     assert np.all(np.abs(v) < 2 * 3.2) and np.all(np.diff(v[:, 0]) > 0)
 
 
+@pytest.mark.parametrize('implicit', [True, False])
 @pytest.mark.parametrize('compiled', [True, False])
 @pytest.mark.parametrize('name,frame', ROBOTS)
-def test_step_equals_pinocchio_aba(name: str, frame: str, compiled: bool) -> None:
-    task = _task(name, frame, compiled)
+def test_step_equals_pinocchio_aba(name: str, frame: str, compiled: bool, implicit: bool
+                                   ) -> None:
+    task = _task(name, frame, compiled, implicit_damping=implicit)
     x, u = random_batch(task.nx // 2, task.nu, 16, seed=1)
     ours = task.dynamics(x, u)
-    ref = np.array([reference_step(name, x[b], u[b], DT) for b in range(16)])
+    ref = np.array([reference_step(name, x[b], u[b], DT, implicit=implicit)
+                    for b in range(16)])
     np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9)
+    if load_robot(name).damping.any():  # the two steps differ where the URDF damps
+        other = _task(name, frame, compiled, implicit_damping=not implicit).dynamics(x, u)
+        assert np.abs(other - ours).max() > 1e-6
 
 
 def test_mass_scale_is_the_scaled_robot() -> None:

@@ -5,14 +5,24 @@ holds, as robot_state_publisher and ros2_control use it) or an example-robot-dat
 builds the fixed-base Pinocchio model and extracts what the task needs: the joints in
 Pinocchio's order (the state is their positions, then their velocities), each joint's
 type, axis and placement in its parent, the bodies' inertial parameters, the URDF's
-effort limits, damping and friction, and gravity. Joints the task cannot state as one
-angle or one length (floating, planar, spherical) are refused with one line; a mimic
-joint is an independent joint, as Pinocchio reads it by default.
+position limits (none where the URDF gives ``lower >= upper``, as its defaults of 0 do),
+effort limits, damping and friction, the armature (:func:`urdf_armature`) and gravity.
+Joints the task cannot state as one angle or one length (floating, planar, spherical) are
+refused with one line; a mimic joint is an independent joint, as Pinocchio reads it by
+default.
+
+:meth:`Robot.lock` holds some joints at fixed positions (Pinocchio's
+``buildReducedModel``): their bodies become rigid parts of their parents' bodies, so a
+gripper, a torso or a head leaves the state while its mass and its frames stay. The
+locked joints and their positions are kept on the :class:`Robot`.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import xml.etree.ElementTree as ElementTree
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +38,7 @@ _PRISMATIC = {f'JointModelP{a}': a for a in _AXES}
 _UNALIGNED = {'JointModelRevoluteUnaligned': 'revolute',
               'JointModelRevoluteUnboundedUnaligned': 'continuous',
               'JointModelPrismaticUnaligned': 'prismatic'}
+_FRAME_PREFERENCE = {'BODY': 0, 'OP_FRAME': 1, 'FIXED_JOINT': 2, 'JOINT': 3}
 
 
 def pinocchio() -> Any:
@@ -48,7 +59,10 @@ class Robot:
     in its parent (``p_parent = R p_child + t``), a ``kind`` (``revolute``, ``continuous``
     or ``prismatic``) about or along ``axes[i]`` in its own frame, and its body's
     dynamic parameters ``[m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`` about the joint frame
-    (Pinocchio's ``Inertia.toDynamicParameters``).
+    (Pinocchio's ``Inertia.toDynamicParameters``). ``armature`` is each joint's reflected
+    rotor inertia from the URDF (zero where it gives none); ``urdf_joints`` are all the
+    URDF's moving joints, ``locked_joints`` those held at ``locked_positions``
+    (:meth:`lock`), both in Pinocchio's order of the URDF.
     """
 
     model: Any
@@ -68,6 +82,10 @@ class Robot:
     velocity: Array
     lower: Array
     upper: Array
+    armature: Array = field(default_factory=lambda: np.zeros(0))
+    urdf_joints: tuple[str, ...] = ()
+    locked_joints: tuple[str, ...] = ()
+    locked_positions: Array = field(default_factory=lambda: np.zeros(0))
     digest: str = field(default='')
 
     @property
@@ -85,13 +103,52 @@ class Robot:
                 parts.append(float(q[i]))
         return np.array(parts)
 
+    def lock(self, positions: Mapping[str, float]) -> Robot:
+        """The robot with the joints of ``positions`` held at those positions.
+
+        Pinocchio's ``buildReducedModel``: each locked joint's body is welded to its
+        parent's at the given position, its frames stay (now on the parent joint). A
+        position must lie within the joint's URDF limits; at least one joint stays free.
+        Every failure is one :class:`TaskError` line.
+        """
+        if not positions:
+            return self
+        unknown = [name for name in positions if name not in self.joint_names]
+        if unknown:
+            raise TaskError(f'{self.source}: cannot lock {unknown}: not joints of '
+                            f'{list(self.joint_names)}')
+        if len(positions) >= self.nj:
+            raise TaskError(f'{self.source}: locking {list(positions)} leaves no joint to plan')
+        q = np.clip(np.zeros(self.nj), self.lower, self.upper)
+        for name, value in positions.items():
+            i = self.joint_names.index(name)
+            position = float(value)
+            if not (np.isfinite(position) and self.lower[i] <= position <= self.upper[i]):
+                raise TaskError(f'{self.source}: locked position {value!r} of {name} is not in '
+                                f'its limits [{self.lower[i]:g}, {self.upper[i]:g}]')
+            q[i] = position
+        pin = pinocchio()
+        ids = [self.joint_names.index(name) + 1 for name in positions]
+        reduced = pin.buildReducedModel(self.model, sorted(ids), self.pinocchio_q(q))
+        locked = dict(zip(self.locked_joints, self.locked_positions))
+        locked.update((name, q[self.joint_names.index(name)]) for name in positions)
+        order = [n for n in self.urdf_joints if n in locked]
+        armature = dict(zip(self.joint_names, self.armature))
+        return _describe(reduced, self.urdf, self.source, armature, self.urdf_joints,
+                         tuple(order), np.array([locked[n] for n in order]))
+
     def frame(self, name: str) -> tuple[int, Array, Array]:
-        """``(joint index, R, t)`` of the frame ``name`` in its parent joint (``-1``: base)."""
+        """``(joint index, R, t)`` of the frame ``name`` in its parent joint (``-1``: base).
+
+        A URDF link and the fixed joint into it may share a name (two Pinocchio frames at
+        one placement): the link's (body) frame is taken, then an operational frame.
+        """
         model = self.model
-        if not model.existFrame(name):
+        matches = [f for f in model.frames if f.name == name]
+        if not matches:
             names = ', '.join(f.name for f in model.frames)
             raise TaskError(f'{self.source}: no frame {name!r}; frames: {names}')
-        frame = model.frames[model.getFrameId(name)]
+        frame = min(matches, key=lambda f: _FRAME_PREFERENCE.get(str(f.type), 9))
         return (int(frame.parentJoint) - 1, np.array(frame.placement.rotation),
                 np.array(frame.placement.translation))
 
@@ -160,18 +217,47 @@ def _joint_kind(joint: Any, source: str, name: str) -> tuple[str, tuple[float, .
                     'continuous and prismatic joints on a fixed base')
 
 
-def load_robot(source: str) -> Robot:
-    """Read a robot (module docstring); every failure is one :class:`TaskError` line."""
-    if not isinstance(source, str) or not source.strip():
-        raise TaskError(f'a robot is a URDF file, URDF text or robot name, got {source!r}')
-    pin = pinocchio()
-    urdf, label = _read_source(source)
+def _strip_prefixes(text: str) -> str:
+    """XML text without namespace prefixes on tags and attributes (``drake:x`` -> ``x``)."""
+    text = re.sub(r'<(/?)[A-Za-z_][\w.-]*:', r'<\1', text)
+    return re.sub(r'\s[A-Za-z_][\w.-]*:([A-Za-z_][\w.-]*\s*=)', r' \1', text)
+
+
+def urdf_armature(urdf: str) -> dict[str, float]:
+    """The armature (reflected rotor inertia) the URDF text gives, by joint name.
+
+    Pinocchio's URDF parser reads none. Two spellings are read here: a ``<dynamics
+    armature="...">`` attribute of the joint (outside the URDF standard, written by some
+    exporters) and Drake's transmission extension, a ``<transmission>`` naming the
+    ``<joint>`` whose ``<actuator>`` holds ``<drake:rotor_inertia value="...">`` and
+    ``<drake:gear_ratio value="...">`` (armature ``rotor_inertia gear_ratio^2``). Joints
+    with neither are absent; text that is not well-formed XML gives none.
+    """
     try:
-        model = pin.buildModelFromXML(urdf)
-    except Exception as error:  # noqa: BLE001 - the URDF parser raises several types
-        raise TaskError(f'{label} is not a valid URDF: {_first_line(error)}') from None
-    if model.njoints < 2:
-        raise TaskError(f'{label}: the URDF has no moving joint')
+        root = ElementTree.fromstring(_strip_prefixes(urdf))
+    except ElementTree.ParseError:
+        return {}
+    found: dict[str, float] = {}
+    for joint in root.iter('joint'):
+        dynamics = joint.find('dynamics')
+        if joint.get('name') and dynamics is not None and dynamics.get('armature'):
+            found[str(joint.get('name'))] = float(str(dynamics.get('armature')))
+    for transmission in root.iter('transmission'):
+        named, actuator = transmission.find('joint'), transmission.find('actuator')
+        if named is None or actuator is None or not named.get('name'):
+            continue
+        rotor, gear = actuator.find('rotor_inertia'), actuator.find('gear_ratio')
+        if rotor is not None and rotor.get('value'):
+            ratio = float(str(gear.get('value'))) if gear is not None and gear.get('value') \
+                else 1.0
+            found[str(named.get('name'))] = float(str(rotor.get('value'))) * ratio ** 2
+    return found
+
+
+def _describe(model: Any, urdf: str, label: str, armature: Mapping[str, float],
+              urdf_joints: Sequence[str] = (), locked_joints: Sequence[str] = (),
+              locked_positions: Array | None = None) -> Robot:
+    """The :class:`Robot` of a Pinocchio model built from ``urdf``."""
     kinds, axes, rotations, translations, inertia = [], [], [], [], []
     names = tuple(str(n) for n in list(model.names)[1:])
     for j in range(1, model.njoints):
@@ -188,6 +274,10 @@ def load_robot(source: str) -> Robot:
                       for i, k in zip(idx_q, kinds)])
     upper = np.array([model.upperPositionLimit[i] if k != 'continuous' else np.inf
                       for i, k in zip(idx_q, kinds)])
+    unlimited = ~(lower < upper)  # URDF limits left at their default, lower = upper = 0
+    lower[unlimited], upper[unlimited] = -np.inf, np.inf
+    positions = np.zeros(0) if locked_positions is None else np.asarray(locked_positions, float)
+    key = urdf + ''.join(f'|{n}={p!r}' for n, p in zip(locked_joints, positions))
     return Robot(
         model=model, urdf=urdf, source=label, joint_names=names, kinds=tuple(kinds),
         axes=np.array(axes), parents=tuple(int(model.parents[j]) - 1
@@ -198,4 +288,26 @@ def load_robot(source: str) -> Robot:
         gravity=np.array(model.gravity.linear),
         velocity=np.where(np.array(model.velocityLimit)[idx_v] > 0.0,
                           np.array(model.velocityLimit)[idx_v], np.inf), lower=lower, upper=upper,
-        digest=hashlib.sha256(urdf.encode()).hexdigest())
+        armature=np.array([float(armature.get(n, 0.0)) for n in names]),
+        urdf_joints=tuple(urdf_joints) or names, locked_joints=tuple(locked_joints),
+        locked_positions=positions,
+        digest=hashlib.sha256(key.encode()).hexdigest())
+
+
+def load_robot(source: str) -> Robot:
+    """Read a robot (module docstring); every failure is one :class:`TaskError` line."""
+    if not isinstance(source, str) or not source.strip():
+        raise TaskError(f'a robot is a URDF file, URDF text or robot name, got {source!r}')
+    pin = pinocchio()
+    urdf, label = _read_source(source)
+    try:
+        model = pin.buildModelFromXML(urdf)
+    except Exception as error:  # noqa: BLE001 - the URDF parser raises several types
+        raise TaskError(f'{label} is not a valid URDF: {_first_line(error)}') from None
+    if model.njoints < 2:
+        raise TaskError(f'{label}: the URDF has no moving joint')
+    names = [str(n) for n in list(model.names)[1:]]
+    armature = dict(zip(names, np.array(model.armature)[
+        [int(model.joints[j].idx_v) for j in range(1, model.njoints)]]))
+    armature.update(urdf_armature(urdf))
+    return _describe(model, urdf, label, armature)

@@ -6,7 +6,10 @@ point with ``pinocchio.aba`` and ``pinocchio.framesForwardKinematics``: the refe
 the compiled model is tested against, and the path for a task built with
 ``compiled=False`` (no C compiler). As in :mod:`.native`, a linearisation stencil
 (method section 3) is answered from Pinocchio's analytical derivatives
-(``computeABADerivatives``, the frame Jacobian) at its centre.
+(``computeABADerivatives``, the frame Jacobian) at its centre. The armature and, for the
+linearly implicit dissipation, ``dt d(v)`` are Pinocchio's ``model.armature`` at each
+point; the Jacobian adds the chain rule through ``d(v)``
+(``d qdd / d a_j = -(M + diag(a))^-1 e_j qdd_j``).
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ import numpy as np
 
 from i2c_ros.tasks.robots.description import Robot, pinocchio
 from i2c_ros.tasks.robots.native import TANGENT_TOL
-from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout
+from i2c_ros.tasks.robots.symbolic import IMPLICIT, INERTIA_PARAMS, Layout
 
 Array = np.ndarray
 
@@ -74,10 +77,23 @@ class PinocchioModel:
         tau[self.actuated] = np.clip(u, p[L.u_min], p[L.u_max])
         return np.asarray(tau - p[L.damping] * v - p[L.friction] * np.tanh(v / p[4]))
 
+    def _dissipation(self, v: Array) -> tuple[Array, Array]:
+        """Per joint: ``d(v) = -d tau_dissipative / d v`` and its derivative ``d'(v)``."""
+        L, p = self.layout, self.p
+        th = np.tanh(v / p[4])
+        d = p[L.damping] + p[L.friction] * (1 - th * th) / p[4]
+        return d, -2.0 * p[L.friction] * th * (1 - th * th) / p[4] ** 2
+
+    def _set_armature(self, v: Array) -> None:
+        """``model.armature = armature + c dt d(v)`` (:mod:`.symbolic`)."""
+        L, p = self.layout, self.p
+        self.model.armature = p[L.armature] + p[IMPLICIT] * p[0] * self._dissipation(v)[0]
+
     def step(self, x: Array, u: Array) -> Array:
         """One step from one state and input."""
         n, dt = self.robot.nj, self.p[0]
         q, v = x[:n], x[n:]
+        self._set_armature(v)
         a = self.pin.aba(self.model, self.data, self.robot.pinocchio_q(q), v,
                          self._torque(v, u))
         v_next = _soft_bound(v + dt * a, self.p[self.layout.v_max])
@@ -88,14 +104,17 @@ class PinocchioModel:
         n, dt, L, p = self.robot.nj, self.p[0], self.layout, self.p
         q, v = x[:n], x[n:]
         tau = self._torque(v, u)
+        self._set_armature(v)
         self.pin.computeABADerivatives(self.model, self.data, self.robot.pinocchio_q(q), v, tau)
         d = self.data
         Minv = np.triu(d.Minv) + np.triu(d.Minv, 1).T
-        dtau_dv = -np.diag(p[L.damping] + p[L.friction] / p[4] * (1.0 - np.tanh(v / p[4]) ** 2))
+        dissipation, dissipation_dv = self._dissipation(v)
+        dtau_dv = -np.diag(dissipation)
+        darm_dv = -Minv * (d.ddq * p[IMPLICIT] * dt * dissipation_dv)[None, :]
         B = np.zeros((n, self.layout.nu))
         inside = (u > p[L.u_min]) & (u < p[L.u_max])
         B[self.actuated, np.arange(self.layout.nu)] = inside
-        dv = dt * np.hstack([d.ddq_dq, d.ddq_dv + Minv @ dtau_dv, Minv @ B])
+        dv = dt * np.hstack([d.ddq_dq, d.ddq_dv + Minv @ dtau_dv + darm_dv, Minv @ B])
         dv[:, n:2 * n] += np.eye(n)
         raw, bound = v + dt * d.ddq, p[L.v_max]
         beyond = np.abs(raw) > bound

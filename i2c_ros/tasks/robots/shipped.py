@@ -4,7 +4,8 @@
   up to the upright (``q = 0``, the tip at the top) and held there, with torque limits
   ``[0.5, 0.3]`` N m, below the static gravity torques of the links held level (0.75
   and 0.33 N m), so it has to swing. Cost on the tip's position (and velocities).
-  ``dt = 0.03`` s, ``H = 100``.
+  ``dt = 0.03`` s, ``H = 100``. The URDF's joint damping is explicit in the step
+  (``implicit_damping=False``, the model its published figures were measured with).
 - :func:`ur5_reach`: the UR5's ``tool0`` frame from a bent pose to a Cartesian target
   0.2-0.3 m away, and held there under gravity, within the URDF's effort limits.
   ``dt = 0.02`` s, ``H = 50`` (a 1 s look-ahead for replanning).
@@ -35,7 +36,7 @@ def double_pendulum(**changes: Any) -> Task:
         target_position=DOUBLE_PENDULUM_UP, u_max=(0.5, 0.3), v_max=30.0, dt=0.03, horizon=100,
         position_weight=1e3, joint_weight=0.0, velocity_weight=0.1, torque_weight=1.0,
         terminal_scale=10.0, process_noise=1e-5, x0_cov=1e-5, input_prior_std=0.5,
-        alpha0=0.1, upright_index=0)
+        alpha0=0.1, upright_index=0, implicit_damping=False)
     args.update(changes)
     return urdf_task(**args)
 

@@ -12,7 +12,17 @@ simulator with a mass or damping mismatch runs the same machine code.
 Step (semi-implicit Euler, inputs clipped inside, method section 7)::
 
     tau = B clip(u, u_min, u_max) - damping v - friction tanh(v / eps)
-    v'  = soft_bound(v + dt ABA(q, v, tau), v_max),   q' = q + dt v'
+    d   = damping + friction (1 - tanh(v / eps)^2) / eps      (d tau_dissipative / d v)
+    v'  = soft_bound(v + dt ABA_{armature + c dt d}(q, v, tau), v_max),   q' = q + dt v'
+
+``ABA_a`` is the articulated-body algorithm with ``a`` added to each joint's articulated
+inertia ``D_i = S_i' U_i`` (Pinocchio's ``model.armature``): it solves
+``(M(q) + diag(a)) qdd = tau - h(q, v)``. The armature (rotor inertia reflected through
+the gearbox) enters so. With ``c = 1`` (``implicit``) the dissipative torques are
+linearly implicit: ``(M + diag(armature) + dt diag(d)) (v' - v) = dt (tau - h)``, backward
+Euler for the viscous damping, one Newton step for the smoothed Coulomb friction, stable
+for any ``dt``; with ``c = 0`` they are explicit, which diverges once
+``dt d_j / M_jj > 2`` (light joints with URDF damping or friction).
 
 ``soft_bound`` is the identity up to ``v_max`` and then saturates smoothly (and strictly
 increasing) towards ``2 v_max``; default ``v_max = inf``. It stands in for the actuators'
@@ -38,6 +48,8 @@ from i2c_ros.tasks.robots.description import Robot
 Array = np.ndarray
 Sym = Any  # a CasADi SX or DM expression (the two mix freely in the algebra below)
 INERTIA_PARAMS = 10
+IMPLICIT = 5  # index of c in p: 1 for linearly implicit dissipative torques, 0 explicit
+HEADER = 6    # dt, gravity (3), friction_eps, c
 
 
 @dataclass(frozen=True)
@@ -50,51 +62,62 @@ class Layout:
     @property
     def u_min(self) -> slice:
         """Lower input limits."""
-        return slice(5, 5 + self.nu)
+        return slice(HEADER, HEADER + self.nu)
 
     @property
     def u_max(self) -> slice:
         """Upper input limits."""
-        return slice(5 + self.nu, 5 + 2 * self.nu)
+        return slice(HEADER + self.nu, HEADER + 2 * self.nu)
+
+    def _joint_slice(self, k: int) -> slice:
+        start = HEADER + 2 * self.nu + k * self.nj
+        return slice(start, start + self.nj)
 
     @property
     def damping(self) -> slice:
         """Viscous joint damping (N m s / rad)."""
-        start = 5 + 2 * self.nu
-        return slice(start, start + self.nj)
+        return self._joint_slice(0)
 
     @property
     def friction(self) -> slice:
         """Coulomb joint friction (N m), smoothed by ``tanh(v / eps)``."""
-        start = 5 + 2 * self.nu + self.nj
-        return slice(start, start + self.nj)
+        return self._joint_slice(1)
 
     @property
     def v_max(self) -> slice:
         """Velocity bounds of the step (``inf``: none)."""
-        start = 5 + 2 * self.nu + 2 * self.nj
-        return slice(start, start + self.nj)
+        return self._joint_slice(2)
+
+    @property
+    def armature(self) -> slice:
+        """Armature (reflected rotor inertia, kg m^2 or kg) of every joint."""
+        return self._joint_slice(3)
 
     @property
     def inertia(self) -> slice:
         """Dynamic parameters of every body, ``INERTIA_PARAMS`` each."""
-        start = 5 + 2 * self.nu + 3 * self.nj
+        start = HEADER + 2 * self.nu + 4 * self.nj
         return slice(start, start + INERTIA_PARAMS * self.nj)
 
     @property
     def size(self) -> int:
         """Length of ``p``."""
-        return 5 + 2 * self.nu + 3 * self.nj + INERTIA_PARAMS * self.nj
+        return HEADER + 2 * self.nu + 4 * self.nj + INERTIA_PARAMS * self.nj
 
     def pack(self, dt: float, gravity: Array, friction_eps: float, u_min: Array, u_max: Array,
-             damping: Array, friction: Array, inertia: Array, v_max: Array | None = None
-             ) -> Array:
-        """``p = [dt, g (3), eps, u_min, u_max, damping, friction, v_max, inertia]``."""
+             damping: Array, friction: Array, inertia: Array, v_max: Array | None = None,
+             armature: Array | None = None, implicit: bool = False) -> Array:
+        """The parameter vector ``p`` (``c = 1``: linearly implicit dissipation).
+
+        ``p = [dt, g (3), eps, c, u_min, u_max, damping, friction, v_max, armature,
+        inertia]`` (module docstring).
+        """
         p = np.empty(self.size)
-        p[0], p[1:4], p[4] = dt, gravity, friction_eps
+        p[0], p[1:4], p[4], p[IMPLICIT] = dt, gravity, friction_eps, float(bool(implicit))
         p[self.u_min], p[self.u_max] = u_min, u_max
         p[self.damping], p[self.friction] = damping, friction
         p[self.v_max] = np.inf if v_max is None else v_max
+        p[self.armature] = 0.0 if armature is None else armature
         p[self.inertia] = np.asarray(inertia, dtype=float).ravel()
         return p
 
@@ -147,9 +170,13 @@ def _joint(robot: Robot, i: int, q: Sym) -> tuple[Sym, Sym, Sym]:
     return ca.mtimes(Rp, _rotation(robot.axes[i], q)), tp, ca.vertcat(ca.DM.zeros(3), axis)
 
 
-def aba(robot: Robot, q: Sym, v: Sym, tau: Sym, gravity: Sym, inertia: Sym
-        ) -> Sym:
-    """Joint accelerations of the articulated-body algorithm (module docstring)."""
+def aba(robot: Robot, q: Sym, v: Sym, tau: Sym, gravity: Sym, inertia: Sym,
+        armature: Sym | None = None, armed: set[int] | None = None) -> Sym:
+    """Joint accelerations of the articulated-body algorithm (module docstring).
+
+    ``armature[i]`` is added to the ``D_i`` of each joint ``i`` in ``armed`` (default:
+    every joint), Pinocchio's ``model.armature``.
+    """
     n = robot.nj
     X: list[Sym] = []
     S: list[Sym] = []
@@ -175,6 +202,8 @@ def aba(robot: Robot, q: Sym, v: Sym, tau: Sym, gravity: Sym, inertia: Sym
     for i in range(n - 1, -1, -1):
         U[i] = ca.mtimes(Y[i], S[i])
         D[i] = ca.mtimes(S[i].T, U[i])
+        if armature is not None and (armed is None or i in armed):
+            D[i] = D[i] + armature[i]
         u[i] = tau[i] - ca.mtimes(S[i].T, pA[i])
         parent = robot.parents[i]
         if parent >= 0:
@@ -210,6 +239,19 @@ def frame_position(robot: Robot, q: Sym, joint: int, t_f: Array) -> Sym:
     return t_o + ca.mtimes(R_o, ca.DM(t_f))
 
 
+def armed_joints(layout: Layout, params: Array) -> tuple[int, ...]:
+    """The joints whose ``D_i`` carries a term at the parameters ``params``.
+
+    Those with a nonzero armature, or with nonzero damping or friction under the
+    implicit dissipation (``c = 1``).
+    """
+    armature, damping, friction = (params[s] for s in
+                                   (layout.armature, layout.damping, layout.friction))
+    implicit = params[IMPLICIT] != 0.0
+    return tuple(int(j) for j in np.flatnonzero(
+        (armature != 0.0) | (implicit & ((damping != 0.0) | (friction != 0.0)))))
+
+
 @dataclass(frozen=True)
 class Expressions:
     """Symbols and expressions of the step ``f(x, u, p)`` and the features ``phi(x, p)``."""
@@ -221,12 +263,15 @@ class Expressions:
     features: Sym
 
 
-def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None
-                ) -> Expressions:
+def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None,
+                armed: Sequence[int] = ()) -> Expressions:
     """The step and features of ``robot`` (module docstring).
 
     ``actuated``: the joint index of each input; ``point``: ``(joint, position in the
-    joint's frame)`` of the end-effector point, or ``None`` for joint-space features only.
+    joint's frame)`` of the end-effector point, or ``None`` for joint-space features only;
+    ``armed``: the joints whose ``D_i`` gets the armature and implicit-dissipation term
+    (:func:`armed_joints`), the others' stays ``S_i' U_i``, as the same floating-point
+    operations as a model without that term.
     """
     n, nu = robot.nj, len(actuated)
     layout = Layout(n, nu)
@@ -236,8 +281,13 @@ def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] 
     tau = ca.SX.zeros(n)
     for k, j in enumerate(actuated):
         tau[j] = uc[k]
-    tau = tau - p[layout.damping] * v - p[layout.friction] * ca.tanh(v / p[4])
-    qdd = aba(robot, q, v, tau, p[1:4], p[layout.inertia])
+    th = ca.tanh(v / p[4])
+    tau = tau - p[layout.damping] * v - p[layout.friction] * th
+    armature = ca.SX.zeros(n)
+    for j in armed:
+        dissipation = p[layout.damping][j] + p[layout.friction][j] * (1 - th[j] * th[j]) / p[4]
+        armature[j] = p[layout.armature][j] + p[IMPLICIT] * p[0] * dissipation
+    qdd = aba(robot, q, v, tau, p[1:4], p[layout.inertia], armature, set(armed))
     v_next = soft_bound(v + p[0] * qdd, p[layout.v_max])
     step = ca.vertcat(q + p[0] * v_next, v_next)
     parts = [q, v]

@@ -17,12 +17,23 @@ point, when a ``frame`` is given) and the torques::
 ``p*`` from ``q0`` (a posture the reach settles in); ``u*`` is the static gravity torque
 at ``q*`` (so holding a pose under gravity costs nothing), clipped to the limits.
 
+Joints to plan: ``planned_joints`` (the others locked) or ``locked_joints`` (a list, or a
+mapping to their positions); a locked joint is held at its given position, else at its
+entry of ``q0`` when ``q0`` covers every URDF joint, else at 0 (within its limits). The
+state then covers the planned joints only (:attr:`Task.joint_names`), the locked joints
+and positions are recorded on the task (:attr:`Task.locked_joints`,
+:attr:`Task.locked_positions`) for the nodes to hold. ``armature`` (the rotor inertia
+reflected through the gearbox) adds to each joint's inertia, from the URDF where it gives
+one (:func:`~.description.urdf_armature`), else as given; it is the usual remedy for light
+distal links whose URDF leaves the drive out. ``implicit_damping`` makes the URDF's
+damping and friction linearly implicit in the step (:mod:`.symbolic`).
+
 The model runs as C code generated from it (:mod:`.native`, the compiled E-step) or,
 with ``compiled=False``, through Pinocchio's Python API (:mod:`.pinocchio_path`).
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -30,12 +41,13 @@ from i2c_ros.tasks.model import CompiledModel, batch_dynamics, batch_features
 from i2c_ros.tasks.robots.description import Robot, load_robot, pinocchio
 from i2c_ros.tasks.robots.native import build_library, c_source, contract_functions
 from i2c_ros.tasks.robots.pinocchio_path import PinocchioModel
-from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout, expressions
+from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout, armed_joints, expressions
 from i2c_ros.tasks.task import Task
 from i2c_ros.tasks.validation import TaskError
 
 Array = np.ndarray
 Vector = float | Sequence[float] | None
+Joints = Sequence[str] | Mapping[str, float] | None
 _LIBRARIES: dict[tuple[str, bool], tuple[object, ...]] = {}
 
 
@@ -50,6 +62,69 @@ def _vector(name: str, value: Vector, n: int, default: Array, infinite: bool = F
     if out.shape != (n,) or not np.all(ok):
         kind = 'positive' if infinite else 'finite'
         raise TaskError(f'{name} must be a number or {n} {kind} numbers, got {value!r}')
+    return out
+
+
+def _names(kind: str, value: object) -> list[str]:
+    if isinstance(value, str) or not isinstance(value, (Sequence, Mapping)) \
+            or not all(isinstance(v, str) for v in value):
+        raise TaskError(f'{kind} must be a list of joint names, got {value!r}')
+    return list(value)
+
+
+def _lock(robot: Robot, planned: Sequence[str] | None, locked: Joints,
+          q0: Vector) -> tuple[Robot, Vector]:
+    """The robot with the joints not planned held (module docstring), and ``q0`` of the rest."""
+    if planned is None and not locked:
+        return robot, q0
+    names = list(robot.joint_names)
+    given = dict(locked) if isinstance(locked, Mapping) else {}
+    chosen = _names('locked_joints', locked) if locked else []
+    if planned is not None:
+        keep = _names('planned_joints', planned)
+        unknown = [j for j in keep if j not in names]
+        if unknown or not keep:
+            raise TaskError(f'{robot.source}: planned_joints {keep!r} must name joints of '
+                            f'{names}')
+        both = [j for j in chosen if j in keep]
+        if both:
+            raise TaskError(f'{robot.source}: joints {both} are both planned and locked')
+        chosen = [j for j in names if j not in keep]
+    unknown = [j for j in chosen if j not in names]
+    if unknown:
+        raise TaskError(f'{robot.source}: locked_joints {unknown!r} are not joints of {names}')
+    full = None
+    if q0 is not None and np.ndim(q0) == 1 and len(q0) == len(names):  # type: ignore[arg-type]
+        full = _vector('q0', q0, len(names), np.zeros(len(names)))
+    positions = {}
+    for j in chosen:
+        i = names.index(j)
+        if j in given:
+            positions[j] = given[j]
+        elif full is not None:
+            positions[j] = float(full[i])
+        else:
+            positions[j] = float(np.clip(0.0, robot.lower[i], robot.upper[i]))
+    reduced = robot.lock(positions)
+    if full is not None:
+        q0 = [float(full[names.index(j)]) for j in reduced.joint_names]
+    return reduced, q0
+
+
+def _armature(robot: Robot, armature: Vector | Mapping[str, float]) -> Array:
+    """Per joint: ``armature`` as given (a number, one per joint, or by name), else the URDF's."""
+    if isinstance(armature, Mapping):
+        unknown = [j for j in armature if j not in robot.joint_names]
+        if unknown:
+            raise TaskError(f'{robot.source}: armature names {unknown!r}, not planned joints '
+                            f'of {list(robot.joint_names)}')
+        out = robot.armature.copy()
+        for name, value in armature.items():
+            out[robot.joint_names.index(name)] = float(value)
+    else:
+        out = _vector('armature', armature, robot.nj, robot.armature)
+    if not np.all(np.isfinite(out)) or np.any(out < 0.0):
+        raise TaskError(f'armature must be finite and >= 0, got {armature!r}')
     return out
 
 
@@ -99,8 +174,14 @@ def _gravity(robot: Robot, q: Array) -> Array:
 
 def compiled_model(robot: Robot, actuated: list[int], point: tuple[int, Array] | None,
                    params: Array, tangent: bool = True) -> CompiledModel:
-    """The robot's :class:`CompiledModel` (:mod:`.native`), its library loaded once."""
-    source = c_source(expressions(robot, actuated, point))
+    """The robot's :class:`CompiledModel` (:mod:`.native`), its library loaded once.
+
+    The code has the armature term on the joints that carry one at ``params``
+    (:func:`~.symbolic.armed_joints`); parameters that give another joint one need
+    their own model.
+    """
+    armed = armed_joints(Layout(robot.nj, len(actuated)), params)
+    source = c_source(expressions(robot, actuated, point, armed))
     key = (source, tangent)
     if key not in _LIBRARIES:
         _LIBRARIES[key] = contract_functions(build_library(source), tangent)
@@ -115,7 +196,9 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               frame_offset: Sequence[float] = (0.0, 0.0, 0.0),
               target_position: Sequence[float] | None = None,
               target_q: Sequence[float] | None = None, q0: Sequence[float] | None = None,
-              actuated: Sequence[str] | None = None, u_max: Vector = None,
+              actuated: Sequence[str] | None = None, planned_joints: Sequence[str] | None = None,
+              locked_joints: Joints = None, armature: Vector | Mapping[str, float] = None,
+              implicit_damping: bool = True, u_max: Vector = None,
               v_max: Vector = None,
               damping: Vector = None, friction: Vector = None, friction_eps: float = 0.01,
               mass_scale: float = 1.0, damping_scale: float = 1.0, dt: float = 0.01,
@@ -133,14 +216,17 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     prior's standard deviation as a fraction of ``u_max``, its mean the gravity torque
     at ``q0``; ``v_max`` bounds the step's velocities (default: the URDF's velocity
     limits where it has them); ``tangent`` answers linearisation stencils from the exact Jacobian
-    and gives the compiled model's Jacobians.
+    and gives the compiled model's Jacobians. ``planned_joints``, ``locked_joints``,
+    ``armature`` and ``implicit_damping``: the module docstring; ``q0``, ``target_q``,
+    ``damping``, ``friction``, ``v_max`` and a list of ``armature`` values cover the
+    planned joints (``q0`` may also cover every URDF joint).
     """
-    description = load_robot(urdf or robot)
+    description, start = _lock(load_robot(urdf or robot), planned_joints, locked_joints, q0)
     n = description.nj
     joints = _actuated(description, actuated)
     nu = len(joints)
     hi = _limits(description, joints, u_max)
-    q_start = _vector('q0', q0, n, np.zeros(n))
+    q_start = _vector('q0', start, n, np.zeros(n))
     point = None
     if frame:
         joint, R, t = description.frame(frame)
@@ -162,7 +248,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         dt, description.gravity, friction_eps, -hi, hi,
         _vector('damping', damping, n, description.damping) * float(damping_scale),
         _vector('friction', friction, n, description.friction), inertia,
-        _vector('v_max', v_max, n, description.velocity, infinite=True))
+        _vector('v_max', v_max, n, description.velocity, infinite=True),
+        _armature(description, armature), bool(implicit_damping))
     if compiled:
         model: CompiledModel | None = compiled_model(description, joints, point, params, tangent)
         assert model is not None
@@ -191,6 +278,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         + tuple(f'{j}_velocity' for j in description.joint_names),
         joint_names=description.joint_names,
         actuated_joints=tuple(description.joint_names[j] for j in joints),
+        locked_joints=description.locked_joints,
+        locked_positions=tuple(float(p) for p in description.locked_positions),
         angle_indices=tuple(i for i, k in enumerate(description.kinds) if k == 'continuous'),
         upright_index=upright_index,
         target_position_index=2 * n if target_position is not None else None,
