@@ -5,8 +5,9 @@ loops beat a LAPACK or BLAS call's overhead and its temporaries; every kernel he
 numba-compiled (``nogil``, cached, :mod:`i2c_ros.numerics.jit`), writes into buffers given by the
 caller instead of allocating, and reports a non-positive-definite matrix through its
 return value instead of raising (method section 2 asks for symmetrised,
-positive-definite covariances). Arguments may be views (``a[:k, :k]`` of a larger
-work buffer): only their shapes count.
+positive-definite covariances; :func:`floored_cholesky` repairs one that rounding made
+singular). Arguments may be views (``a[:k, :k]`` of a larger work buffer): only their
+shapes count.
 
 The solver's per-cell kernels solve with right-hand sides stored one unknown per row
 (:func:`lower_solve_rows`, :func:`upper_solve_rows`), so that every inner loop runs along
@@ -56,6 +57,113 @@ def cholesky(a: np.ndarray, out: np.ndarray) -> bool:
         for i in range(j):
             out[i, j] = 0.0
     return True
+
+
+FLOOR_LEVELS = (1e-12, 1e-10, 1e-8, 1e-6)
+"""Relative sizes of the diagonal floors :func:`floored_cholesky` tries, smallest first."""
+
+
+@leaf
+def add_floor(a: np.ndarray, level: float) -> bool:
+    """In place ``a_ii += level (|a_ii| + tr|a| / n)``; False if ``a``'s diagonal is all zero.
+
+    A diagonal load scaled by each variance and by the mean variance, so that a zero
+    variance (a direction the model has made exactly deterministic) gets one too.
+    """
+    n = a.shape[0]
+    mean = 0.0
+    for i in range(n):
+        mean += abs(a[i, i])
+    mean /= max(n, 1)
+    if not mean > 0.0:
+        return False
+    for i in range(n):
+        a[i, i] += level * (abs(a[i, i]) + mean)
+    return True
+
+
+FLOOR_ATTEMPTS = len(FLOOR_LEVELS) + 1
+
+
+@leaf
+def floor_for(a: np.ndarray, attempt: int) -> bool:
+    """Before ``attempt`` of a step on covariance ``a`` (0: as it is), its diagonal floor.
+
+    Attempt ``k`` in ``1 .. FLOOR_ATTEMPTS - 1`` adds ``FLOOR_LEVELS[k - 1]`` to ``a`` in
+    place (:func:`add_floor`): a covariance that rounding left numerically singular or
+    slightly indefinite is repaired with the smallest floor the step accepts. False when
+    no floor is left (or ``a`` is zero).
+    """
+    if attempt == 0:
+        return True
+    if attempt >= FLOOR_ATTEMPTS:
+        return False
+    return add_floor(a, FLOOR_LEVELS[attempt - 1])
+
+
+@leaf
+def inverse_condition(low: np.ndarray, y: np.ndarray) -> float:
+    """An estimate of ``1 / cond(L L')`` from its Cholesky factor ``L`` (``y``: scratch).
+
+    ``lambda_max`` is taken as the largest diagonal entry of ``L L'`` (within a factor
+    ``n`` of it), ``lambda_min`` as ``1 / |(L L')^-1 y|`` after three steps of inverse
+    iteration from ``y = (1, -1, 1, ...)``, which finds a direction that the matrix has
+    nearly lost (the case this is for) within the first step; ``O(n^2)``.
+    """
+    n = low.shape[0]
+    big = 0.0
+    for i in range(n):
+        s = 0.0
+        for k in range(i + 1):
+            s += low[i, k] * low[i, k]
+        big = max(big, s)
+    if not big > 0.0:
+        return 0.0
+    for i in range(n):
+        y[i] = 1.0 if i % 2 == 0 else -1.0
+    norm = math.sqrt(n)
+    for _ in range(3):
+        for i in range(n):
+            y[i] /= norm
+        for i in range(n):  # y <- L^-1 y
+            s = y[i]
+            for k in range(i):
+                s -= low[i, k] * y[k]
+            y[i] = s / low[i, i]
+        for i in range(n - 1, -1, -1):  # y <- L^-T y
+            s = y[i]
+            for k in range(i + 1, n):
+                s -= low[k, i] * y[k]
+            y[i] = s / low[i, i]
+        norm = 0.0
+        for i in range(n):
+            norm += y[i] * y[i]
+        norm = math.sqrt(norm)
+        if not (norm > 0.0 and math.isfinite(norm)):
+            return 0.0
+    return 1.0 / (norm * big)
+
+
+@leaf
+def floored_cholesky(a: np.ndarray, out: np.ndarray, ratio: float = 0.0,
+                     y: np.ndarray | None = None) -> bool:
+    """Cholesky factor of ``a`` into ``out``, repairing ``a`` in place where it fails.
+
+    For a covariance that should be positive semi-definite but that rounding or a model
+    made numerically singular or slightly indefinite: ``a`` gets the smallest diagonal
+    floor of :data:`FLOOR_LEVELS` (:func:`add_floor`) with which it factors and, with
+    ``ratio > 0`` (``y`` a scratch of ``n``), whose :func:`inverse_condition` is at least
+    ``ratio``: the same matrix as a tiny extra noise in the directions it lacks. A
+    matrix that passes as it is is left untouched (the same numbers as :func:`cholesky`).
+    False if no floor helps. ``out`` must not be ``a``.
+    """
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(a, attempt):
+            return False
+        if cholesky(a, out) and (ratio <= 0.0 or y is None
+                                 or inverse_condition(out, y) >= ratio):
+            return True
+    return False
 
 
 def _c_matrix_intrinsic() -> Any:

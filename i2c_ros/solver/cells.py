@@ -18,6 +18,7 @@ import numpy as np
 from i2c_ros.numerics.jit import kernel, leaf
 from i2c_ros.numerics.linalg import (
     cholesky,
+    floored_cholesky,
     lower_solve_rows,
     matrix,
     mul_abt,
@@ -28,6 +29,9 @@ from i2c_ros.numerics.linalg import (
 from i2c_ros.solver.constants import EXPERT, FF, GATE_CHI2
 
 WORK_SLOTS = 6
+PREDICTION_CONDITION = 1e-13
+"""Smallest inverse condition number of a prediction's covariance that :func:`predict`
+accepts without a floor."""
 
 
 @kernel
@@ -51,7 +55,9 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
     ``K = w Sb_ux Sb_x^-1``, ``m_u = mb_u + K (m_x - mb_x)``,
     ``S_u = Sb_u - K Sb_ux' + K S_x K'``, cross-covariance ``K S_x``; ``w = 1`` (FB), the
     chi-squared gate or the soft weight ``exp(-d'(Sb_x + S_x)^-1 d / 2)`` (expert).
-    ``K`` is kept transposed (``kt = K'``) so that its solves run along rows.
+    ``K`` is kept transposed (``kt = K'``) so that its solves run along rows. A ``Sb_x``
+    that rounding left singular is repaired in place
+    (:func:`~i2c_ros.numerics.linalg.floored_cholesky`).
     """
     nx = mx.shape[0]
     n = pm.shape[0]
@@ -68,7 +74,7 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
                 S_s[j, i] = S_s[i, j]
         return 0.0
     low = matrix(work, 0, nx, nx)
-    if not cholesky(pS[:nx, :nx], low):
+    if not floored_cholesky(pS[:nx, :nx], low):
         return -1.0
     kt = matrix(work, 1, nx, nu)
     for i in range(nx):
@@ -90,7 +96,7 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
                 for j in range(nx):
                     a[i, j] = pS[i, j] + Sx[i, j]
             low2 = matrix(work, 4, nx, nx)
-            if not cholesky(a, low2):
+            if not floored_cholesky(a, low2):
                 return -1.0
             w = math.exp(-0.5 * whitened_norm2(low2, d, y))
     for i in range(nx):
@@ -222,7 +228,18 @@ def cost_update(m: np.ndarray, S: np.ndarray, mz: np.ndarray, Sz: np.ndarray,
 @leaf
 def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
             m_p: np.ndarray, S_p: np.ndarray, gain: np.ndarray, work: np.ndarray) -> bool:
-    """``S_+ = P + Sigma_eta`` (symmetrised) and ``J = C_sx S_+^-1`` (method section 2, step 3)."""
+    """``S_+ = P + Sigma_eta`` (symmetrised) and ``J = C_sx S_+^-1`` (method section 2, step 3).
+
+    Without process noise (CE) ``S_+ = A S' A'`` is singular, or nearly, where the model
+    makes a direction deterministic (a velocity at its bound; a closed-loop prior whose
+    gains contract the state from cell to cell): when its estimated condition number
+    exceeds ``1 / PREDICTION_CONDITION`` (``1e13``, where the filter and the smoother
+    would subtract numbers equal in all but their last digits), ``S_+`` gets the
+    smallest diagonal floor that brings it back
+    (:func:`~i2c_ros.numerics.linalg.floored_cholesky`): a tiny process noise in the
+    directions it lacks. ``J`` stays bounded, as ``C_sx`` vanishes along such a
+    direction. False if no floor helps.
+    """
     nx = my.shape[0]
     n = Csy.shape[0]
     for i in range(nx):
@@ -233,7 +250,7 @@ def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
             S_p[i, j] = v
             S_p[j, i] = v
     low = matrix(work, 0, nx, nx)
-    if not cholesky(S_p, low):
+    if not floored_cholesky(S_p, low, PREDICTION_CONDITION, work[2, :nx]):
         return False
     gt = matrix(work, 1, nx, n)
     for i in range(nx):

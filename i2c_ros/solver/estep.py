@@ -10,6 +10,15 @@ with the M-step's expected cost (section 5); ``TERMINAL_COST_UNSMOOTHED`` starts
 prediction instead, as the research code's quadrature path does (section 2, step 4), for
 ablations.
 
+Stiff robots: a covariance that should be positive semi-definite but that rounding, or a
+model that makes a direction deterministic (a velocity at its bound, a state the cost has
+pinned, with no process noise under CE), has left singular or slightly indefinite is
+repaired where it is factored: it gets the smallest diagonal floor of
+:data:`~i2c_ros.numerics.linalg.FLOOR_LEVELS` with which the step succeeds
+(:func:`~i2c_ros.numerics.linalg.floor_for`), in place, so that the smoother sees the
+matrix the filter used. A covariance that factors is not touched: the same numbers as
+without the repair.
+
 The model enters as first-class functions (:mod:`i2c_ros.tasks.model`), so this code is
 compiled and cached once for every model; :func:`forward_backward_compiled` is the
 entry point of one pass (:func:`i2c_ros.numerics.jit.entry`), :func:`e_step` the pass that the
@@ -24,7 +33,7 @@ import numpy as np
 from i2c_ros.inference.linearize import jacobian_moments
 from i2c_ros.inference.rules import LINEARIZE, fill_points, moments
 from i2c_ros.numerics.jit import entry, inline, kernel, leaf
-from i2c_ros.numerics.linalg import all_finite, matrix
+from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, all_finite, floor_for, matrix
 from i2c_ros.solver.cells import (
     cost_update,
     expected_quadratic_of,
@@ -96,6 +105,22 @@ def cost_cell(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray, S: 
               m_out: np.ndarray, S_out: np.ndarray, scr: Scratch) -> bool:
     """The cost update of a cell (method section 2, step 2); False on a failed pivot.
 
+    :func:`cost_cell_once`, repeated with a floor on the prior ``S``
+    (:func:`~i2c_ros.numerics.linalg.floor_for`) while it fails.
+    """
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(S, attempt):
+            return False
+        if cost_cell_once(model, s, nx, cost, m, S, m_out, S_out, scr):
+            return True
+    return False
+
+
+@inline
+def cost_cell_once(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray,
+                   S: np.ndarray, m_out: np.ndarray, S_out: np.ndarray, scr: Scratch) -> bool:
+    """One try of the cost update of a cell; False on a failed pivot.
+
     With the model's Jacobians, the rows of the linearised observation one at a time
     (:mod:`i2c_ros.solver.jacobian_cost`); else from the features' moments (False also
     when ``S`` is not PD for the rule's points).
@@ -116,16 +141,21 @@ def cell_expected_cost(model: Model, s: Settings, nx: int, cost: Cost, m: np.nda
                        S: np.ndarray, scr: Scratch) -> float:
     """The M-step's expected running cost of a cell under ``N(m, S)`` (section 5).
 
-    NaN if the rule's points need a factor of ``S`` and it is not PD (the exact
-    linearisation needs none), or if the features are not finite.
+    The rule's points need a factor of ``S`` (the exact linearisation needs none): an
+    ``S`` that does not factor gets a floor in place
+    (:func:`~i2c_ros.numerics.linalg.floor_for`); NaN if none helps, or if the features
+    are not finite.
     """
     if exact_linearization(model, s):
         features_at_mean(model, nx, m, scr)
         return expected_cost_rows(scr.mz, scr.jz, scr.jcount, scr.jcols, S, cost.W,
                                   cost.zstar)
-    if not feature_moments(model, s, nx, m, S, scr):
-        return np.nan
-    return expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(S, attempt):
+            return np.nan
+        if feature_moments(model, s, nx, m, S, scr):
+            return expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
+    return np.nan
 
 
 @inline
@@ -134,14 +164,22 @@ def dynamics_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nd
     """Moments of ``x' = f(x, u)`` under ``N(m, S)``.
 
     From the model's Jacobian (:func:`exact_linearization`) or by the rule's points, as
-    :func:`feature_moments`.
+    :func:`feature_moments` (an ``S`` that does not factor gets a floor in place,
+    :func:`~i2c_ros.numerics.linalg.floor_for`).
     """
     if exact_linearization(model, s):
         model.dynamics_jacobian(model.params, m, my, scr.jd)
         jacobian_moments(S, scr.jd, Syy, Csy, scr.cols)
         return True
-    if not fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
+    ok = False
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(S, attempt):
+            return False
+        if fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
                        matrix(scr.work, 0, m.shape[0], m.shape[0])):
+            ok = True
+            break
+    if not ok:
         return False
     model.dynamics(model.params, scr.pts[:, :nx], scr.pts[:, nx:], scr.Y)
     moments(s.rule, m, S, scr.pts, scr.Y, scr.wm, scr.wc, my, Syy, Csy)
@@ -180,15 +218,24 @@ def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
 @leaf
 def terminal_update(model: Model, s: Settings, mx: np.ndarray, Sx: np.ndarray, cost: Cost,
                     mT: np.ndarray, ST: np.ndarray, scr: Scratch) -> bool:
-    """Terminal-cost update of the prediction of ``x_H`` (method section 2, step 4)."""
+    """Terminal-cost update of the prediction of ``x_H`` (method section 2, step 4).
+
+    Repeated with a floor on the prediction's covariance
+    (:func:`~i2c_ros.numerics.linalg.floor_for`) while it fails.
+    """
     nx = mx.shape[0]
     low = matrix(scr.work, 0, nx, nx)
-    if not fill_points(s.rule, mx, Sx, s.prm, scr.ptx, scr.wm, scr.wc, low):
-        return False
-    model.terminal_features(model.params, scr.ptx, scr.zt)
-    moments(s.rule, mx, Sx, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt, scr.czt)
-    return cost_update(mx, Sx, scr.mzt, scr.szt, scr.czt, cost.zTstar, cost.FT, scr.selt, mT,
-                       ST, scr.work)
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(Sx, attempt):
+            return False
+        if not fill_points(s.rule, mx, Sx, s.prm, scr.ptx, scr.wm, scr.wc, low):
+            continue
+        model.terminal_features(model.params, scr.ptx, scr.zt)
+        moments(s.rule, mx, Sx, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt, scr.czt)
+        if cost_update(mx, Sx, scr.mzt, scr.szt, scr.czt, cost.zTstar, cost.FT, scr.selt, mT,
+                       ST, scr.work):
+            return True
+    return False
 
 
 @leaf
@@ -220,8 +267,15 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
         running += scr.cells[t]
     terminal = 0.0
     if cost.Qf.shape[0] > 0:
-        if fill_points(s.rule, out.mT, out.ST, s.prm, scr.ptx, scr.wm, scr.wc,
-                       matrix(scr.work, 0, nx, nx)):
+        done = False
+        for attempt in range(FLOOR_ATTEMPTS):
+            if not floor_for(out.ST, attempt):
+                break
+            if fill_points(s.rule, out.mT, out.ST, s.prm, scr.ptx, scr.wm, scr.wc,
+                           matrix(scr.work, 0, nx, nx)):
+                done = True
+                break
+        if done:
             model.terminal_features(model.params, scr.ptx, scr.zt)
             moments(s.rule, out.mT, out.ST, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt,
                     scr.czt)

@@ -32,6 +32,7 @@ from i2c_ros.solver.plain import forward_backward_plain
 from i2c_ros.solver.policy import Policy, chi2_threshold
 from i2c_ros.solver.solution import Solution
 from i2c_ros.tasks import Task
+from i2c_ros.tasks.stiffness import failure_hint
 from i2c_ros.tasks.validation import check_covariance, validate_task
 
 COMPILED_CHUNK = 32  # EM iterations per compiled call: Ctrl-C is seen between calls
@@ -250,13 +251,29 @@ class I2C:
         ``mode``, ``noise`` and ``target`` override this solver's prior mode, planner noise
         and covariance-control target (covariance control passes its own).
         """
+        status = self._plain_pass(x0, S0, pm, pS, alpha, beta, out, mode, noise, target)
+        if status != constants.OK:
+            raise SolverError(self.explain(f'E-step failed: {status_message(status)}'))
+
+    def _plain_pass(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
+                    alpha: float, beta: float, out: Pass, mode: int | None = None,
+                    noise: np.ndarray | None = None,
+                    target: tuple[np.ndarray, np.ndarray] | None = None) -> int:
+        """:meth:`run_pass` returning the status code instead of raising."""
         task = self.task
-        status = forward_backward_plain(
+        return int(forward_backward_plain(
             task.dynamics, task.phi, task.phi_T, self.settings(mode, noise), x0, S0,
             np.ascontiguousarray(pm), np.ascontiguousarray(pS), self.cost(alpha),
-            self.terminal(target), float(beta), out)
-        if status != constants.OK:
-            raise SolverError(f'E-step failed: {status_message(status)}')
+            self.terminal(target), float(beta), out))
+
+    def explain(self, message: str) -> str:
+        """``message`` with the task's fastest joint when it is one for ``dt``.
+
+        :func:`~i2c_ros.tasks.stiffness.failure_hint`: the joint, its acceleration at the
+        effort limit and what to do; one line.
+        """
+        hint = failure_hint(self.task)
+        return f'{message}; {hint}' if hint else message
 
     def alpha_rule(self) -> AlphaRule:
         """The M-step's settings (method section 5)."""
@@ -282,8 +299,8 @@ class I2C:
                                      terminal, betas[i:j], float(alphas[i]), rule, out,
                                      alphas[i:j + 1], costs[i:j])
             if status != constants.OK:
-                raise SolverError(f'E-step failed at iteration {i + it}: '
-                                  f'{status_message(status)}')
+                raise SolverError(self.explain(f'E-step failed at iteration {i + it}: '
+                                               f'{status_message(status)}'))
         return alphas, costs
 
     def _em_plain(self, x0: np.ndarray, S0: np.ndarray, pm: np.ndarray, pS: np.ndarray,
@@ -292,10 +309,10 @@ class I2C:
         """The EM loop in Python around the task's numpy functions (same kernels, result)."""
         alphas, costs = [], []
         for it, beta in enumerate(betas, start=1):
-            try:
-                self.run_pass(x0, S0, pm, pS, alpha, float(beta), out)
-            except SolverError as error:
-                raise SolverError(f'{error} (iteration {it})') from None
+            status = self._plain_pass(x0, S0, pm, pS, alpha, float(beta), out)
+            if status != constants.OK:
+                raise SolverError(self.explain(f'E-step failed: {status_message(status)} '
+                                               f'(iteration {it})'))
             running, terminal = self.expected_cost(out)
             alphas.append(alpha)
             costs.append(running + (0.0 if self.covariance_controlled else terminal))

@@ -20,12 +20,17 @@ import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments, n_points
 from i2c_ros.numerics.jit import kernel, leaf
+from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, floor_for
 
 
 @kernel
 def posterior_points(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-    """Point sets ``(H, npt, n)`` and weights ``(H, npt)`` of every cell's posterior."""
+    """Point sets ``(H, npt, n)`` and weights ``(H, npt)`` of every cell's posterior.
+
+    A covariance that does not factor gets a floor in place, as in the compiled pass
+    (:func:`~i2c_ros.numerics.linalg.floor_for`); ``ok`` is False if none helps.
+    """
     H, n = ms.shape
     npt = n_points(rule, n)
     pts = np.empty((H, npt, n))
@@ -34,7 +39,14 @@ def posterior_points(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray
     low = np.empty((n, n))
     ok = True
     for t in range(H):
-        ok = fill_points(rule, ms[t], Ss[t], prm, pts[t], wm[t], wc[t], low) and ok
+        done = False
+        for attempt in range(FLOOR_ATTEMPTS):
+            if not floor_for(Ss[t], attempt):
+                break
+            if fill_points(rule, ms[t], Ss[t], prm, pts[t], wm[t], wc[t], low):
+                done = True
+                break
+        ok = ok and done
     return pts, wm, wc, ok
 
 

@@ -2,7 +2,9 @@
 
 The same per-cell kernels as the compiled pass (:mod:`i2c_ros.solver.estep`, method
 section 2), driven from a Python loop that evaluates the user's batched ``dynamics``,
-``phi`` and ``phi_T`` at each point set; a test checks that both paths agree to 1e-9.
+``phi`` and ``phi_T`` at each point set, with the same floors on a covariance that does
+not factor (:func:`~i2c_ros.numerics.linalg.floor_for`); a test checks that both paths agree
+to 1e-9.
 """
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from i2c_ros.inference.rules import fill_points, moments, n_points
+from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, floor_for
 from i2c_ros.solver.cells import cost_update, joint_prior, predict, rts_step, selection, workspace
 from i2c_ros.solver.constants import (
     NOT_FINITE,
@@ -27,6 +30,17 @@ Dynamics = Callable[[Array, Array], Array]
 Features = Callable[[Array], Array]
 
 
+def _points(s: Settings, m: Array, S: Array, pts: Array, wm: Array, wc: Array,
+            low: Array) -> bool:
+    """The rule's points for ``N(m, S)``, with a floor on ``S`` while it does not factor."""
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(S, attempt):
+            return False
+        if fill_points(s.rule, m, S, s.prm, pts, wm, wc, low):
+            return True
+    return False
+
+
 def _terminal_cost(phi_T: Features, s: Settings, mx: Array, Sx: Array, cost: Cost,
                    out: Pass, work: Array) -> bool:
     """Terminal-cost update of the prediction ``N(mx, Sx)`` of ``x_H`` into ``out.mT, ST``."""
@@ -37,12 +51,18 @@ def _terminal_cost(phi_T: Features, s: Settings, mx: Array, Sx: Array, cost: Cos
     nptx = n_points(s.rule, nx)
     ptx, wmx, wcx = np.empty((nptx, nx)), np.empty(nptx), np.empty(nptx)
     mzt, szt, czt = np.empty(nzt), np.empty((nzt, nzt)), np.empty((nx, nzt))
-    if not fill_points(s.rule, mx, Sx, s.prm, ptx, wmx, wcx, work[0, :nx * nx].reshape(nx, nx)):
-        return False
-    zt = np.ascontiguousarray(phi_T(ptx), dtype=float)
-    moments(s.rule, mx, Sx, ptx, zt, wmx, wcx, mzt, szt, czt)
-    return bool(cost_update(mx, Sx, mzt, szt, czt, cost.zTstar, cost.FT, selt, out.mT, out.ST,
-                            work))
+    for attempt in range(FLOOR_ATTEMPTS):
+        if not floor_for(Sx, attempt):
+            return False
+        if not fill_points(s.rule, mx, Sx, s.prm, ptx, wmx, wcx,
+                           work[0, :nx * nx].reshape(nx, nx)):
+            continue
+        zt = np.ascontiguousarray(phi_T(ptx), dtype=float)
+        moments(s.rule, mx, Sx, ptx, zt, wmx, wcx, mzt, szt, czt)
+        if cost_update(mx, Sx, mzt, szt, czt, cost.zTstar, cost.FT, selt, out.mT, out.ST,
+                       work):
+            return True
+    return False
 
 
 def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Settings,
@@ -68,14 +88,21 @@ def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Setti
         if w < 0.0:
             return NOT_PD
         out.weight[t] = w
-        if not fill_points(s.rule, m_s, S_s, s.prm, pts, wm, wc, low):
-            return NOT_PD
-        Z = np.concatenate([phi(pts[:, :nx]), pts[:, nx:]], axis=1)
-        moments(s.rule, m_s, S_s, pts, Z, wm, wc, mz, Sz, Csz)
-        if not cost_update(m_s, S_s, mz, Sz, Csz, cost.zstar, cost.F, sel, out.mf[t],
+        updated = False
+        for attempt in range(FLOOR_ATTEMPTS):
+            if not floor_for(S_s, attempt):
+                break
+            if not fill_points(s.rule, m_s, S_s, s.prm, pts, wm, wc, low):
+                continue
+            Z = np.concatenate([phi(pts[:, :nx]), pts[:, nx:]], axis=1)
+            moments(s.rule, m_s, S_s, pts, Z, wm, wc, mz, Sz, Csz)
+            if cost_update(m_s, S_s, mz, Sz, Csz, cost.zstar, cost.F, sel, out.mf[t],
                            out.Sf[t], work):
+                updated = True
+                break
+        if not updated:
             return NOT_PD
-        if not fill_points(s.rule, out.mf[t], out.Sf[t], s.prm, pts, wm, wc, low):
+        if not _points(s, out.mf[t], out.Sf[t], pts, wm, wc, low):
             return NOT_PD
         Y = np.ascontiguousarray(f(pts[:, :nx], pts[:, nx:]), dtype=float)
         moments(s.rule, out.mf[t], out.Sf[t], pts, Y, wm, wc, out.mpred[t], P, Csx)

@@ -43,6 +43,9 @@ class Task:
     the target in ``z_target``), for tasks that reach a point (the URDF tasks).
     ``locked_joints``: joints of the robot that the task does not plan, held at
     ``locked_positions`` (URDF tasks with ``planned_joints``; not in ``joint_names``).
+    ``joint_kinds`` (``revolute``, ``continuous`` or ``prismatic``) and
+    ``velocity_limits`` (``inf``: none) of the ``joint_names``, where known (URDF tasks):
+    :mod:`i2c_ros.tasks.stiffness` reads them.
     """
 
     name: str
@@ -71,6 +74,8 @@ class Task:
     actuated_joints: tuple[str, ...] = ()
     locked_joints: tuple[str, ...] = ()
     locked_positions: tuple[float, ...] = ()
+    joint_kinds: tuple[str, ...] = ()
+    velocity_limits: tuple[float, ...] = ()
     angle_indices: tuple[int, ...] = ()
     upright_index: int | None = None
     target_position_index: int | None = None

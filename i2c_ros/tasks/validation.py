@@ -89,6 +89,11 @@ def _fields(task: Task) -> None:
             or not np.all(np.isfinite(np.asarray(task.locked_positions, dtype=float))):
         raise TaskError(f'locked_positions must be {len(task.locked_joints)} finite numbers, '
                         f'one per locked joint, got {task.locked_positions!r}')
+    for name in ('joint_kinds', 'velocity_limits'):
+        value = getattr(task, name)
+        if value and len(value) != len(task.joint_names):
+            raise TaskError(f'{name} must have one entry per joint of joint_names '
+                            f'({len(task.joint_names)}), got {len(value)}')
     both = sorted(set(task.locked_joints) & set(task.joint_names))
     if both:
         raise TaskError(f'joints {both} are both planned (joint_names) and locked')

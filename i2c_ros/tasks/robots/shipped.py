@@ -26,6 +26,11 @@ DOUBLE_PENDULUM_TIP = (0.0, 0.0, 0.2)  # link2's far end, in its frame (the COM 
 DOUBLE_PENDULUM_UP = (0.0290872, 0.0, 0.335)  # that point upright (q = 0), base frame
 UR5_Q0 = (0.0, -1.2, 1.6, -1.9, -1.5708, 0.0)
 UR5_TARGET = (0.45, 0.25, 0.45)
+UR5_WEIGHTS: dict[str, Any] = dict(
+    dt=0.02, horizon=50, position_weight=1e4, joint_weight=1.0, velocity_weight=1.0,
+    torque_weight=1.0, terminal_scale=10.0, process_noise=1e-6, x0_cov=1e-6,
+    input_prior_std=0.2, alpha0=0.1)
+"""The UR5 reach's step, horizon, weights, noises and prior (reused by :mod:`.arms`)."""
 
 
 def double_pendulum(**changes: Any) -> Task:
@@ -43,10 +48,7 @@ def double_pendulum(**changes: Any) -> Task:
 
 def ur5_reach(**changes: Any) -> Task:
     """UR5 reach and hold (module docstring); ``changes`` override the defaults."""
-    args: dict[str, Any] = dict(
-        robot='ur5', name='ur5_reach', frame='tool0', q0=UR5_Q0,
-        target_position=UR5_TARGET, dt=0.02, horizon=50, position_weight=1e4,
-        joint_weight=1.0, velocity_weight=1.0, torque_weight=1.0, terminal_scale=10.0,
-        process_noise=1e-6, x0_cov=1e-6, input_prior_std=0.2, alpha0=0.1)
+    args: dict[str, Any] = dict(UR5_WEIGHTS, robot='ur5', name='ur5_reach', frame='tool0',
+                                q0=UR5_Q0, target_position=UR5_TARGET)
     args.update(changes)
     return urdf_task(**args)

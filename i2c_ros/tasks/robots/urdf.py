@@ -26,7 +26,12 @@ and positions are recorded on the task (:attr:`Task.locked_joints`,
 reflected through the gearbox) adds to each joint's inertia, from the URDF where it gives
 one (:func:`~.description.urdf_armature`), else as given; it is the usual remedy for light
 distal links whose URDF leaves the drive out. ``implicit_damping`` makes the URDF's
-damping and friction linearly implicit in the step (:mod:`.symbolic`).
+damping and friction linearly implicit in the step (:mod:`.symbolic`). The Coulomb
+friction is smoothed as ``friction tanh(v / friction_eps)``; the default width, 0.1 rad/s
+(m/s), keeps its slope ``friction / friction_eps`` within what a linearisation about a
+joint at rest represents over one step: at 0.01 rad/s the 1-2 N m friction of light
+joints (z1) acts as a 100-200 N m s/rad damper near rest and 0 beyond, and the linearised
+policy misses the reach.
 
 The model runs as C code generated from it (:mod:`.native`, the compiled E-step) or,
 with ``compiled=False``, through Pinocchio's Python API (:mod:`.pinocchio_path`).
@@ -200,7 +205,7 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               locked_joints: Joints = None, armature: Vector | Mapping[str, float] = None,
               implicit_damping: bool = True, u_max: Vector = None,
               v_max: Vector = None,
-              damping: Vector = None, friction: Vector = None, friction_eps: float = 0.01,
+              damping: Vector = None, friction: Vector = None, friction_eps: float = 0.1,
               mass_scale: float = 1.0, damping_scale: float = 1.0, dt: float = 0.01,
               horizon: int = 100, position_weight: float = 0.0, joint_weight: float = 0.0,
               velocity_weight: float = 1.0, torque_weight: float = 1.0,
@@ -278,6 +283,9 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         + tuple(f'{j}_velocity' for j in description.joint_names),
         joint_names=description.joint_names,
         actuated_joints=tuple(description.joint_names[j] for j in joints),
+        joint_kinds=description.kinds,
+        velocity_limits=tuple(float(v) for v in np.broadcast_to(
+            _vector('v_max', v_max, n, description.velocity, infinite=True), (n,))),
         locked_joints=description.locked_joints,
         locked_positions=tuple(float(p) for p in description.locked_positions),
         angle_indices=tuple(i for i, k in enumerate(description.kinds) if k == 'continuous'),
