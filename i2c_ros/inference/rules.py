@@ -13,6 +13,7 @@ from i2c_ros.inference.cubature import cubature_points
 from i2c_ros.inference.linearize import linearize_points, linearized_moments
 from i2c_ros.inference.unscented import unscented_points
 from i2c_ros.numerics.jit import kernel, leaf
+from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, floor_for
 
 LINEARIZE = 0
 CUBATURE = 1
@@ -49,6 +50,25 @@ def fill_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray, pts: n
         return unscented_points(m, S, prm[0], prm[1], prm[2], pts, wm, wc, low)
     linearize_points(m, prm[3], pts)
     return True
+
+
+@leaf
+def floored_points(rule: int, m: np.ndarray, S: np.ndarray, prm: np.ndarray,
+                   pts: np.ndarray, wm: np.ndarray, wc: np.ndarray, low: np.ndarray) -> bool:
+    """:func:`fill_points`, with ``S`` given a diagonal floor in place while it does not factor.
+
+    The smallest of :data:`~i2c_ros.numerics.linalg.FLOOR_LEVELS` that lets the rule
+    factor ``S`` (:func:`~i2c_ros.numerics.linalg.floor_for`); an ``S`` that factors is
+    not touched. False if none helps.
+    """
+    if fill_points(rule, m, S, prm, pts, wm, wc, low):
+        return True
+    for attempt in range(1, FLOOR_ATTEMPTS):
+        if not floor_for(S, attempt):
+            return False
+        if fill_points(rule, m, S, prm, pts, wm, wc, low):
+            return True
+    return False
 
 
 @kernel

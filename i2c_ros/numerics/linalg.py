@@ -101,47 +101,51 @@ def floor_for(a: np.ndarray, attempt: int) -> bool:
     return add_floor(a, FLOOR_LEVELS[attempt - 1])
 
 
-@leaf
-def inverse_condition(low: np.ndarray, y: np.ndarray) -> float:
-    """An estimate of ``1 / cond(L L')`` from its Cholesky factor ``L`` (``y``: scratch).
+SCREEN = 1e-6
+"""Smallest relative pivot ``L_ii^2 / a_ii`` below which :func:`conditioned` estimates the
+condition number (above it, a matrix is far from singular)."""
 
-    ``lambda_max`` is taken as the largest diagonal entry of ``L L'`` (within a factor
-    ``n`` of it), ``lambda_min`` as ``1 / |(L L')^-1 y|`` after three steps of inverse
-    iteration from ``y = (1, -1, 1, ...)``, which finds a direction that the matrix has
-    nearly lost (the case this is for) within the first step; ``O(n^2)``.
+
+@leaf
+def inverse_condition(a: np.ndarray, low: np.ndarray, y: np.ndarray) -> float:
+    """An estimate of ``1 / cond(C)``, ``C`` the correlation matrix of ``a = L L'``.
+
+    ``C = D^-1 a D^-1`` with ``D = diag(sqrt(a_ii))``: the condition number that rounding
+    in sums and differences of covariance entries sees, whatever the units of the
+    coordinates. ``lambda_max(C)`` lies in ``[1, n]`` (taken as 1) and ``lambda_min(C)`` is
+    ``|x| / |C^-1 x|`` after two steps of inverse iteration from ``x = (+-1)``
+    (``C^-1 = D (L L')^-1 D``), which finds a direction that ``a`` has nearly lost, the
+    case this is for. ``y``: scratch of ``2n``; ``O(n^2)``.
     """
     n = low.shape[0]
-    big = 0.0
+    d = y[n:2 * n]
     for i in range(n):
-        s = 0.0
-        for k in range(i + 1):
-            s += low[i, k] * low[i, k]
-        big = max(big, s)
-    if not big > 0.0:
-        return 0.0
-    for i in range(n):
+        d[i] = math.sqrt(a[i, i])
         y[i] = 1.0 if i % 2 == 0 else -1.0
-    norm = math.sqrt(n)
-    for _ in range(3):
-        for i in range(n):
-            y[i] /= norm
-        for i in range(n):  # y <- L^-1 y
-            s = y[i]
+    xx = float(n)
+    yy = 0.0
+    for step in range(2):
+        if step > 0:
+            scale = math.sqrt(xx / yy)
+            for i in range(n):
+                y[i] *= scale
+        for i in range(n):  # y <- L^-1 D y
+            s = y[i] * d[i]
             for k in range(i):
                 s -= low[i, k] * y[k]
             y[i] = s / low[i, i]
-        for i in range(n - 1, -1, -1):  # y <- L^-T y
+        yy = 0.0
+        for i in range(n - 1, -1, -1):  # y <- D L^-T y
             s = y[i]
             for k in range(i + 1, n):
                 s -= low[k, i] * y[k]
             y[i] = s / low[i, i]
-        norm = 0.0
         for i in range(n):
-            norm += y[i] * y[i]
-        norm = math.sqrt(norm)
-        if not (norm > 0.0 and math.isfinite(norm)):
+            y[i] *= d[i]
+            yy += y[i] * y[i]
+        if not (yy > 0.0 and math.isfinite(yy)):
             return 0.0
-    return 1.0 / (norm * big)
+    return math.sqrt(xx / yy)
 
 
 @leaf
@@ -152,18 +156,37 @@ def floored_cholesky(a: np.ndarray, out: np.ndarray, ratio: float = 0.0,
     For a covariance that should be positive semi-definite but that rounding or a model
     made numerically singular or slightly indefinite: ``a`` gets the smallest diagonal
     floor of :data:`FLOOR_LEVELS` (:func:`add_floor`) with which it factors and, with
-    ``ratio > 0`` (``y`` a scratch of ``n``), whose :func:`inverse_condition` is at least
-    ``ratio``: the same matrix as a tiny extra noise in the directions it lacks. A
+    ``ratio > 0`` (``y`` a scratch of ``2n``), passes :func:`conditioned` (an estimated
+    inverse condition number of its correlation matrix of at least ``ratio``): the same
+    matrix as a tiny extra noise in the directions it lacks. A
     matrix that passes as it is is left untouched (the same numbers as :func:`cholesky`).
     False if no floor helps. ``out`` must not be ``a``.
     """
-    for attempt in range(FLOOR_ATTEMPTS):
+    if cholesky(a, out) and conditioned(a, out, ratio, y):
+        return True
+    for attempt in range(1, FLOOR_ATTEMPTS):
         if not floor_for(a, attempt):
             return False
-        if cholesky(a, out) and (ratio <= 0.0 or y is None
-                                 or inverse_condition(out, y) >= ratio):
+        if cholesky(a, out) and conditioned(a, out, ratio, y):
             return True
     return False
+
+
+@leaf
+def conditioned(a: np.ndarray, low: np.ndarray, ratio: float, y: np.ndarray | None) -> bool:
+    """Whether ``a = L L'`` passes :func:`floored_cholesky`'s condition test (none: True).
+
+    Every relative pivot ``L_ii^2 / a_ii`` (the share of coordinate ``i``'s variance that
+    the earlier ones leave unexplained, at least ``lambda_min`` of the correlation
+    matrix) at least :data:`SCREEN`: passes at once; else the estimate
+    :func:`inverse_condition` must be at least ``ratio``.
+    """
+    if ratio <= 0.0 or y is None:
+        return True
+    for i in range(a.shape[0]):
+        if low[i, i] * low[i, i] < SCREEN * a[i, i]:
+            return inverse_condition(a, low, y) >= ratio
+    return True
 
 
 def _c_matrix_intrinsic() -> Any:

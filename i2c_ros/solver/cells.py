@@ -250,7 +250,7 @@ def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
             S_p[i, j] = v
             S_p[j, i] = v
     low = matrix(work, 0, nx, nx)
-    if not floored_cholesky(S_p, low, PREDICTION_CONDITION, work[2, :nx]):
+    if not floored_cholesky(S_p, low, PREDICTION_CONDITION, work[2, :2 * nx]):
         return False
     gt = matrix(work, 1, nx, n)
     for i in range(nx):

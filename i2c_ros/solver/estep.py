@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from i2c_ros.inference.linearize import jacobian_moments
-from i2c_ros.inference.rules import LINEARIZE, fill_points, moments
+from i2c_ros.inference.rules import LINEARIZE, fill_points, floored_points, moments
 from i2c_ros.numerics.jit import entry, inline, kernel, leaf
 from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, all_finite, floor_for, matrix
 from i2c_ros.solver.cells import (
@@ -108,7 +108,17 @@ def cost_cell(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray, S: 
     :func:`cost_cell_once`, repeated with a floor on the prior ``S``
     (:func:`~i2c_ros.numerics.linalg.floor_for`) while it fails.
     """
-    for attempt in range(FLOOR_ATTEMPTS):
+    if cost_cell_once(model, s, nx, cost, m, S, m_out, S_out, scr):
+        return True
+    return cost_cell_floored(model, s, nx, cost, m, S, m_out, S_out, scr)
+
+
+@leaf
+def cost_cell_floored(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray,
+                      S: np.ndarray, m_out: np.ndarray, S_out: np.ndarray,
+                      scr: Scratch) -> bool:
+    """:func:`cost_cell_once` after each floor on ``S`` in turn, until one succeeds."""
+    for attempt in range(1, FLOOR_ATTEMPTS):
         if not floor_for(S, attempt):
             return False
         if cost_cell_once(model, s, nx, cost, m, S, m_out, S_out, scr):
@@ -150,12 +160,12 @@ def cell_expected_cost(model: Model, s: Settings, nx: int, cost: Cost, m: np.nda
         features_at_mean(model, nx, m, scr)
         return expected_cost_rows(scr.mz, scr.jz, scr.jcount, scr.jcols, S, cost.W,
                                   cost.zstar)
-    for attempt in range(FLOOR_ATTEMPTS):
-        if not floor_for(S, attempt):
-            return np.nan
-        if feature_moments(model, s, nx, m, S, scr):
-            return expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
-    return np.nan
+    if not floored_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
+                          matrix(scr.work, 0, m.shape[0], m.shape[0])):
+        return np.nan
+    running_features(model, nx, scr.pts, scr.Z)
+    moments(s.rule, m, S, scr.pts, scr.Z, scr.wm, scr.wc, scr.mz, scr.Sz, scr.Csz)
+    return expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
 
 
 @inline
@@ -171,15 +181,8 @@ def dynamics_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nd
         model.dynamics_jacobian(model.params, m, my, scr.jd)
         jacobian_moments(S, scr.jd, Syy, Csy, scr.cols)
         return True
-    ok = False
-    for attempt in range(FLOOR_ATTEMPTS):
-        if not floor_for(S, attempt):
-            return False
-        if fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
-                       matrix(scr.work, 0, m.shape[0], m.shape[0])):
-            ok = True
-            break
-    if not ok:
+    if not floored_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
+                          matrix(scr.work, 0, m.shape[0], m.shape[0])):
         return False
     model.dynamics(model.params, scr.pts[:, :nx], scr.pts[:, nx:], scr.Y)
     moments(s.rule, m, S, scr.pts, scr.Y, scr.wm, scr.wc, my, Syy, Csy)
@@ -228,8 +231,8 @@ def terminal_update(model: Model, s: Settings, mx: np.ndarray, Sx: np.ndarray, c
     for attempt in range(FLOOR_ATTEMPTS):
         if not floor_for(Sx, attempt):
             return False
-        if not fill_points(s.rule, mx, Sx, s.prm, scr.ptx, scr.wm, scr.wc, low):
-            continue
+        if not floored_points(s.rule, mx, Sx, s.prm, scr.ptx, scr.wm, scr.wc, low):
+            return False
         model.terminal_features(model.params, scr.ptx, scr.zt)
         moments(s.rule, mx, Sx, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt, scr.czt)
         if cost_update(mx, Sx, scr.mzt, scr.szt, scr.czt, cost.zTstar, cost.FT, scr.selt, mT,
@@ -267,15 +270,8 @@ def backward_sweep(model: Model, s: Settings, cost: Cost, out: Pass, m0: np.ndar
         running += scr.cells[t]
     terminal = 0.0
     if cost.Qf.shape[0] > 0:
-        done = False
-        for attempt in range(FLOOR_ATTEMPTS):
-            if not floor_for(out.ST, attempt):
-                break
-            if fill_points(s.rule, out.mT, out.ST, s.prm, scr.ptx, scr.wm, scr.wc,
-                           matrix(scr.work, 0, nx, nx)):
-                done = True
-                break
-        if done:
+        if floored_points(s.rule, out.mT, out.ST, s.prm, scr.ptx, scr.wm, scr.wc,
+                          matrix(scr.work, 0, nx, nx)):
             model.terminal_features(model.params, scr.ptx, scr.zt)
             moments(s.rule, out.mT, out.ST, scr.ptx, scr.zt, scr.wm, scr.wc, scr.mzt, scr.szt,
                     scr.czt)

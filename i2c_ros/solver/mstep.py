@@ -18,9 +18,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from i2c_ros.inference.rules import fill_points, moments, n_points
+from i2c_ros.inference.rules import floored_points, moments, n_points
 from i2c_ros.numerics.jit import kernel, leaf
-from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, floor_for
 
 
 @kernel
@@ -39,14 +38,7 @@ def posterior_points(rule: int, prm: np.ndarray, ms: np.ndarray, Ss: np.ndarray
     low = np.empty((n, n))
     ok = True
     for t in range(H):
-        done = False
-        for attempt in range(FLOOR_ATTEMPTS):
-            if not floor_for(Ss[t], attempt):
-                break
-            if fill_points(rule, ms[t], Ss[t], prm, pts[t], wm[t], wc[t], low):
-                done = True
-                break
-        ok = ok and done
+        ok = floored_points(rule, ms[t], Ss[t], prm, pts[t], wm[t], wc[t], low) and ok
     return pts, wm, wc, ok
 
 

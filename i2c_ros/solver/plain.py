@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from i2c_ros.inference.rules import fill_points, moments, n_points
+from i2c_ros.inference.rules import fill_points, floored_points, moments, n_points
 from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, floor_for
 from i2c_ros.solver.cells import cost_update, joint_prior, predict, rts_step, selection, workspace
 from i2c_ros.solver.constants import (
@@ -28,17 +28,6 @@ from i2c_ros.solver.terminal import fuse_target
 Array = np.ndarray
 Dynamics = Callable[[Array, Array], Array]
 Features = Callable[[Array], Array]
-
-
-def _points(s: Settings, m: Array, S: Array, pts: Array, wm: Array, wc: Array,
-            low: Array) -> bool:
-    """The rule's points for ``N(m, S)``, with a floor on ``S`` while it does not factor."""
-    for attempt in range(FLOOR_ATTEMPTS):
-        if not floor_for(S, attempt):
-            return False
-        if fill_points(s.rule, m, S, s.prm, pts, wm, wc, low):
-            return True
-    return False
 
 
 def _terminal_cost(phi_T: Features, s: Settings, mx: Array, Sx: Array, cost: Cost,
@@ -102,7 +91,7 @@ def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Setti
                 break
         if not updated:
             return NOT_PD
-        if not _points(s, out.mf[t], out.Sf[t], pts, wm, wc, low):
+        if not floored_points(s.rule, out.mf[t], out.Sf[t], s.prm, pts, wm, wc, low):
             return NOT_PD
         Y = np.ascontiguousarray(f(pts[:, :nx], pts[:, nx:]), dtype=float)
         moments(s.rule, out.mf[t], out.Sf[t], pts, Y, wm, wc, out.mpred[t], P, Csx)

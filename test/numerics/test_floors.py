@@ -25,7 +25,7 @@ def test_a_matrix_that_factors_is_left_as_it_is() -> None:
     a = _spd(6, 1e-8)
     before = a.copy()
     low, ref = np.empty_like(a), np.empty_like(a)
-    assert floored_cholesky(a, low, 1e-13, np.empty(6))
+    assert floored_cholesky(a, low, 1e-13, np.empty(12))
     assert cholesky(before, ref)
     np.testing.assert_array_equal(a, before)
     np.testing.assert_array_equal(low, ref)
@@ -53,18 +53,22 @@ def test_an_ill_conditioned_prediction_gets_a_floor_when_asked() -> None:
     kept = a.copy()
     assert floored_cholesky(kept, low)  # without a ratio: it factors, so it stays
     np.testing.assert_array_equal(kept, a)
-    assert floored_cholesky(a, low, 1e-13, np.empty(5))
+    assert floored_cholesky(a, low, 1e-13, np.empty(10))
     assert np.linalg.cond(a) < 1e13
     assert np.abs(a - kept).max() < 1e-10
 
 
-def test_inverse_condition_finds_a_lost_direction() -> None:
+@pytest.mark.parametrize('seed', range(5))
+def test_inverse_condition_finds_a_lost_direction(seed: int) -> None:
+    """Within a factor 10 of the correlation matrix's, whatever the coordinates' units."""
+    scale = np.diag(10.0 ** np.random.default_rng(seed).uniform(-3, 3, 8))
     for smallest in (1e-3, 1e-9, 1e-15):
-        a = _spd(8, smallest, seed=2)
+        a = scale @ _spd(8, smallest, seed=seed) @ scale
         low = np.empty_like(a)
         assert cholesky(a, low)
-        estimate = inverse_condition(low, np.empty(8))
-        exact = 1.0 / np.linalg.cond(a)
+        estimate = inverse_condition(a, low, np.empty(16))
+        d = np.sqrt(np.diag(a))
+        exact = 1.0 / np.linalg.cond(a / np.outer(d, d))
         assert exact / 10 < estimate < 10 * exact
 
 

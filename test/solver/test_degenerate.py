@@ -19,9 +19,11 @@ def test_a_deterministic_state_still_gives_the_lqr_gains(riccati, inference: str
     H = 20
     task = tasks.linear_quadratic(A, B, Q, R, Qf, horizon=H, x0=[1.0, -0.5, 0.3],
                                   x0_cov=0.1 * np.eye(3))
+    if not compiled:  # without a compiled model the solver runs the numpy path
+        task = task.with_options(compiled=None)
     sol = I2C(task, inference=inference, mode='feedback', certainty_equivalent=True,
-              alpha=1.0, alpha_adaptive=False, input_prior_mean=0.0, input_prior_cov=1e8,
-              compiled=compiled).solve(iterations=1)
+              alpha=1.0, alpha_adaptive=False, input_prior_cov=1e8).solve(iterations=1)
+    assert sol.extras.get('iterations_this_call') == 1
     K_lqr, _ = riccati(A, B, Q, R, Qf, H)
     # x3 is 0 from cell 1 on: its column of K is unidentified there; compare the others
     rel = np.abs(sol.policy.K[:, :, :2] + K_lqr[:, :, :2]).max() / np.abs(K_lqr).max()
