@@ -176,17 +176,27 @@ def floored_cholesky(a: np.ndarray, out: np.ndarray, ratio: float = 0.0,
 def conditioned(a: np.ndarray, low: np.ndarray, ratio: float, y: np.ndarray | None) -> bool:
     """Whether ``a = L L'`` passes :func:`floored_cholesky`'s condition test (none: True).
 
-    Every relative pivot ``L_ii^2 / a_ii`` (the share of coordinate ``i``'s variance that
-    the earlier ones leave unexplained, at least ``lambda_min`` of the correlation
-    matrix) at least :data:`SCREEN`: passes at once; else the estimate
-    :func:`inverse_condition` must be at least ``ratio``.
+    Two parts, both at ``ratio``. Scale: every variance ``a_ii`` is at least ``ratio``
+    times the mean variance (a coordinate the model has made deterministic, such as a
+    velocity held at its bound, is not, and a gain divided by it is rounding over
+    rounding). Correlation: every relative pivot ``L_ii^2 / a_ii`` (the share of
+    coordinate ``i``'s variance that the earlier ones leave unexplained, at least
+    ``lambda_min`` of the correlation matrix) at least :data:`SCREEN` passes at once;
+    else the estimate :func:`inverse_condition` must be at least ``ratio``.
     """
     if ratio <= 0.0 or y is None:
         return True
-    for i in range(a.shape[0]):
-        if low[i, i] * low[i, i] < SCREEN * a[i, i]:
-            return inverse_condition(a, low, y) >= ratio
-    return True
+    n = a.shape[0]
+    total = 0.0
+    for i in range(n):
+        total += a[i, i]
+    smallest = ratio * total / n
+    correlated = False
+    for i in range(n):
+        if a[i, i] < smallest:
+            return False
+        correlated = correlated or low[i, i] * low[i, i] < SCREEN * a[i, i]
+    return not correlated or inverse_condition(a, low, y) >= ratio
 
 
 def _c_matrix_intrinsic() -> Any:

@@ -30,8 +30,8 @@ from i2c_ros.solver.constants import EXPERT, FF, GATE_CHI2
 
 WORK_SLOTS = 6
 PREDICTION_CONDITION = 1e-13
-"""Smallest inverse condition number of a prediction's covariance that :func:`predict`
-accepts without a floor."""
+"""Smallest inverse condition number (and smallest variance relative to the mean) of a
+state covariance that :func:`predict` and :func:`joint_prior` accept without a floor."""
 
 
 @kernel
@@ -56,8 +56,10 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
     ``S_u = Sb_u - K Sb_ux' + K S_x K'``, cross-covariance ``K S_x``; ``w = 1`` (FB), the
     chi-squared gate or the soft weight ``exp(-d'(Sb_x + S_x)^-1 d / 2)`` (expert).
     ``K`` is kept transposed (``kt = K'``) so that its solves run along rows. A ``Sb_x``
-    that rounding left singular is repaired in place
-    (:func:`~i2c_ros.numerics.linalg.floored_cholesky`).
+    that is numerically singular, or that has a coordinate the model made deterministic
+    (a velocity held at its bound: ``Sb_ux`` and ``Sb_x`` there are both rounding, and so
+    would ``K`` be), gets a floor in place as :func:`predict`'s ``S_+`` does
+    (:func:`~i2c_ros.numerics.linalg.floored_cholesky` at :data:`PREDICTION_CONDITION`).
     """
     nx = mx.shape[0]
     n = pm.shape[0]
@@ -74,7 +76,7 @@ def joint_prior(mode: int, gate: int, thresh: float, mx: np.ndarray, Sx: np.ndar
                 S_s[j, i] = S_s[i, j]
         return 0.0
     low = matrix(work, 0, nx, nx)
-    if not floored_cholesky(pS[:nx, :nx], low):
+    if not floored_cholesky(pS[:nx, :nx], low, PREDICTION_CONDITION, work[2, :2 * nx]):
         return -1.0
     kt = matrix(work, 1, nx, nu)
     for i in range(nx):
@@ -232,10 +234,11 @@ def predict(my: np.ndarray, Syy: np.ndarray, Csy: np.ndarray, Seta: np.ndarray,
 
     Without process noise (CE) ``S_+ = A S' A'`` is singular, or nearly, where the model
     makes a direction deterministic (a velocity at its bound; a closed-loop prior whose
-    gains contract the state from cell to cell): when its estimated condition number
-    exceeds ``1 / PREDICTION_CONDITION`` (``1e13``, where the filter and the smoother
-    would subtract numbers equal in all but their last digits), ``S_+`` gets the
-    smallest diagonal floor that brings it back
+    gains contract the state from cell to cell): when a variance falls below
+    ``PREDICTION_CONDITION`` (``1e-13``) times the mean variance, or the estimated
+    condition number of its correlation matrix exceeds ``1 / PREDICTION_CONDITION`` (where
+    the filter and the smoother would subtract numbers equal in all but their last
+    digits), ``S_+`` gets the smallest diagonal floor that brings it back
     (:func:`~i2c_ros.numerics.linalg.floored_cholesky`): a tiny process noise in the
     directions it lacks. ``J`` stays bounded, as ``C_sx`` vanishes along such a
     direction. False if no floor helps.

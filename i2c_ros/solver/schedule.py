@@ -11,7 +11,9 @@ schedules, both plain EM with the method's modes:
 - ``tempered``: expert mode from an input prior whose variance is ``tempered_prior_scale``
   times the task's (a wider first exploration of the inputs, the tempering of the prior);
 - ``best``: the expert-only run, ``open_loop_first`` and ``tempered``, each with the full
-  budget; the solution whose linear policy costs least on the **noise-free model** is kept. Under
+  budget; the solution whose linear policy costs least on the **noise-free model** is kept
+  (among the candidates that finished: one whose E-step fails is left out, with its
+  reason in ``extras['schedule']['failed']``; the solve fails only if all three do). Under
   certainty equivalence that is the planner's own estimate of a policy's cost (its
   model has no noise); it uses nothing of the evaluation's rollouts.
 
@@ -27,6 +29,7 @@ from typing import Protocol, TypeVar
 import numpy as np
 
 from i2c_ros.solver import constants
+from i2c_ros.solver.constants import SolverError
 from i2c_ros.solver.options import SolverOptions
 from i2c_ros.solver.policy import Policy
 from i2c_ros.solver.solution import Solution
@@ -100,11 +103,21 @@ def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> So
         return open_loop_first(solver, iterations, x0, S0)
     if options.schedule == 'tempered':
         return tempered(solver, iterations, x0, S0)
-    candidates = {
-        'expert': variant(solver, options.mode).solve(iterations=iterations, x0=x0,
-                                                          x0_cov=S0),
-        'open_loop_first': open_loop_first(solver, iterations, x0, S0),
-        'tempered': tempered(solver, iterations, x0, S0)}
+    candidates: dict[str, Solution] = {}
+    failed: dict[str, SolverError] = {}
+    for name in ('expert', 'open_loop_first', 'tempered'):
+        try:
+            if name == 'expert':
+                candidates[name] = variant(solver, options.mode).solve(
+                    iterations=iterations, x0=x0, x0_cov=S0)
+            elif name == 'open_loop_first':
+                candidates[name] = open_loop_first(solver, iterations, x0, S0)
+            else:
+                candidates[name] = tempered(solver, iterations, x0, S0)
+        except SolverError as error:
+            failed[name] = error
+    if not candidates:
+        raise failed['expert']
     costs = {name: model_cost(solver.task, c.policy, x0) for name, c in candidates.items()}
     keep = min(costs, key=lambda name: costs[name])  # ties: the first, expert
     sol = candidates[keep]
@@ -113,4 +126,6 @@ def solve(solver: Solver, iterations: int, x0: np.ndarray, S0: np.ndarray) -> So
                               'open_loop_iterations': min(options.open_loop_iterations,
                                                           iterations - 1),
                               'tempered_prior_scale': options.tempered_prior_scale}
+    if failed:
+        sol.extras['schedule']['failed'] = {name: str(e) for name, e in failed.items()}
     return sol

@@ -78,6 +78,28 @@ def test_best_keeps_the_candidate_that_costs_least_on_the_model():
     assert model_cost(task, plain.policy, task.x0) == pytest.approx(costs['expert'])
 
 
+def test_best_leaves_out_a_candidate_whose_estep_fails(monkeypatch):
+    from i2c_ros.solver import schedule
+    from i2c_ros.solver.constants import SolverError
+
+    def broken(*args, **kwargs):
+        raise SolverError('E-step failed at iteration 3: a covariance lost positive '
+                          'definiteness')
+
+    task = tasks.pendulum(horizon=20)
+    monkeypatch.setattr(schedule, 'tempered', broken)
+    sol = I2C(task, schedule='best', open_loop_iterations=2).solve(iterations=4)
+    info = sol.extras['schedule']
+    assert set(info['model_costs']) == {'expert', 'open_loop_first'}
+    assert info['failed'] == {'tempered': 'E-step failed at iteration 3: a covariance lost '
+                                          'positive definiteness'}
+    monkeypatch.setattr(schedule, 'open_loop_first', broken)
+    monkeypatch.setattr(schedule, 'variant', lambda solver, mode: type(
+        'Broken', (), {'solve': staticmethod(broken)})())
+    with pytest.raises(SolverError, match='iteration 3'):
+        I2C(task, schedule='best').solve(iterations=4)
+
+
 def test_schedules_apply_only_to_cold_expert_solves():
     task = tasks.pendulum(horizon=20)
     ff = I2C(task, mode='open_loop', schedule='best').solve(iterations=4)
