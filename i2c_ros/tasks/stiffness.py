@@ -1,16 +1,17 @@
 """How fast each joint of a task can move in one step: the one line for a stiff robot.
 
 A light distal link (a finger, a gripper, a small wrist) driven at its effort limit
-accelerates at 1e4-1e5 rad/s^2 when the URDF leaves out the drive's rotor inertia; one
-step of the input prior then moves its velocity by many times its limit, the step's
-velocity bound saturates, the dynamics lose rank and the E-step's covariances lose
-positive definiteness (method section 2, steps 2-3). :func:`joint_speeds` measures, for
-each actuated joint, the acceleration its own input gives at the effort limit (from the
-task's dynamics about ``x0`` and the first input-prior mean: ``(M + diag(armature))^-1``'s
-diagonal times ``u_max``) and what one step of ``dt`` does with it against the joint's
-velocity limit; :func:`stiffness_line` is the sentence naming the fastest one and what to
-do; :func:`check_step` raises it as a :class:`~i2c_ros.tasks.validation.TaskError` above a
-given ratio. The solver adds the line to its error when an E-step fails.
+accelerates orders of magnitude faster than the arm's other joints when the URDF leaves
+out the drive's rotor inertia; one step of the input prior can then move its velocity by
+many times its limit, the step's velocity bound saturates, the dynamics lose rank and the
+E-step's covariances become singular (method section 2, steps 2-3).
+:func:`joint_speeds` measures, for each actuated joint, the acceleration its own input
+gives at the effort limit (from the task's dynamics about ``x0`` and the first input-prior
+mean: the diagonal of ``(M + diag(armature))^-1`` times ``u_max``) and what one step of
+``dt`` does with it against the joint's velocity limit; :func:`stiffness_line` is the
+sentence naming the fastest one and what to do; :func:`check_step` raises it as a
+:class:`~i2c_ros.tasks.validation.TaskError` above a given ratio. The solver adds the line
+to its error when an E-step fails.
 """
 from __future__ import annotations
 

@@ -50,8 +50,8 @@ def test_panda_with_locked_fingers_plans_compiled_with_the_default_schedule() ->
 
 
 def test_the_shipped_double_pendulum_solves_with_linearisation() -> None:
-    """The expert schedules' closed-loop priors contract its state to a 1e-19 variance,
-    where the unrepaired prediction lost positive definiteness (at iteration 9)."""
+    """The expert schedules' closed-loop priors contract part of its state to a variance
+    at the rounding level of the rest: the prediction needs its floor."""
     sol = I2C(tasks.make('double_pendulum'), inference='linearize').solve(iterations=100)
     assert np.isfinite(sol.expected_cost)
 

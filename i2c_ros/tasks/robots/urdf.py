@@ -27,11 +27,10 @@ reflected through the gearbox) adds to each joint's inertia, from the URDF where
 one (:func:`~.description.urdf_armature`), else as given; it is the usual remedy for light
 distal links whose URDF leaves the drive out. ``implicit_damping`` makes the URDF's
 damping and friction linearly implicit in the step (:mod:`.symbolic`). The Coulomb
-friction is smoothed as ``friction tanh(v / friction_eps)``; the default width, 0.1 rad/s
-(m/s), keeps its slope ``friction / friction_eps`` within what a linearisation about a
-joint at rest represents over one step: at 0.01 rad/s the 1-2 N m friction of light
-joints (z1) acts as a 100-200 N m s/rad damper near rest and 0 beyond, and the linearised
-policy misses the reach.
+friction is smoothed as ``friction tanh(v / friction_eps)``: near rest a damper of slope
+``friction / friction_eps``, beyond ``friction_eps`` a constant torque. A linearisation
+about a joint at rest takes that slope for the whole step, so the width (default 0.1
+rad/s or m/s) should be about the velocity change of a step rather than much smaller.
 
 The model runs as C code generated from it (:mod:`.native`, the compiled E-step) or,
 with ``compiled=False``, through Pinocchio's Python API (:mod:`.pinocchio_path`).
