@@ -13,7 +13,8 @@ def add_task_arguments(parser: argparse.ArgumentParser, default: str | None,
     parser.add_argument('--task', default=default, metavar='TASK',
                         help=f'{TASK_HELP} (default: {default_text})')
     parser.add_argument('--task-args', default='', metavar='YAML',
-                        help="keyword arguments of the task factory, e.g. '{horizon: 80}'")
+                        help="keyword arguments of the task factory as JSON or YAML, e.g. "
+                        "'{horizon: 80}' (each checked against the factory's annotation)")
 
 
 class CommandError(Exception):

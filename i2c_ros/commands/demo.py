@@ -12,6 +12,10 @@ Latencies, over the whole run, named as everywhere (:mod:`i2c_ros.wire.names`):
 timestamp) -> command published; ``round_trip_ms_*`` is the bag's, state published by
 the simulator -> command received by it (two DDS hops and both executors included).
 
+The parameter file is ``--config``, else the shipped ``config/<task>.yaml``; a URDF task
+without either gets defaults for URDF tasks, stated in one line and recorded in the
+summary (:mod:`i2c_ros.commands.demo_config`).
+
 ``--control-source policy`` runs the simulator on the planner's ``policy`` topic instead
 (executed at every plant step, docs/policy.md); the summary then adds the policy path's
 figures (:mod:`i2c_ros.commands.demo_runs`). ``--runs N`` repeats the run and reports the
@@ -34,10 +38,10 @@ from typing import Any
 
 from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
+from i2c_ros.commands.demo_config import Setup, choose_setup
 from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
 from i2c_ros.ros import bringup
 from i2c_ros.ros.processes import ChildError, ChildProcesses, DomainLock, exited
-from i2c_ros.ros.share import config_path
 from i2c_ros.wire import names
 
 HELP = 'run the closed-loop demo (planner + stochastic simulator over DDS) and summarise it'
@@ -51,7 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_task_arguments(parser, 'pendulum', 'pendulum; both nodes get it')
     parser.add_argument('--config', default=None, metavar='YAML',
                         help='parameter file of both nodes (default: the shipped '
-                        'config/<task>.yaml of a built-in, none for other tasks)')
+                        'config/<task>.yaml; a URDF task without one gets defaults for '
+                        'URDF tasks, stated in the output; another plugin task none)')
     parser.add_argument('--duration', type=float, default=10.0, help='seconds of closed loop')
     parser.add_argument('--bag', default=None, help='MCAP path (default bags/<task>-<UTC>.mcap)')
     parser.add_argument('--domain-id', type=int, default=None,
@@ -232,10 +237,11 @@ def run(args: argparse.Namespace) -> int:
     from i2c_ros import tasks
 
     task = tasks.make(args.task, args.task_args or None)
-    config = Path(args.config) if args.config else (
-        config_path(args.task) if args.task in tasks.BUILTIN else None)
-    if config is not None and not config.is_file():
-        raise CommandError(f'no parameter file {config}')
+    setup = choose_setup(args.task, task, args.config, args.task_args)
+    if setup.config is not None and not setup.config.is_file():
+        raise CommandError(f'no parameter file {setup.config}')
+    if setup.text:
+        print(setup.note(args.task), file=sys.stderr, flush=True)
     stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
     first = Path(args.bag or f'bags/{task.name}-{stamp}.mcap').resolve()
     bags = [first] if args.runs == 1 else [
@@ -246,11 +252,12 @@ def run(args: argparse.Namespace) -> int:
     first.parent.mkdir(parents=True, exist_ok=True)
     results, load, ok = [], [os.getloadavg()[0]], True
     for bag in bags:
-        result = _run_once(args, bag, config)
+        result = _run_once(args, bag, setup)
         results.append(result)
         load.append(os.getloadavg()[0])
         ok = ok and all(c == 0 for c in result['exit_codes'].values())
     result = results[0] if args.runs == 1 else median_of_runs(results, load)
+    result.update(setup.record())
     if args.json:
         print(json.dumps(result))
     else:
@@ -258,17 +265,18 @@ def run(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _run_once(args: argparse.Namespace, bag: Path, config: Path | None) -> dict[str, Any]:
+def _run_once(args: argparse.Namespace, bag: Path, setup: Setup) -> dict[str, Any]:
     """One closed-loop run into ``bag``: its summary (with the report and plots)."""
     log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
     status = Status(not args.json)
     with DomainLock(args.domain_id) as domain:
         status.done(f'demo: {args.task} for {args.duration:g} s on ROS_DOMAIN_ID '
                     f'{domain.domain_id} (node logs in {log_dir})')
-        params = [f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
+        params = [*setup.params(),
+                  f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
                   *args.param]
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
-                                log_dir, config, args.task_args, status)
+                                log_dir, setup.config, args.task_args, status)
     status.update('reading the bag')
     analysis = analyse(args.task, bag, args.task_args)
     result = summarise(args.task, args.duration, bag, analysis, args.task_args)
@@ -284,6 +292,8 @@ def _run_once(args: argparse.Namespace, bag: Path, config: Path | None) -> dict[
 
 LINES = (
     ('task', 'task', ''),
+    ('config', 'parameter file', ''),
+    ('config_defaults', 'defaults', ''),
     ('runs', 'runs (medians below)', ''),
     ('control_source', 'control source', ''),
     ('duration_s', 'duration', '{:.0f} s'),
@@ -338,6 +348,8 @@ def _text(value: Any, fmt: str) -> str:
         return fmt.format(value)
     if isinstance(value, list) and all(isinstance(v, float) for v in value):
         return ', '.join(f'{v:.3f}' for v in value)
+    if isinstance(value, dict) and 'text' in value:
+        return str(value['text'])
     if isinstance(value, dict):
         return ', '.join(f'{k} {v}' for k, v in value.items())
     return str(value)

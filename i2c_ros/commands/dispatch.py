@@ -1,8 +1,18 @@
 """The ``i2c-ros`` command line: one sub-command per module of :data:`COMMANDS`.
 
 Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
-``run(args) -> int``. User errors (``ValueError``, ``FileNotFoundError``, ``CommandError``)
-print one readable line and exit non-zero, never a traceback.
+``run(args) -> int``. Errors are one readable line on stderr, never a traceback, and the
+exit code says which kind:
+
+- 0: done; 1: done, but what it checks failed (``demo``: a node exited non-zero;
+  ``reliability``: a check; ``readme --check``: a page is out of date);
+- 2: a usage error: a bad option, task, task argument or file (``ValueError``,
+  ``FileNotFoundError``, ``CommandError``), ``i2c-ros CMD: error: ...``;
+- 3: the solver failed on the task (:class:`~i2c_ros.solver.constants.SolverError`: a
+  covariance lost positive definiteness, the posterior became non-finite), ``i2c-ros
+  CMD: error: solver failed: ...``, with the stiffest joint where one is the likely cause
+  (:mod:`i2c_ros.tasks.stiffness`);
+- 130: interrupted (Ctrl-C).
 """
 from __future__ import annotations
 
@@ -12,6 +22,7 @@ import sys
 from typing import NoReturn
 
 from i2c_ros.commands import CommandError
+from i2c_ros.solver.constants import SolverError
 
 COMMANDS = {name: f'i2c_ros.commands.{name}' for name in (
     'solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')}
@@ -19,6 +30,9 @@ COMMANDS['reliability'] = 'i2c_ros.reliability.command'
 """Each sub-command's module; ``reliability`` drives the other commands, so it sits above."""
 HIDDEN = {'readme': 'i2c_ros.commands.readme'}
 """Commands for maintainers, not listed in ``i2c-ros --help``."""
+USAGE_ERROR = 2
+SOLVER_FAILED = 3
+INTERRUPTED = 130
 
 
 class Parser(argparse.ArgumentParser):
@@ -58,9 +72,19 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser(hidden=bool(argv) and argv[0] in HIDDEN).parse_args(argv)
     try:
         return int(args.run(args) or 0)
+    except SolverError as err:
+        print(f'i2c-ros {args.command}: error: solver failed: {one_line(err)}',
+              file=sys.stderr)
+        return SOLVER_FAILED
     except (CommandError, ValueError, FileNotFoundError, IsADirectoryError) as err:
         print(f'i2c-ros {args.command}: error: {err}', file=sys.stderr)
-        return 2
+        return USAGE_ERROR
     except KeyboardInterrupt:
         print(f'i2c-ros {args.command}: interrupted', file=sys.stderr)
-        return 130
+        return INTERRUPTED
+
+
+def one_line(error: BaseException) -> str:
+    """The error's message on one line: its lines joined with ``'; '`` (blank ones dropped)."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    return '; '.join(lines) or type(error).__name__

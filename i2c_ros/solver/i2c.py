@@ -393,7 +393,11 @@ class I2C:
         ms, Ss = out.ms.copy(), out.Ss.copy()
         Sx = Ss[:, :nx, :nx]
         Su = Ss[:, nx:, nx:]
-        K, k, Sigma, Sx_inv = conditionals(ms, Ss, nx)
+        try:
+            K, k, Sigma, Sx_inv = conditionals(ms, Ss, nx)
+        except np.linalg.LinAlgError as error:
+            raise SolverError(self.explain(f'the posterior state covariance is singular '
+                                           f'({error}): no policy can be read out')) from None
         expert = self.mode == constants.EXPERT
         policy = Policy(K=K, k=k, Sigma=Sigma, mx=ms[:, :nx].copy(), Sx=Sx.copy(),
                         mu=ms[:, nx:].copy(), Su=Su.copy(), u_min=np.asarray(task.u_min),

@@ -116,3 +116,39 @@ def test_demo_shows_why_a_node_died(tmp_path, ros_domain_id):
     last = out.stderr.strip().splitlines()[-1]
     assert 'planner_node exited early (1): cannot start:' in last
     assert "bad task_args ['no_such_argument']" in last
+
+
+def test_demo_runs_a_users_urdf_without_a_config(tmp_path, ros_domain_id):
+    """``--task urdf`` with a URDF file and no ``--config``: the URDF defaults, stated once,
+    recorded in the summary and received by the planner; its commands answer the states."""
+    pytest.importorskip('pinocchio')
+    robots = pytest.importorskip('example_robot_data.robots_loader')
+    from i2c_ros.tasks.robots.shipped import UR5_Q0, UR5_TARGET
+
+    relative = 'ur_description/urdf/ur5_robot.urdf'
+    urdf = str(Path(robots.getModelPath(relative)) / relative)
+    task_args = json.dumps({'urdf': urdf, 'frame': 'tool0', 'q0': list(UR5_Q0),
+                            'target_position': list(UR5_TARGET), 'dt': 0.02,
+                            'position_weight': 1e4, 'input_prior_std': 0.2})
+    bag = tmp_path / 'urdf.mcap'
+    out = subprocess.run(
+        [sys.executable, '-m', 'i2c_ros.cli', 'demo', '--task', 'urdf', '--task-args', task_args,
+         '--duration', '4', '--bag', str(bag), '--domain-id', str(ros_domain_id), '--json',
+         '--no-report'], capture_output=True, text=True, timeout=400)
+    assert out.returncode == 0, out.stderr[-3000:]
+    notes = [line for line in out.stderr.splitlines() if 'URDF defaults' in line]
+    assert len(notes) == 1 and notes[0].startswith(
+        "demo: no config for 'urdf'; URDF defaults: inference linearize, replan "), out.stderr
+    result = json.loads(out.stdout)
+    defaults = result['config_defaults']
+    planner = defaults['planner_node']
+    assert result['config'] is None and defaults['text'] in notes[0]
+    assert planner['inference'] == 'linearize' and planner['horizon'] == 50
+    assert 1.0 <= planner['replan_rate'] <= 20.0 and defaults['replan_ms'] > 0
+    assert f"replan {planner['replan_rate']:g} Hz" in notes[0]
+    assert result['states'] >= 100 and result['commands'] >= 0.9 * result['states']
+    assert result['rejected_messages'] == 0
+    recorded = analyze_bag(bag).summary['planner_parameters']
+    assert recorded['inference'] == 'linearize' and recorded['horizon'] == 50
+    assert recorded['replan_rate'] == planner['replan_rate']
+    assert recorded['iterations_per_replan'] == planner['iterations_per_replan']

@@ -132,3 +132,113 @@ def _env():
     root = str(Path(__file__).resolve().parents[2])
     return {**os.environ, 'PYTHONPATH': os.pathsep.join(
         p for p in (root, os.environ.get('PYTHONPATH', '')) if p)}
+
+
+def test_json_task_args_read_exponents_as_floats():
+    """YAML 1.1 reads JSON's ``1e-06`` as a string; JSON text is read as JSON."""
+    args = parse_task_args('{"x0_cov": 1e-06, "u_max": 1e4, "q0": [1E2, -2.5e-3], "n": 3}')
+    assert args == {'x0_cov': 1e-06, 'u_max': 1e4, 'q0': [100.0, -2.5e-3], 'n': 3}
+    assert all(isinstance(v, float) for v in (args['x0_cov'], args['u_max'], *args['q0']))
+    assert isinstance(args['n'], int)
+
+
+def test_yaml_task_args_read_yaml_12_floats():
+    args = parse_task_args('{x0_cov: 1e-06, a: 1e4, b: -.5, c: +.5, d: 1.0e5, e: .5, f: 12, '
+                           'g: "1e4", h: .inf, i: 1.5e+3, j: abc}')
+    assert args == {'x0_cov': 1e-06, 'a': 1e4, 'b': -0.5, 'c': 0.5, 'd': 1e5, 'e': 0.5, 'f': 12,
+                    'g': '1e4', 'h': float('inf'), 'i': 1500.0, 'j': 'abc'}
+    assert isinstance(args['a'], float) and isinstance(args['f'], int)
+    assert parse_task_args('x0_cov: 1e-06\nhorizon: 80') == {'x0_cov': 1e-06, 'horizon': 80}
+    assert parse_task_args('{horizon: 80, goal: [1e0, 2]}') == {'horizon': 80, 'goal': [1.0, 2]}
+
+
+TYPED = '''
+from collections.abc import Mapping, Sequence
+from typing import Literal, Optional
+
+import numpy as np
+
+from my_plugins import good
+
+
+def typed(gain: float = 1.0, steps: int = 2, flag: bool = True, label: str = '',
+          names: Sequence[str] = (), weights: Optional[Mapping[str, float]] = None,
+          offset: tuple[float, float] = (0.0, 0.0), side: Literal['left', 'right'] = 'left',
+          matrix: np.ndarray | None = None, anything=None):
+    return good()
+'''
+
+
+@pytest.fixture
+def typed_plugin(plugins):
+    (plugins / 'typed_plugin.py').write_text(textwrap.dedent(TYPED))
+    return 'typed_plugin:typed'
+
+
+@pytest.mark.parametrize(('args', 'line'), [
+    ({'gain': 'abc'}, "task_args gain needs a number, got 'abc' (str)"),
+    ({'gain': True}, 'task_args gain needs a number, got True (bool)'),
+    ({'gain': None}, 'task_args gain needs a number, got None (NoneType)'),
+    ({'steps': 2.5}, 'task_args steps needs an integer, got 2.5 (float)'),
+    ({'flag': 1}, 'task_args flag needs true or false, got 1 (int)'),
+    ({'label': 3}, 'task_args label needs a string, got 3 (int)'),
+    ({'names': 'ab'}, "task_args names needs a list of strings, got 'ab' (str)"),
+    ({'names': ['a', 2]}, "task_args names needs a list of strings, got ['a', 2] (list)"),
+    ({'weights': {'a': 'x'}},
+     "task_args weights needs a mapping of strings to numbers or null, got {'a': 'x'} (dict)"),
+    ({'weights': [1.0]},
+     'task_args weights needs a mapping of strings to numbers or null, got [1.0] (list)'),
+    ({'offset': [1.0]}, 'task_args offset needs a list of 2 numbers, got [1.0] (list)'),
+    ({'side': 'up'}, "task_args side needs one of 'left', 'right', got 'up' (str)"),
+])
+def test_a_task_argument_of_the_wrong_type_is_one_line_naming_it(typed_plugin, args, line):
+    with pytest.raises(TaskError) as info:
+        tasks.make(typed_plugin, args)
+    assert str(info.value) == f'task {typed_plugin!r}: {line}'
+
+
+def test_arguments_that_fit_their_annotations_reach_the_factory(typed_plugin):
+    fits = {'gain': 2, 'steps': np.int64(3), 'flag': False, 'label': 'x', 'names': ('a', 'b'),
+            'weights': {'a': 1}, 'offset': np.array([1.0, 2.0]), 'side': 'right',
+            'matrix': 'not checked: an array annotation', 'anything': object()}
+    assert tasks.make(typed_plugin, fits).horizon == 20
+    assert tasks.make(typed_plugin, {'weights': None}).horizon == 20  # Optional
+
+
+@pytest.mark.parametrize(('spec', 'args', 'line'), [
+    ('pendulum', '{"R": "abc"}', "task 'pendulum': task_args R needs a number, got 'abc' (str)"),
+    ('pendulum', '{horizon: 1e2}',
+     "task 'pendulum': task_args horizon needs an integer, got 100.0 (float)"),
+    ('urdf', '{robot: ur5, q0: [a, b]}',
+     "task 'urdf': task_args q0 needs a list of numbers or null, got ['a', 'b'] (list)"),
+    ('urdf', '{robot: ur5, x0_cov: "1e-6"}',
+     "task 'urdf': task_args x0_cov needs a number, got '1e-6' (str)"),
+    ('ur5_reach', '{"x0_cov": "abc"}',
+     "task 'ur5_reach': task_args x0_cov needs a number, got 'abc' (str)"),  # urdf_task's
+    ('double_pendulum', '{planned_joints: 1}',
+     "task 'double_pendulum': task_args planned_joints needs a list of strings or null, "
+     'got 1 (int)'),
+    ('urdf', '{robot: ur5, armature: [x]}',
+     "task 'urdf': task_args armature needs a number, a list of numbers, a mapping of "
+     "strings to numbers or null, got ['x'] (list)"),
+])
+def test_the_builtin_factories_annotations_are_checked_before_they_run(spec, args, line):
+    with pytest.raises(TaskError) as info:
+        tasks.make(spec, args)
+    assert str(info.value) == line
+
+
+def test_solve_reads_json_task_args_and_names_a_wrong_type_in_one_line(capsys):
+    from i2c_ros.commands import dispatch
+
+    code = dispatch.main(['solve', '--task', 'pendulum', '--task-args',
+                          '{"process_noise": 1e-06, "horizon": 20}', '--iterations', '2',
+                          '--rollouts', '1', '--json'])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    assert json.loads(out.out)['task'] == 'pendulum'
+    code = dispatch.main(['solve', '--task', 'pendulum', '--task-args', '{"R": "abc"}'])
+    err = capsys.readouterr().err
+    assert code == 2 and 'Traceback' not in err
+    assert err == ("i2c-ros solve: error: task 'pendulum': task_args R needs a number, "
+                   "got 'abc' (str)\n")
