@@ -13,7 +13,7 @@ Figures, each the median over ``runs`` repetitions:
   warm start with a shift;
 - the time to compute one command (``Plan.act``), in microseconds;
 - the URDF robots (:func:`robots`): the double pendulum and the UR5 reach, ms per
-  iteration and their replanning cycles;
+  iteration and their replanning cycles; the arms of :func:`arm_figures`, ms per iteration;
 - scaling: ms per iteration against the horizon (pendulum, with a straight-line fit) and
   against the state dimension (linear-quadratic tasks, ``nu = nx / 2``).
 """
@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 AUTHORS_MS_PER_ITER = {'pendulum': 46.0, 'cartpole': 254.0}
 ROBOT_FIGURES = (('double_pendulum', 'cubature', 100), ('ur5_reach', 'linearize', 100),
                  ('ur5_reach', 'cubature', 100))
+ARM_FIGURES = (('panda', 'linearize', 50),)  # arms.ARMS: grippers locked
 HORIZONS = (50, 100, 200, 500, 1000, 2000)
 STATE_DIMS = (2, 4, 8, 16, 32)
 QUICK_HORIZONS = (50, 100, 200)
@@ -332,8 +333,8 @@ def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
 
     ``<task>_<inference>_ms_per_iter`` at ``H = 100`` (mode expert, one EM pass per
     iteration, as the pendulum's key), ``..._best_ms_per_iter`` with the default cold-start
-    schedule (three candidates), and the replanning cycle of each shipped config.
-    Skipped, with the reason, without Pinocchio.
+    schedule (three candidates), the example arms' keys (:func:`arm_figures`) and the
+    replanning cycle of each shipped config. Skipped, with the reason, without Pinocchio.
     """
     from i2c_ros import tasks
 
@@ -348,10 +349,31 @@ def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
             ms_per_iteration(task, inference, runs, iterations))
         out[f'{name}_{inference}_best_ms_per_iter'] = median(
             ms_per_iteration(task, inference, runs, iterations, schedule='best'))
+    out.update(arm_figures(runs, iterations))
     for name in ('double_pendulum', 'ur5_reach'):
         cycle = replanning(name, runs, act_calls)
         out[f'{name}_replan_ms'] = cycle['replan_ms']
         out[f'{name}_replanning'] = cycle
+    return out
+
+
+def arm_figures(runs: int, iterations: int) -> dict[str, object]:
+    """``<arm>_reach_<inference>_ms_per_iter`` (``ARM_FIGURES``), as the UR5's key.
+
+    :func:`~i2c_ros.tasks.robots.arms.arm_reach` at ``H`` (the panda: ``panda_joint1-7``
+    planned, the fingers locked); ``arms_skipped`` without example-robot-data.
+    """
+    try:
+        import example_robot_data  # type: ignore[import-untyped]  # noqa: F401
+    except ImportError as error:
+        return {'arms_skipped': f'no example-robot-data ({error})'}
+    from i2c_ros.tasks.robots.arms import arm_reach
+
+    out: dict[str, object] = {}
+    for arm, inference, H in ARM_FIGURES:
+        task = arm_reach(arm, horizon=H)
+        out[f'{task.name}_{inference}_ms_per_iter'] = median(
+            ms_per_iteration(task, inference, runs, iterations))
     return out
 
 
@@ -451,6 +473,9 @@ def format_report(r: dict) -> str:
             lines.append(f"{name:16s} {inference:10s} {H:4d} "
                          f"{rb[f'{name}_{inference}_ms_per_iter']:9.3f} "
                          f"{rb[f'{name}_{inference}_best_ms_per_iter']:14.3f}")
+        lines += [f"{arm + '_reach':16s} {inference:10s} {H:4d} "
+                  f"{rb.get(f'{arm}_reach_{inference}_ms_per_iter', float('nan')):9.3f}"
+                  for arm, inference, H in ARM_FIGURES if 'arms_skipped' not in rb]
         for name in ('double_pendulum', 'ur5_reach'):
             p = rb[f'{name}_replanning']
             lines.append(f"{name} replanning: {p['replan_ms']:.2f} ms median, "

@@ -4,7 +4,7 @@
 ``Float64MultiArray`` or a ``JointTrajectory``) is held until the next one;
 ``command_timeout`` seconds after the last valid command the input drops to zero. Commands
 are saturated to the input limits (counted in ``saturated_commands``); bad ones
-(undecodable, wrong size, unknown joints, non-finite, or a stamp the rule of
+(undecodable, wrong size, unknown or locked joints, non-finite, or a stamp the rule of
 :mod:`i2c_ros.wire.stamps` does not trust: older than ``command_timeout`` or ahead of the node
 clock; 0 is "unstamped" and taken) are counted in ``rejected_commands`` (those for their
 stamp also in ``untrusted_command_stamps``), logged with a throttled warning and otherwise

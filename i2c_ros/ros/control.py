@@ -17,7 +17,8 @@ time: sim time under ``use_sim_time``), read here without a ``/clock`` subscript
 its own.
 
 Only while :attr:`active` does a state get a command; :meth:`publish_safe` sends the
-lifecycle's safe output (zero effort or the last command again).
+lifecycle's safe output (zero effort or the last command again). :func:`spin_control` is
+the control thread's loop.
 """
 from __future__ import annotations
 
@@ -27,8 +28,10 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
+import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ROSClock
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -42,7 +45,9 @@ from i2c_ros.ros.conversions import (
     covariance_to_msg,
 )
 from i2c_ros.ros.latency import LatencyHistogram
+from i2c_ros.ros.lifecycle_support import Deferred
 from i2c_ros.ros.qos import COMMAND_QOS, STATE_SUBSCRIPTION_QOS, declare_overrides
+from i2c_ros.ros.realtime import request_fifo
 from i2c_ros.tasks import Task
 from i2c_ros.wire import names
 from i2c_ros.wire.decode import MessageError, command_joints, stamp_to_ns, state_from_msg
@@ -221,12 +226,17 @@ class ControlSide:
     def status_values(self, now_ns: int) -> dict[str, object]:
         """The control side's part of the planner status (``/diagnostics``).
 
-        The latencies are over every command of the run, not since the last status, so a
-        status once a ``diagnostics_period`` loses none of them.
+        The joints a state is read for (``planned_joints``) and those it may carry besides
+        (``locked_joints``, held at ``locked_positions``). The latencies are over every
+        command of the run, not since the last status, so a status once a
+        ``diagnostics_period`` loses none of them.
         """
-        newest, latency = self.newest, self.latency_ms
+        newest, latency, task = self.newest, self.latency_ms, self.task
         return {
             'lifecycle_state': 'active' if self.active else 'inactive',
+            'planned_joints': list(task.joint_names),
+            'locked_joints': list(task.locked_joints),
+            'locked_positions': [float(p) for p in task.locked_positions],
             'command_format': self.format,
             'gate_inside': bool(self.last_inside),
             'state_age_ms': (now_ns - newest[1]) * 1e-6 if newest else float('nan'),
@@ -242,4 +252,25 @@ class ControlSide:
         self.node.destroy_node()
 
 
-__all__ = ['ControlSide']
+def spin_control(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Deferred,
+                 priority: int, logger: Any) -> None:
+    """Spin the control executor until ``stop`` is set, running ``deferred`` in between.
+
+    The control thread's loop. First asks for ``SCHED_FIFO`` at ``priority`` (0: not;
+    :mod:`i2c_ros.ros.realtime`).
+    """
+    refused = request_fifo(priority)
+    if priority and refused:
+        logger.warning(f'control thread: SCHED_FIFO priority {priority} refused: {refused}; '
+                       'normal scheduling (realtime_priority:=0 asks for none)')
+    elif priority:
+        logger.info(f'control thread: SCHED_FIFO priority {priority}')
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+            deferred.run()
+    except ExternalShutdownException:
+        pass
+
+
+__all__ = ['ControlSide', 'spin_control']

@@ -1,6 +1,8 @@
 """Arrays to ROS messages, in the wire layout that :mod:`i2c_ros.wire.decode` reads back.
 
-State (``sensor_msgs/JointState``): positions then velocities of the task's joints.
+State (``sensor_msgs/JointState``): positions then velocities of the task's joints, then
+the locked joints (:attr:`~i2c_ros.tasks.Task.locked_joints`) at their locked positions
+with zero velocity, as a position-controlled robot reports the joints it holds.
 Commands are ``JointState`` with ``effort`` on the task's actuated joints, a
 ``Float64MultiArray`` of the efforts or a ``JointTrajectory`` (:func:`command_message`,
 one of :data:`~i2c_ros.wire.decode.COMMAND_FORMATS`); command
@@ -32,13 +34,20 @@ def ns_to_stamp(ns: int) -> Time:
 
 
 def state_to_msg(task: Task, x: np.ndarray, stamp_ns: int) -> JointState:
-    """A ``JointState`` for state ``x`` (positions then velocities of the task's joints)."""
+    """A ``JointState`` of the whole robot in state ``x``.
+
+    The task's joints first (positions and velocities from ``x``), then its locked joints
+    at :attr:`~i2c_ros.tasks.Task.locked_positions` with zero velocity: a consumer such
+    as ``robot_state_publisher`` needs every joint, and a reader by name
+    (:func:`~i2c_ros.wire.decode.state_from_msg`) skips the locked ones. ``effort`` stays
+    empty (the state carries no efforts).
+    """
     n = len(task.joint_names)
     msg = JointState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.name = list(task.joint_names)
-    msg.position = [float(v) for v in x[:n]]
-    msg.velocity = [float(v) for v in x[n:]]
+    msg.name = [*task.joint_names, *task.locked_joints]
+    msg.position = [float(v) for v in x[:n]] + [float(v) for v in task.locked_positions]
+    msg.velocity = [float(v) for v in x[n:]] + [0.0] * len(task.locked_joints)
     return msg
 
 

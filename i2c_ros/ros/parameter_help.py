@@ -159,7 +159,8 @@ TOPICS: dict[str, tuple[Topic, ...]] = {
     ),
     names.SIMULATOR_NODE: (
         Topic(names.STATE_TOPIC, _PUB, _JOINT_STATE, qos.STATE_QOS,
-              "every step: the task's joints, positions and velocities"),
+              "every step: the task's joints, positions and velocities, then its "
+              'locked joints (at their positions, zero velocity)'),
         Topic(names.CLOCK_TOPIC, _PUB, 'rosgraph_msgs/msg/Clock', qos.CLOCK_QOS,
               'with `publish_clock`: every step, before the state (and while waiting for '
               'the planner)', optional=True),

@@ -20,6 +20,10 @@ Timers, state ages, timeouts and stamps are in ROS time (sim time under ``use_si
 Parameters: :mod:`i2c_ros.ros.parameters` (generated from :mod:`i2c_ros.solver.options`);
 QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused with a throttled warning and
 a counter; no non-finite command is ever published.
+A failed warm-up solve fails configure with its reason (an E-step failure names the
+stiffest joint, :mod:`i2c_ros.tasks.stiffness`): with ``autostart`` one FATAL line, exit
+code 1. A failed replan keeps the last policy, counts ``solver_failures``, reports ERROR
+and logs one ERROR line per ``THROTTLE_S``, never a traceback.
 """
 from __future__ import annotations
 
@@ -33,14 +37,12 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import (
     Executor,
-    ExternalShutdownException,
     MultiThreadedExecutor,
     SingleThreadedExecutor,
 )
@@ -54,7 +56,7 @@ from visualization_msgs.msg import MarkerArray
 from i2c_ros import tasks
 from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon, ReplanResult, SolverError
 from i2c_ros.ros import node_main, parameters, robot_description
-from i2c_ros.ros.control import ControlSide
+from i2c_ros.ros.control import ControlSide, spin_control
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg, policy_to_msg
 from i2c_ros.ros.latency import LatencyHistogram
 from i2c_ros.ros.lifecycle_support import (
@@ -65,7 +67,6 @@ from i2c_ros.ros.lifecycle_support import (
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
 from i2c_ros.ros.node_main import Spin, StartError
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS, POLICY_QOS
-from i2c_ros.ros.realtime import request_fifo
 from i2c_ros.wire import names
 from i2c_ros.wire.policy_message import encode
 
@@ -156,11 +157,15 @@ class PlannerNode(LifecycleNode):
                              f'{len(task.joint_names)} joints of {task.name} '
                              f'{list(task.joint_names)}, in order')
         planner = RecedingHorizon(task, parameters.planner_options(self._values))
-        warm = planner.warm_up()
+        try:
+            warm = planner.warm_up()
+        except SolverError as error:
+            raise SolverError(f'the warm-up solve of {task.name} failed: {error}') from None
         self.task, self.planner = task, planner
         self.get_logger().info(
             f'warm-up: {warm.iterations} iterations in {warm.solve_ms:.0f} ms '
-            f'(task {task.name}, horizon {planner.task.horizon})')
+            f'(task {task.name}, horizon {planner.task.horizon}; '
+            f'{robot_description.joints_line(task)})')
         self.pub_plan = self.create_publisher(JointTrajectory, names.PLAN_TOPIC, PLAN_QOS,
                                               qos_overriding_options=OVERRIDES)
         self.pub_markers = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, MARKERS_QOS,
@@ -349,10 +354,8 @@ class PlannerNode(LifecycleNode):
         x, stamp = newest
         try:
             result = planner.replan(x, stamp)
-        except SolverError as err:
-            self.counters['solver_failures'] += 1
-            self.get_logger().error(f'solver failed ({err}); kept the last good policy')
-            self._report('ERROR', f'solver failed ({err}); kept the last good policy')
+        except Exception as error:  # noqa: BLE001 - a failed replan keeps the last policy
+            self._solver_failed(planner, error)
             return
         control.stale_plan = None
         self.counters['replans'] += 1
@@ -370,6 +373,17 @@ class PlannerNode(LifecycleNode):
             self.pub_markers.publish(plan_markers(self._points, sol.state_mean, sol.state_cov,
                                                   stamp, str(self._values['frame_id'])))
         self._report('OK', 'cold start' if result.cold else 'replanned')
+
+    def _solver_failed(self, planner: RecedingHorizon, error: Exception) -> None:
+        """Count a failed replan, log it (throttled), report ERROR; any error: no traceback."""
+        planner.reset()
+        self.counters['solver_failures'] += 1
+        reason = str(error) if isinstance(error, SolverError) \
+            else f'{type(error).__name__}: {error}'
+        text = f'solver failed: {reason}; kept the last good policy'
+        self.get_logger().error(f"{text} ({self.counters['solver_failures']} failures so far)",
+                                throttle_duration_sec=THROTTLE_S)
+        self._report('ERROR', text)
 
     def _publish_policy(self, plan: Plan) -> None:
         """``policy``: the plan's policy message (docs/policy.md), ``policy_steps`` long."""
@@ -426,7 +440,8 @@ def _session(stop: threading.Event) -> Iterator[Spin]:
 
     The planning side is on a two-thread executor that :func:`~i2c_ros.ros.node_main.run`
     spins, the control side's node on one of its own, spun by the control thread
-    (:func:`_spin`); at exit the lifecycle shutdown, then both executors.
+    (:func:`~i2c_ros.ros.control.spin_control`); at exit the lifecycle shutdown, then both
+    executors.
     """
     sys.setswitchinterval(1e-4)
     planning = MultiThreadedExecutor(num_threads=2)
@@ -439,7 +454,7 @@ def _session(stop: threading.Event) -> Iterator[Spin]:
         except ValueError as error:
             raise StartError(str(error)) from None
         priority = int(node.get_parameter(names.REALTIME_PRIORITY).value)
-        control_thread = threading.Thread(target=_spin, daemon=True, name='control',
+        control_thread = threading.Thread(target=spin_control, daemon=True, name='control',
                                           args=(control, stop, node.deferred_control,
                                                 priority, node.get_logger()))
         planning.add_node(node)
@@ -464,26 +479,6 @@ def _session(stop: threading.Event) -> Iterator[Spin]:
         planning.shutdown(timeout_sec=None)
         if node is not None:
             node.destroy_node()
-
-
-def _spin(executor: SingleThreadedExecutor, stop: threading.Event, deferred: Deferred,
-          priority: int, logger: Any) -> None:
-    """Spin the control executor until ``stop`` is set, running ``deferred`` in between.
-
-    First asks for ``SCHED_FIFO`` at ``priority`` (0: not; :mod:`i2c_ros.ros.realtime`).
-    """
-    refused = request_fifo(priority)
-    if priority and refused:
-        logger.warning(f'control thread: SCHED_FIFO priority {priority} refused: {refused}; '
-                       'normal scheduling (realtime_priority:=0 asks for none)')
-    elif priority:
-        logger.info(f'control thread: SCHED_FIFO priority {priority}')
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-            deferred.run()
-    except ExternalShutdownException:
-        pass
 
 
 if __name__ == '__main__':

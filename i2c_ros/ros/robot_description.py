@@ -14,6 +14,7 @@ Both nodes take it in one of three ways, checked in this order:
    ``robot_description_timeout`` seconds by a short-lived node of its own, so the waiting
    never holds up the node's executor.
 
+:func:`joints_line` is how both nodes state the joints a task plans and those it locks.
 The plant's model mismatch for robustness runs (``mass_scale``, ``damping_scale``: the
 simulator's parameters) goes to the factory the same way, only when not 1.
 """
@@ -95,6 +96,13 @@ def wait_for_description(owner: Node, timeout_s: float) -> str:
     return received[0]
 
 
+def joints_line(task: tasks.Task) -> str:
+    """``'planned j1, j2; locked j3 at 0.02'`` (``locked none``): the nodes' start-up lines."""
+    locked = ', '.join(f'{j} at {p:g}' for j, p in
+                       zip(task.locked_joints, task.locked_positions, strict=True))
+    return f"planned {', '.join(task.joint_names) or 'none'}; locked {locked or 'none'}"
+
+
 def make_task(owner: Node, task: str, task_args: str, description: str, timeout_s: float,
               mismatch: Mapping[str, float] | None = None) -> tasks.Task:
     """The task ``owner`` runs, with its robot from the parameter, task_args or the topic."""
@@ -104,5 +112,5 @@ def make_task(owner: Node, task: str, task_args: str, description: str, timeout_
     return tasks.make(task, args)
 
 
-__all__ = ['URDF_ARGUMENT', 'make_task', 'needs_topic', 'task_arguments',
+__all__ = ['URDF_ARGUMENT', 'joints_line', 'make_task', 'needs_topic', 'task_arguments',
            'wait_for_description']

@@ -15,6 +15,14 @@ one step, and the plant time (everyone's ROS time) runs slower instead. With
 ``control_source: policy`` each step's input comes from the latest ``policy`` message
 instead (:mod:`i2c_ros.ros.policy_source`), recorded as ``applied_input``.
 
+A task that plans a subset of the robot's joints (``planned_joints`` / ``locked_joints``
+of the URDF tasks) is simulated as a position-controlled robot holds the others: the plant
+is the reduced model (the locked joints rigid at their positions), and every ``state``
+carries the locked joints after the planned ones, at their locked positions with zero
+velocity (:func:`~i2c_ros.ros.conversions.state_to_msg`), so that ``robot_state_publisher``
+sees the whole robot; a command naming a locked joint is refused
+(:func:`~i2c_ros.wire.decode.command_from_msg` says why).
+
 ``command`` is held until the next one and drops to zero after ``command_timeout``
 (:mod:`i2c_ros.ros.command_source`, with what it refuses and counts).
 
@@ -58,7 +66,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import tasks
-from i2c_ros.ros import node_main, simulator_parameters
+from i2c_ros.ros import node_main, robot_description, simulator_parameters
 from i2c_ros.ros.command_source import CommandSource
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
 from i2c_ros.ros.lifecycle_support import deliver_responses
@@ -145,7 +153,8 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f'simulating {self._task.name} (dt {self._task.dt} s, step every '
             f'{self._period:.4g} s, process noise {self._process_noise:g}'
-            f"{', publishing /clock' if self._publish_clock else ''}); recording to "
+            f"{', publishing /clock' if self._publish_clock else ''}; "
+            f'{robot_description.joints_line(self._task)}); recording to '
             f'{self._bag_path or "nothing"}')
 
     # ------------------------------------------------------------------ parameters

@@ -3,9 +3,11 @@
 State (``sensor_msgs/JointState``): the pendulum's joint ``pendulum`` carries
 ``[theta, theta_dot]`` as position and velocity; the cartpole's joints ``cart`` and
 ``pole`` carry ``[x, theta, x_dot, theta_dot]``. A state is read by joint name: other
-joints (a robot's ``/joint_states``) may come along in any order, and the task's joints
-may go by other names on the wire (``joints``). Commands come in three formats
-(:data:`COMMAND_FORMATS`): ``JointState`` with ``effort`` on the task's actuated joints,
+joints (a robot's ``/joint_states``, the locked joints the simulator reports) may come
+along in any order, and the task's joints may go by other names on the wire (``joints``).
+Commands come in three formats
+(:data:`COMMAND_FORMATS`): ``JointState`` with ``effort`` on the task's actuated joints
+(never on a locked joint),
 ``std_msgs/Float64MultiArray`` holding the efforts in the actuated-joint order (as
 ``effort_controllers/JointGroupEffortController`` reads them) or a
 ``trajectory_msgs/JointTrajectory`` whose first point carries the efforts; command
@@ -88,6 +90,15 @@ def command_from_msg(task: Task, msg: Any, joints: Sequence[str] | None = None) 
     actuated-joint order) or ``effort`` (a ``JointState``). Joint names, where the message
     has them, must be the actuated joints (``joints`` as in :func:`command_joints`), in
     any order. Raises :class:`MessageError`.
+
+    A command that names a locked joint (:attr:`~i2c_ros.tasks.Task.locked_joints`) is
+    refused, not read with that joint skipped: the joint is held at its position as a
+    position controller holds it, so an effort for it cannot be applied, and a sender
+    that gives one plans a robot whose locked joints move (a planner with the gripper
+    planned against a plant that locks it), so its efforts for the other joints are not
+    the ones this task needs either. Refusing keeps the rule of every format (exactly the
+    actuated joints; an array with an effort per locked joint has the wrong size) and
+    says which joints to leave out.
     """
     expected = command_joints(task, joints)
     if hasattr(msg, 'points'):
@@ -98,6 +109,10 @@ def command_from_msg(task: Task, msg: Any, joints: Sequence[str] | None = None) 
         names, values = [], list(msg.data)
     else:
         names, values = list(msg.name), list(msg.effort)
+    locked = [j for j in names if j in task.locked_joints and j not in expected]
+    if locked:
+        raise MessageError(f'command names locked joints {locked}, which are held at their '
+                           f'positions; send efforts for {expected} only')
     if len(values) != task.nu:
         raise MessageError(f'command has {len(values)} efforts, the task needs {task.nu}')
     if names and sorted(names) != sorted(expected):

@@ -178,3 +178,18 @@ def test_replay_errors_are_one_line(mcap_bag: Path, tmp_path: Path) -> None:
         assert len(p.stderr.strip().splitlines()) == 1 and 'Traceback' not in p.stderr
         if '--task' in args:
             assert "task 'cartpole' has the joints ['cart', 'pole']" in p.stderr, p.stderr
+
+
+def test_the_planner_replay_takes_states_that_carry_the_locked_joints() -> None:
+    """The simulator records a task's locked joints after its own: the replay's check
+    takes them, and refuses states without them."""
+    from i2c_ros import tasks
+    from i2c_ros.ros.conversions import state_to_msg
+    from i2c_ros.ros.replay.planner_replay import check_matches
+
+    cartpole = tasks.cartpole()
+    gripped = cartpole.with_options(locked_joints=('finger',), locked_positions=(0.02,))
+    check_matches(gripped, state_to_msg(gripped, np.zeros(4), 0))
+    check_matches(cartpole, state_to_msg(cartpole, np.zeros(4), 0))
+    with pytest.raises(ValueError, match="bag's states have \\['cart', 'pole'\\]"):
+        check_matches(gripped, state_to_msg(cartpole, np.zeros(4), 0))

@@ -4,6 +4,8 @@ import math
 import subprocess
 import sys
 
+import pytest
+
 KEYS = ('pendulum_cubature_ms_per_iter', 'cartpole_cubature_ms_per_iter',
         'pendulum_linearize_ms_per_iter', 'cartpole_linearize_ms_per_iter',
         'pendulum_replan_ms', 'cartpole_replan_ms', 'act_us',
@@ -41,3 +43,26 @@ def test_bench_table_and_bad_runs():
     bad = subprocess.run([sys.executable, '-m', 'i2c_ros.cli', 'bench', '--runs', '0'],
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and 'Traceback' not in bad.stderr
+
+
+def test_the_panda_reach_key_times_the_seven_arm_joints_with_the_fingers_locked(monkeypatch):
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    from i2c_ros.evaluation import benchmarks
+
+    timed = []
+    real = benchmarks.ms_per_iteration
+
+    def record(task, inference, runs, iterations, **options):
+        timed.append((task, inference))
+        return real(task, inference, runs, iterations, **options)
+
+    monkeypatch.setattr(benchmarks, 'ms_per_iteration', record)
+    figures = benchmarks.arm_figures(runs=1, iterations=2)
+    assert list(figures) == ['panda_reach_linearize_ms_per_iter']
+    value = figures['panda_reach_linearize_ms_per_iter']
+    assert isinstance(value, float) and math.isfinite(value) and value > 0.0
+    [(task, inference)] = timed
+    assert inference == 'linearize' and task.horizon == 50 and task.compiled is not None
+    assert task.actuated_joints == tuple(f'panda_joint{i}' for i in range(1, 8))
+    assert task.locked_joints == ('panda_finger_joint1', 'panda_finger_joint2')

@@ -132,3 +132,36 @@ def test_plan_markers_paths_and_ellipsoids():
     assert cart.shape == (1, 2, 3) and cart[0, 1, 2] > 0.5
     bad = markers.plan_markers(points, means * np.nan, covs, 10, 'world')
     assert len(bad.markers) == 1
+
+
+GRIPPED = CARTPOLE.with_options(locked_joints=('finger_left', 'finger_right'),
+                                locked_positions=(0.02, -0.01))
+"""The cartpole with two joints held where they are (as a URDF task's planned_joints)."""
+
+
+def test_a_state_carries_the_locked_joints_after_the_planned_ones():
+    x = np.array([0.1, 3.0, -0.2, 0.5])
+    msg = c.state_to_msg(GRIPPED, x, 0)
+    assert list(msg.name) == ['cart', 'pole', 'finger_left', 'finger_right']
+    assert list(msg.position) == [0.1, 3.0, 0.02, -0.01]
+    assert list(msg.velocity) == [-0.2, 0.5, 0.0, 0.0] and not list(msg.effort)
+    order = [2, 1, 3, 0]  # shuffled, as a robot's /joint_states may come
+    msg.name = [msg.name[i] for i in order]
+    msg.position, msg.velocity = ([msg.position[i] for i in order],
+                                  [msg.velocity[i] for i in order])
+    np.testing.assert_array_equal(layout.state_from_msg(GRIPPED, msg), x)
+    assert list(c.state_to_msg(CARTPOLE, x, 0).name) == ['cart', 'pole']
+
+
+def test_a_command_naming_a_locked_joint_is_refused_with_the_joints_to_send():
+    u = np.array([1.25])
+    assert layout.command_from_msg(GRIPPED, c.command_to_msg(GRIPPED, u, 7))[0] == 1.25
+    both = c.command_to_msg(GRIPPED, np.array([1.25, 3.0]), 7, ['cart', 'finger_left'])
+    traj = c.command_to_trajectory(['finger_right'], [u], 7, 0.05)
+    for msg, named in ((both, "['finger_left']"), (traj, "['finger_right']")):
+        with pytest.raises(layout.MessageError) as error:
+            layout.command_from_msg(GRIPPED, msg)
+        assert str(error.value) == (f'command names locked joints {named}, which are held at '
+                                    "their positions; send efforts for ['cart'] only")
+    with pytest.raises(layout.MessageError, match='2 efforts'):
+        layout.command_from_msg(GRIPPED, c.command_to_array(np.ones(2)))

@@ -242,3 +242,94 @@ def test_planner_refuses_a_bad_task_with_one_fatal_line(processes, task, reason)
     log = processes.log(proc)
     assert reason in log and 'Traceback' not in log, log
     assert sum('[FATAL]' in line for line in log.splitlines()) == 1, log
+
+
+ARM_REACH = 'task:=i2c_ros.tasks.robots.arms:arm_reach'
+PANDA_ARM = [f'panda_joint{i}' for i in range(1, 8)]
+PANDA_FINGERS = ['panda_finger_joint1', 'panda_finger_joint2']
+SHUFFLED = [8, 2, 6, 7, 0, 4, 1, 5, 3]
+"""An order of the panda's nine joints (arm 0-6, fingers 7-8), as a robot may send them."""
+
+
+def _panda_state(q: np.ndarray, v: np.ndarray, stamp_ns: int) -> JointState:
+    """The whole panda, shuffled: the planned arm joints and the fingers at 0.02 m."""
+    names = PANDA_ARM + PANDA_FINGERS
+    position, velocity = [*q, 0.02, 0.02], [*v, 0.0, 0.0]
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = [names[i] for i in SHUFFLED]
+    msg.position = [float(position[i]) for i in SHUFFLED]
+    msg.velocity = [float(velocity[i]) for i in SHUFFLED]
+    return msg
+
+
+def _log_lines(log: str, text: str) -> list[str]:
+    return [line for line in log.splitlines() if text in line]
+
+
+def test_the_panda_planner_answers_the_whole_robot_and_survives_solver_failures(
+        ros, processes):
+    """Seven planned joints from task_args' planned_joints; states of all nine, shuffled;
+    then states no model survives (velocities of 1e200): throttled ERROR lines, a counter."""
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    from i2c_ros.tasks.robots.arms import ARMS
+
+    planned = '[' + ', '.join(PANDA_ARM) + ']'
+    proc = start_planner(processes, ARM_REACH,
+                         f'task_args:="{{name: panda, planned_joints: {planned}}}"',
+                         'inference:=linearize', 'warmup_iterations:=10',
+                         'iterations_per_replan:=2', 'diagnostics_period:=0.2')
+    client = Client(ros)
+    client.wait_ready(proc, processes)
+    assert _log_lines(processes.log(proc), 'planned ' + ', '.join(PANDA_ARM) + '; locked '
+                      'panda_finger_joint1 at 0.02, panda_finger_joint2 at 0.02'), \
+        processes.log(proc)[-2000:]
+    q0 = np.asarray(ARMS['panda'].q0[:7])
+
+    def send(v: float) -> None:
+        now = ros.node.get_clock().now().nanoseconds
+        client.state_pub.publish(_panda_state(q0, np.full(7, v), now))
+        ros.spin_for(0.05)
+
+    assert ros.spin_until(lambda: send(0.0) or len(client.commands) > 5, 20.0), \
+        processes.log(proc)[-2000:]
+    assert {tuple(c.name) for c in client.commands} == {tuple(PANDA_ARM)}
+    assert all(len(c.effort) == 7 and np.all(np.isfinite(c.effort)) for c in client.commands)
+    assert ros.spin_until(lambda: send(0.0) or int(client.last_values().get('replans', 0)) > 2,
+                          20.0)
+    values = client.last_values()
+    assert values['planned_joints'] == ','.join(PANDA_ARM)
+    assert values['locked_joints'] == ','.join(PANDA_FINGERS)
+    assert values['locked_positions'] == '0.02,0.02' and values['rejected_states'] == '0'
+
+    assert ros.spin_until(lambda: send(1e200) or int(
+        client.last_values().get('solver_failures', 0)) >= 3, 20.0), processes.log(proc)[-2000:]
+    assert client.status[-1].level == DiagnosticStatus.ERROR
+    assert 'panda_finger' not in client.status[-1].message  # the locked fingers are not named
+    failures = int(client.last_values()['solver_failures'])
+    log = processes.log(proc)
+    errors = _log_lines(log, '[ERROR]')
+    assert errors and len(errors) < failures, log[-3000:]
+    assert all('solver failed: E-step failed' in line for line in errors), errors
+    assert 'Traceback' not in log and proc.poll() is None
+    assert processes.stop(proc) == 0
+
+
+@pytest.mark.startup
+def test_a_failing_warm_up_is_one_fatal_line_naming_the_stiffest_joint(processes):
+    """The panda with its fingers planned and an absurd initial-state prior (x0_cov 1e150):
+    the E-step fails at its first iteration, and the line names the 15 g fingers."""
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    proc = start_planner(processes, ARM_REACH,
+                         'task_args:="{name: panda, planned_joints: null, x0_cov: 1.0e+150}"',
+                         'inference:=linearize', 'warmup_iterations:=5')
+    assert proc.wait(timeout=120) == 1
+    log = processes.log(proc)
+    lines = [ln for ln in log.splitlines() if ln.strip() and '[INFO]' not in ln]
+    assert len(lines) == 1 and '[FATAL]' in lines[0] and 'Traceback' not in log, log
+    assert ('cannot start: the warm-up solve of panda_reach failed: E-step failed at '
+            'iteration 1: a covariance lost positive definiteness; joint panda_finger_joint'
+            in lines[0]), lines[0]
+    assert 'm/s^2 at its effort limit (100 N)' in lines[0] and 'lock it' in lines[0]

@@ -321,3 +321,39 @@ def test_invalid_parameters_fail_cleanly(processes, tmp_path: Path) -> None:
     assert "unknown task 'acrobot'; choose one of pendulum, cartpole" in processes.log(bad_task)
     assert 'initial_state must hold 2 finite values' in processes.log(bad_state)
     assert not (tmp_path / 'bags').exists()
+
+
+ARM_REACH = 'task:=i2c_ros.tasks.robots.arms:arm_reach'
+PANDA_ARM = [f'panda_joint{i}' for i in range(1, 8)]
+PANDA_FINGERS = ['panda_finger_joint1', 'panda_finger_joint2']
+
+
+def test_the_panda_with_locked_fingers_reports_them_held_and_refuses_efforts_for_them(
+        ros, processes, tmp_path: Path) -> None:
+    """The fingers are held as a position controller holds them: in every state (and the
+    bag) after the arm's joints, at their locked 0.02 m with zero velocity."""
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    bag = tmp_path / 'panda.mcap'
+    proc = processes.simulator(ARM_REACH, 'task_args:="{name: panda}"', 'process_noise:=0.0',
+                               'diagnostics_period:=0.2', f'bag_path:={bag}')
+    peer = Peer(ros)
+    peer.wait_ready(proc, processes)
+    state = peer.states[-1][1]
+    assert list(state.name) == PANDA_ARM + PANDA_FINGERS
+    assert list(state.position[7:]) == [0.02, 0.02] and list(state.velocity[7:]) == [0.0, 0.0]
+    assert np.all(np.isfinite(state.position)) and not list(state.effort)
+    assert '; locked panda_finger_joint1 at 0.02, panda_finger_joint2 at 0.02)' \
+        in processes.log(proc)
+
+    peer.send_command(PENDULUM, np.zeros(9), names=PANDA_ARM + PANDA_FINGERS)
+    peer.send_command(PENDULUM, np.zeros(7), names=PANDA_ARM[::-1])
+    peer.wait_status('rejected_commands', '1')
+    assert peer.status['accepted_commands'] == '1'
+    assert processes.stop(proc, signal.SIGINT) == 0
+    log = processes.log(proc)
+    assert ("command names locked joints ['panda_finger_joint1', 'panda_finger_joint2'], "
+            'which are held at their positions') in log and 'Traceback' not in log
+    states = [m for *_, m in _read_bag(bag)[0]['/state']]
+    assert states and all(list(m.name) == PANDA_ARM + PANDA_FINGERS for m in states)
+    assert all(list(m.position[7:]) == [0.02, 0.02] for m in states)

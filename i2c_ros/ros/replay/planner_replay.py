@@ -290,14 +290,20 @@ def replay_planner(path: str | os.PathLike[str], rate: float = 1.0,
 
 
 def check_matches(task: Task, state: JointState) -> None:
-    """Refuse (``ValueError``) a task whose joints or state size differ from the bag's."""
+    """Refuse (``ValueError``) a task whose joints or state size differ from the bag's.
+
+    The simulator's states carry the task's joints and then its locked joints.
+    """
     recorded = list(state.name)
-    if sorted(recorded) != sorted(task.joint_names):
-        raise ValueError(f'task {task.name!r} has the joints {list(task.joint_names)} but the '
+    joints = [*task.joint_names, *task.locked_joints]
+    if sorted(recorded) != sorted(joints):
+        raise ValueError(f'task {task.name!r} has the joints {joints} but the '
                          f"bag's states have {recorded}; pass the bag's task with --task")
     size = len(state.position) + len(state.velocity)
-    if size != task.nx:
-        raise ValueError(f"task {task.name!r} has {task.nx} states but the bag's carry {size}")
+    if size != task.nx + 2 * len(task.locked_joints):
+        raise ValueError(f'task {task.name!r} has {task.nx} states and '
+                         f"{len(task.locked_joints)} locked joints but the bag's carry {size} "
+                         'values')
 
 
 def _run_planner_session(reader: BagReader, ros: RosEndpoint, proc: subprocess.Popen[bytes],
