@@ -92,7 +92,7 @@ def stiffness_line(speed: JointSpeed, dt: float) -> str:
     text = (f'joint {speed.joint} accelerates {speed.acceleration:.2g} {unit}/s^2 at its '
             f'effort limit ({speed.effort:g} {force})')
     if np.isfinite(speed.velocity_limit):
-        text += (f': one step of {dt:g} s moves its velocity {speed.ratio:.0f} times its limit '
+        text += (f': one step of {dt:g} s moves its velocity {speed.ratio:.3g} times its limit '
                  f'of {speed.velocity_limit:g} {unit}/s')
     return text + ('; lock it (planned_joints / locked_joints), give it armature (rotor '
                    'inertia), or lower dt')

@@ -78,22 +78,28 @@ def start_position(name: str) -> np.ndarray:
     return np.asarray(placement.rotation @ t + placement.translation)
 
 
-def arm_reach(name: str, **changes: Any) -> Task:
-    """The reach of arm ``name`` (module docstring).
+def arm_reach_args(name: str) -> dict[str, Any]:
+    """The :func:`~.urdf.urdf_task` arguments of the reach of arm ``name``, as plain values.
 
-    ``changes`` override any argument of :func:`~.urdf.urdf_task` (``planned_joints=None``
-    plans the gripper too).
+    They are what a user gives ``--task urdf --task-args`` (JSON) for the same task.
     """
     if name not in ARMS:
         raise TaskError(f'unknown arm {name!r}; choose one of {", ".join(ARMS)}')
     arm = ARMS[name]
     direction = np.asarray(arm.direction, dtype=float)
     target = start_position(name) + REACH * direction / np.linalg.norm(direction)
-    args: dict[str, Any] = dict(UR5_WEIGHTS, robot=_source(arm.robot), name=f'{name}_reach',
-                                frame=arm.frame, q0=arm.q0, target_position=list(target),
-                                planned_joints=list(arm.planned) or None)
-    args.update(changes)
-    return urdf_task(**args)
+    return dict(UR5_WEIGHTS, robot=_source(arm.robot), name=f'{name}_reach',
+                frame=arm.frame, q0=list(arm.q0), target_position=[float(v) for v in target],
+                planned_joints=list(arm.planned) or None)
 
 
-__all__ = ['ARMS', 'Arm', 'arm_reach', 'start_position']
+def arm_reach(name: str, **changes: Any) -> Task:
+    """The reach of arm ``name`` (module docstring).
+
+    ``changes`` override any argument of :func:`~.urdf.urdf_task` (``planned_joints=None``
+    plans the gripper too).
+    """
+    return urdf_task(**{**arm_reach_args(name), **changes})
+
+
+__all__ = ['ARMS', 'Arm', 'arm_reach', 'arm_reach_args', 'start_position']
