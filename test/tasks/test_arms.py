@@ -43,7 +43,7 @@ def test_arms_plan_with_their_grippers_too(arm: str, planned: int) -> None:
 
 
 def test_panda_with_locked_fingers_plans_compiled_with_the_default_schedule() -> None:
-    """The issue's case: seven arm joints, the solver's defaults, linearisation."""
+    """Seven arm joints planned, the fingers locked, the solver's defaults, linearisation."""
     row = sweep_one('panda', iterations=100, timing_runs=0, inference='linearize')
     assert row['reached'], row
     assert row['locked'] == ['panda_finger_joint1', 'panda_finger_joint2']
