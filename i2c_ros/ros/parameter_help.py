@@ -147,8 +147,8 @@ TOPICS: dict[str, tuple[Topic, ...]] = {
               'has visual points (the pendulum, the cartpole)'),
         Topic(names.DIAGNOSTICS_TOPIC, _PUB, _DIAGNOSTICS, qos.DIAGNOSTICS_QOS,
               f'status `{names.PLANNER_STATUS}` (hardware_id: the node\'s full name) every '
-              '`diagnostics_period` s while configured; at once on a change of level, an '
-              'error, the first plan of an activation and at deactivate'),
+              '`diagnostics_period` s while configured; at once on a change of level, the '
+              'first plan of an activation and at deactivate'),
         Topic(names.ROBOT_DESCRIPTION_TOPIC, _SUB, 'std_msgs/msg/String',
               qos.ROBOT_DESCRIPTION_QOS, _URDF, f'{names.PLANNER_NODE}_robot_description',
               optional=True),

@@ -88,7 +88,7 @@ NODE = (
            'rtprio limit), one warning and normal scheduling.', 0, 99, read_only=True),
     Option('diagnostics_period', 1.0, 'Seconds of wall time between planner statuses on '
            '/diagnostics (ROS convention: about 1 Hz); a change of level (OK, WARN, ERROR) '
-           'and every error are sent at once.', 0.05, 60.0, read_only=True),
+           'is sent at once.', 0.05, 60.0, read_only=True),
 )
 """The node's own parameters: not options of the solver or the planner."""
 

@@ -14,8 +14,9 @@ After each replan the planning side publishes ``policy``, ``plan`` (``JointTraje
 the posterior means) and ``plan_markers`` (``MarkerArray``, only while someone subscribes
 and the task has visual points). Its status ``i2c_planner`` goes to ``/diagnostics`` every
 ``diagnostics_period`` seconds of wall time while configured (ROS convention: about 1 Hz,
-not once per replan), and at once when its level changes, on an error, for the first plan
-of an activation and at deactivate.
+not once per replan), and at once when its level changes (the first error of a run of
+failing replans among them; the next ones go out with the timer), for the first plan of an
+activation and at deactivate.
 Timers, state ages, timeouts and stamps are in ROS time (sim time under ``use_sim_time``).
 Parameters: :mod:`i2c_ros.ros.parameters` (generated from :mod:`i2c_ros.solver.options`);
 QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused with a throttled warning and
@@ -394,9 +395,9 @@ class PlannerNode(LifecycleNode):
             self._warn('policy', f'policy not sent: {err}')
 
     def _report(self, level: str, message: str) -> None:
-        """Set the status; sent at once on a new level or an error, else by the timer."""
+        """Set the status; sent at once on a new level, else by the timer."""
         self._status = (level, message)
-        if level != self._sent_level or level == 'ERROR':
+        if level != self._sent_level:
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
