@@ -1,6 +1,7 @@
 # planner_node for the UR5 reach (URDF: example-robot-data's ur5, through Pinocchio): the
 # tool0 frame to a Cartesian target, held under gravity; 20 Hz replanning with
-# linearisation (Pinocchio-exact Jacobians), commands at 50 Hz (1 / dt).
+# linearisation (Pinocchio-exact Jacobians), commands at 50 Hz (1 / dt); each replan
+# solves from the state one step ahead (predict_ahead), where its first command will go.
 # The replan schedule is stated here; every other parameter keeps its default
 # (i2c_ros/solver/options.py and i2c_ros/ros/parameters.py; `ros2 param describe planner_node NAME`).
 planner_node:
@@ -12,6 +13,7 @@ planner_node:
     replan_trigger: timer
     iterations_per_replan: 3
     warmup_iterations: 100
+    predict_ahead: true
 
 simulator_node:
   ros__parameters:

@@ -144,6 +144,9 @@ class RecedingHorizon:
                 sol = self.solver.solve(iterations=iterations, x0=x)
             else:
                 iterations = self.options.iterations_per_replan
+                if self.options.predict_ahead and prev.origin_ns is not None \
+                        and stamp_ns is not None:
+                    x, stamp_ns = self._ahead(prev, x, stamp_ns)
                 if prev.origin_ns is not None and stamp_ns is not None:
                     shift = max(0, int(round((stamp_ns - prev.origin_ns) / prev.dt_ns)))
                 sol = self.solver.solve(iterations=iterations, x0=x,
@@ -159,6 +162,19 @@ class RecedingHorizon:
         self.plan = plan
         self._cold = False
         return ReplanResult(plan, 1e3 * (time.perf_counter() - start), iterations, cold, shift)
+
+    def _ahead(self, prev: Plan, x: np.ndarray, stamp_ns: int) -> tuple[np.ndarray, int]:
+        """The state one step after ``x`` under ``prev``'s command, on the model, and its stamp.
+
+        The state ``x`` is answered by the current plan while the replan runs, so the new
+        plan's first command goes to the next state; solving from the model's prediction of
+        that state (``predict_ahead``) keeps the new plan's start where the plant will be,
+        instead of one step behind it (the usual compensation of an MPC's computation
+        delay).
+        """
+        u = prev.act(x, stamp_ns).u
+        ahead = self.task.dynamics(np.asarray(x, float)[None], np.asarray(u, float)[None])[0]
+        return ahead, stamp_ns + prev.dt_ns
 
     def adopt_origin(self, stamp_ns: int) -> bool:
         """Give the warm-up plan its time origin (the first state's stamp); whether it did."""

@@ -298,6 +298,11 @@ class PlannerOptions:
                                      'over a run.')
     expert_execution: bool = option(True, 'Commands from the expert controller; false: the '
                                     'time-varying linear-Gaussian controller.')
+    predict_ahead: bool = option(False, 'Warm replans solve from the state one step ahead '
+                                 '(the received state moved by the command the current '
+                                 'plan gives it, on the model) and start at the next '
+                                 'state: the plan a replan makes serves from the state '
+                                 'after the one it was solved from.')
     solver: SolverOptions = field(default_factory=SolverOptions)
 
     def __post_init__(self) -> None:

@@ -39,6 +39,20 @@ def test_warm_start_shifts_by_the_elapsed_steps_and_swaps_the_plan(planner):
     np.testing.assert_allclose(planner.plan.solution.state_mean[0], x, atol=1e-2)
 
 
+def test_predict_ahead_solves_from_the_next_state_under_the_current_command():
+    planner = RecedingHorizon(tasks.pendulum(horizon=30), {**OPTIONS, 'predict_ahead': True})
+    planner.warm_up()
+    planner.adopt_origin(0)
+    old = planner.plan
+    x = old.solution.state_mean[2] + np.array([0.05, -0.1])
+    u = old.act(x, 2 * DT_NS).u
+    ahead = planner.task.dynamics(x[None], u[None])[0]
+    result = planner.replan(x, 2 * DT_NS)
+    assert result.shift == 3 and planner.plan.origin_ns == 3 * DT_NS
+    start = planner.plan.solution.state_mean[0]  # the posterior of the given start
+    assert np.abs(start - ahead).max() < 1e-3 < np.abs(ahead - x).max()
+
+
 def test_refreshed_warm_start_resets_the_conditional_input_covariance(planner):
     planner.warm_up()
     sol = planner.plan.solution
