@@ -273,8 +273,8 @@ def run_faults(work_dir: Path, domain_id: int, task: str = 'pendulum', settle_s:
         marks['stop'] = time.time_ns()
         planner.send_signal(signal.SIGSTOP)
         time.sleep(stall_s)
+        marks['cont'] = time.time_ns()  # before the signal: every later command is resumed
         planner.send_signal(signal.SIGCONT)
-        marks['cont'] = time.time_ns()
         time.sleep(settle_s)
         loop.check_alive(planner, sim)
         say('fault 2: SIGKILL the planner, then start a new one')

@@ -106,7 +106,7 @@ def test_the_receding_horizon_takes_every_planner_option_to_its_solver():
                'alpha_max': 0.0, 'input_prior_cov': 3.0, 'smooth_terminal': False,
                'schedule': 'open_loop_first', 'open_loop_iterations': 3,
                'tempered_prior_scale': 2.0, 'execution_gate': 'posterior',
-               'gate_per_trajectory': False}
+               'gate_per_trajectory': False, 'predict_ahead': True}
     assert set(changes) == set(OPTIONS) - {'covariance_control'}
     planner = RecedingHorizon(tasks.pendulum(), {**changes, 'replan_rate': 5.0})
     assert planner.options.values() == {**changes, 'covariance_control': 'off'}
