@@ -47,13 +47,15 @@ class Scan:
     statuses: list[Status] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
+    def last(self, name: str, before_ns: float = math.inf) -> Status | None:
+        """The last status ``name`` logged before ``before_ns`` (``None`` if none)."""
+        return next((s for s in reversed(self.statuses)
+                     if s.name.endswith(name) and s.t * 1e9 < before_ns), None)
+
     def last_status(self, name: str, before_ns: float = math.inf) -> dict[str, str]:
         """The values of the last status ``name`` logged before ``before_ns`` ({} if none)."""
-        found: dict[str, str] = {}
-        for s in self.statuses:
-            if s.name.endswith(name) and s.t * 1e9 < before_ns:
-                found = s.values
-        return found
+        found = self.last(name, before_ns)
+        return {} if found is None else found.values
 
     def summary(self) -> dict[str, Any]:
         """The simulator's summary record (JSON values decoded; {} for a bag cut short)."""

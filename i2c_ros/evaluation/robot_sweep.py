@@ -35,6 +35,7 @@ from i2c_ros.solver.constants import SolverError
 from i2c_ros.solver.i2c import I2C
 from i2c_ros.solver.policy import Policy
 from i2c_ros.tasks import Task, TaskError
+from i2c_ros.tasks.outcome import position_error
 from i2c_ros.tasks.robots.arms import ARMS, arm_reach, arm_reach_args
 
 REACHED = 0.02  # m
@@ -55,10 +56,7 @@ def rollout(task: Task, policy: Policy, x0: np.ndarray) -> np.ndarray:
 
 def final_error(task: Task, xs: np.ndarray) -> float:
     """Distance of the tool frame at the last state from the task's target (m)."""
-    i = task.target_position_index
-    assert i is not None
-    p = task.phi(xs[-1:])[0, i:i + 3]
-    return float(np.linalg.norm(p - task.z_target[i:i + 3]))
+    return float(position_error(task, xs[-1:])[0])
 
 
 def sweep_one(name: str, iterations: int = ITERATIONS, timing_runs: int = 3,

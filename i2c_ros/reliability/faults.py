@@ -108,21 +108,6 @@ def _first_replan_status(s: Scan) -> Status | None:
     return None
 
 
-def _last_simulator_status(s: Scan, before_ns: float) -> Status | None:
-    """The last simulator status logged before ``before_ns``.
-
-    Its counters include every command logged before it: the simulator records a command
-    and checks it in one callback, on one thread, and publishes its status from another.
-    """
-    return next((st for st in reversed(s.statuses) if st.name.endswith(
-        names.SIMULATOR_STATUS) and st.t * 1e9 < before_ns), None)
-
-
-def _last_planner_status(s: Scan) -> Status | None:
-    return next((st for st in reversed(s.statuses)
-                 if st.name.endswith(names.PLANNER_STATUS)), None)
-
-
 def _unanswered(st: Status | None) -> int | None:
     """The states the planner took but answered no command to, by its counters."""
     try:
@@ -153,7 +138,9 @@ def stall_figures(s: Scan, stop_ns: int, cont_ns: int, timeout_s: float,
     ``command_timeout`` by the bag, the first the simulator may take (its own age of a
     command is the larger: it reads its clock after the recorder did).
     """
-    counted = _last_simulator_status(s, end_ns)
+    # its counters include every command logged before it: the simulator records a command
+    # and checks it in one callback, on one thread, and publishes its status from another
+    counted = s.last(names.SIMULATOR_STATUS, end_ns)
     counted_ns = counted.t * 1e9 if counted is not None else -math.inf
     window = (s.command_log >= stop_ns) & (s.command_log < counted_ns) & (s.command_stamp > 0)
     age_s = (s.command_log[window] - s.command_stamp[window]) * 1e-9
@@ -232,8 +219,8 @@ def simulator_kill_figures(s1: Scan, s2: Scan, kill_ns: int, restart_ns: int,
     first_state = float(s2.state_log[0]) if s2.state_log.size else math.nan
     source = s2.plan_stamp[0] if s2.plan_stamp else None
     answers = np.isin(s2.command_stamp, s2.state_stamp)  # not the timeout's zero output
-    before = _unanswered(_last_planner_status(s1))
-    after = _unanswered(_last_planner_status(s2))
+    before = _unanswered(s1.last(names.PLANNER_STATUS))
+    after = _unanswered(s2.last(names.PLANNER_STATUS))
     replan = _first_replan_status(s2)
     return {
         'bag_truncated': s1.truncated,
