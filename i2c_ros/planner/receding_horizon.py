@@ -5,20 +5,38 @@ is immutable; :meth:`RecedingHorizon.replan` builds a new one and swaps the refe
 one assignment, so a command computed concurrently sees either the old or the new plan.
 Time: the plan's step index of a state stamped ``s`` is ``round((s - origin) / dt)``
 (:meth:`Plan.index`), the one place that maps stamps to steps.
+
+Run-time changes (method section 5's warm start carries over them)::
+
+    planner.set_goal(goal, x) -> Task      # apply_goal (i2c_ros.planner.goals); GoalError
+    planner.set_weights(**weights) -> Task  # apply_weights (i2c_ros.planner.weights)
+    planner.set_task(task)                  # any valid task of the same sizes and step
+
+each takes effect at the next :meth:`~RecedingHorizon.replan`, warm-started from the
+current plan shifted as usual: only targets and weights change, so the solver is rebuilt
+from the new task (a check of the task and a factorisation of its weights, no new code:
+the compiled model is the task's). A change arriving while another waits builds on it.
+Safe start: :meth:`~RecedingHorizon.first_plan` solves cold from the first received state
+with that state's stamp as the origin (the warm-up from ``q0`` only prepares the solver);
+:mod:`i2c_ros.planner.start` gives the outputs to send until then.
 """
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from i2c_ros.planner.goals import Goal, apply_goal
+from i2c_ros.planner.weights import apply_weights
 from i2c_ros.solver.constants import SolverError
 from i2c_ros.solver.i2c import I2C, Solution
 from i2c_ros.solver.options import PlannerOptions
 from i2c_ros.solver.policy import Action, Policy
 from i2c_ros.tasks import Task
+from i2c_ros.tasks.validation import validate_task
 from i2c_ros.wire.policy_message import PolicyMessage
 
 
@@ -73,6 +91,8 @@ class RecedingHorizon:
         self.options = PlannerOptions()
         self.plan: Plan | None = None
         self._cold = True
+        self._pending: Task | None = None
+        self._lock = threading.Lock()
         self.configure(PlannerOptions() if options is None else options)
 
     def configure(self, options: PlannerOptions | Mapping[str, object]) -> None:
@@ -85,17 +105,77 @@ class RecedingHorizon:
         """
         new = options if isinstance(options, PlannerOptions) else \
             self.options.updated(options, ignore_unknown=True)
-        task = self.base_task.with_options(
-            horizon=new.resolved('horizon', task_default=self.base_task.horizon))
-        noise = new.resolved('model_process_noise')  # None: the task's
-        if noise is not None:
-            task = task.with_options(process_noise=noise * np.eye(task.nx))
-        solver = I2C(task, new.solver)
+        task, solver = self._solver(self.base_task, new)
         if self.options.cold_changes(new):
             self._cold = True
         self.options, self.task, self.solver = new, task, solver
         if self.plan is not None and not self._cold:
             self.plan = self._plan(self.plan.solution, self.plan.origin_ns)
+
+    @staticmethod
+    def _solver(base: Task, options: PlannerOptions) -> tuple[Task, I2C]:
+        """The planning task (horizon and noise of ``options``) of ``base`` and its solver."""
+        task = base.with_options(horizon=options.resolved('horizon', task_default=base.horizon))
+        noise = options.resolved('model_process_noise')  # None: the task's
+        if noise is not None:
+            task = task.with_options(process_noise=noise * np.eye(task.nx))
+        return task, I2C(task, options.solver)
+
+    def set_task(self, task: Task) -> None:
+        """Plan for ``task`` from the next replan on, warm-started (module docstring).
+
+        ``task`` must be valid (:func:`~i2c_ros.tasks.validation.validate_task`) and have
+        the base task's sizes (``nx``, ``nu``, the features) and step; otherwise
+        ``ValueError`` and nothing changes.
+        """
+        validate_task(task)
+        base = self.base_task
+        sizes = ('nx', 'nu', 'nphi', 'nzT', 'dt')
+        different = [s for s in sizes if getattr(task, s) != getattr(base, s)]
+        if different:
+            raise ValueError(f'the new task differs from {base.name!r} in {different}; '
+                             'build a new planner for it')
+        with self._lock:
+            self._pending = task
+
+    def next_task(self) -> Task:
+        """The task the next replan plans for: a waiting change, else the base task."""
+        pending = self._pending
+        return self.base_task if pending is None else pending
+
+    def set_goal(self, goal: Goal, x: np.ndarray) -> Task:
+        """:func:`~i2c_ros.planner.goals.apply_goal` from state ``x``, for the next replan.
+
+        A bad goal raises :class:`~i2c_ros.planner.goals.GoalError` and changes nothing.
+        """
+        with self._lock:
+            task = apply_goal(self.next_task(), goal, x)
+            self._pending = task
+        return task
+
+    def set_weights(self, **weights: float) -> Task:
+        """:func:`~i2c_ros.planner.weights.apply_weights`, for the next replan.
+
+        A bad weight raises :class:`~i2c_ros.tasks.weights.WeightError` and changes nothing.
+        """
+        with self._lock:
+            task = apply_weights(self.next_task(), **weights)
+            self._pending = task
+        return task
+
+    @property
+    def pending(self) -> bool:
+        """Whether a goal, weight or task change waits for the next replan."""
+        return self._pending is not None
+
+    def _take_pending(self) -> None:
+        """Adopt a waiting task: new solver, same warm start (module docstring)."""
+        with self._lock:
+            task, self._pending = self._pending, None
+        if task is None:
+            return
+        planning, solver = self._solver(task, self.options)
+        self.base_task, self.task, self.solver = task, planning, solver
 
     def reset(self) -> None:
         """Forget the warm start: the next replan starts cold from the input prior."""
@@ -128,6 +208,24 @@ class RecedingHorizon:
         """Cold solve from ``x0`` (default the task's) before any state; origin unset."""
         return self.replan(self.task.x0 if x0 is None else x0, None)
 
+    def first_plan(self, x: np.ndarray, stamp_ns: int) -> ReplanResult:
+        """The first plan of a run: a cold solve from the received state ``x``.
+
+        Its origin is ``stamp_ns`` (the state's stamp), so commands follow it from that
+        state on; a warm-up plan solved from ``q0`` is not used as its warm start (the
+        robot may be anywhere). Waiting goals and weights apply. On failure
+        (:class:`SolverError`) no plan from a state exists yet (:attr:`started` stays
+        false) and the caller keeps its start output.
+        """
+        self._cold = True
+        return self.replan(x, stamp_ns)
+
+    @property
+    def started(self) -> bool:
+        """Whether the current plan was solved from a received state (has a time origin)."""
+        plan = self.plan
+        return plan is not None and plan.origin_ns is not None
+
     def replan(self, x: np.ndarray, stamp_ns: int | None) -> ReplanResult:
         """Re-optimise from state ``x`` stamped ``stamp_ns``.
 
@@ -139,6 +237,7 @@ class RecedingHorizon:
         shift = 0
         cold = self._cold or prev is None
         try:
+            self._take_pending()
             if cold or prev is None:
                 iterations = self.options.warmup_iterations
                 sol = self.solver.solve(iterations=iterations, x0=x)

@@ -67,6 +67,8 @@ def cartpole(horizon: int = 500, process_noise: float = 1e-6, seed: int = 0,
     """Cartpole swing-up with the numbers of method section 7.
 
     The default plant noise is the evaluation protocol's ``1e-6 I`` (method section 8).
+    A joints goal (:mod:`i2c_ros.planner.goals`) may set the cart's position and velocity
+    (features 0 and 3); the pole stays the swing-up's.
     """
     model = cartpole_model(dt)
     phi = batch_features(model, 5)
@@ -85,5 +87,5 @@ def cartpole(horizon: int = 500, process_noise: float = 1e-6, seed: int = 0,
         input_prior_cov=np.array([[1.0]]), alpha0=1.0 / 80.0,
         state_names=('x', 'theta', 'x_dot', 'theta_dot'), joint_names=('cart', 'pole'),
         actuated_joints=('cart',), angle_indices=(1,), upright_index=1,
-        compiled=model,
+        goal_joints=(('cart', 0, 3),), compiled=model,
     )

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from i2c_ros.tasks.model import CompiledModel
+from i2c_ros.tasks.weights import CostWeights
 
 Array = np.ndarray
 Dynamics = Callable[[Array, Array], Array]
@@ -45,7 +46,19 @@ class Task:
     ``locked_positions`` (URDF tasks with ``planned_joints``; not in ``joint_names``).
     ``joint_kinds`` (``revolute``, ``continuous`` or ``prismatic``) and
     ``velocity_limits`` (``inf``: none) of the ``joint_names``, where known (URDF tasks):
-    :mod:`i2c_ros.tasks.stiffness` reads them.
+    :mod:`i2c_ros.tasks.stiffness` reads them; ``position_limits``: ``(lower, upper)`` of
+    each of the ``joint_names`` (``-inf, inf``: none), where known (URDF tasks).
+
+    Goals (:mod:`i2c_ros.planner.goals`): ``target_orientation_index`` is where the
+    frame's orientation feature sits in ``phi`` (nine entries, the target in
+    ``z_target``), for URDF tasks built with one; ``target_orientation`` the active
+    orientation goal as a quaternion ``(x, y, z, w)``, ``None`` while the goal has none
+    (its weight then counts zero). ``goal_joints``: the joints a joint-space goal may set,
+    as ``(name, index of its position in phi, index of its velocity in phi)``.
+    ``cost_weights``: the named weights ``Q``, ``R`` and ``Qf`` were built from
+    (:class:`~i2c_ros.tasks.weights.CostWeights`, URDF tasks). ``arm``: the robot and its
+    end-effector frame (a :class:`~i2c_ros.tasks.robots.kinematics.Arm`, URDF tasks),
+    for kinematics at run time.
     """
 
     name: str
@@ -76,11 +89,17 @@ class Task:
     locked_positions: tuple[float, ...] = ()
     joint_kinds: tuple[str, ...] = ()
     velocity_limits: tuple[float, ...] = ()
+    position_limits: tuple[tuple[float, float], ...] = ()
     angle_indices: tuple[int, ...] = ()
     upright_index: int | None = None
     target_position_index: int | None = None
+    target_orientation_index: int | None = None
+    target_orientation: tuple[float, float, float, float] | None = None
+    goal_joints: tuple[tuple[str, int, int], ...] = ()
+    cost_weights: CostWeights | None = None
     covariance_target: CovarianceTarget | None = None
     compiled: CompiledModel | None = field(default=None, compare=False)
+    arm: Any = field(default=None, compare=False, repr=False)
 
     @property
     def nphi(self) -> int:

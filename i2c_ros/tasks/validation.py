@@ -97,6 +97,31 @@ def _fields(task: Task) -> None:
     both = sorted(set(task.locked_joints) & set(task.joint_names))
     if both:
         raise TaskError(f'joints {both} are both planned (joint_names) and locked')
+    _goal_fields(task)
+
+
+def _goal_fields(task: Task) -> None:
+    """The fields goals read: joint position limits, feature indices of the goal targets."""
+    limits = task.position_limits
+    if limits:
+        bounds = np.asarray(limits, dtype=float)
+        if bounds.shape != (len(task.joint_names), 2) or np.any(np.isnan(bounds)) \
+                or np.any(bounds[:, 0] > bounds[:, 1]):
+            raise TaskError(f'position_limits must be one (lower, upper) pair with lower <= '
+                            f'upper per joint of joint_names ({len(task.joint_names)})')
+    index = task.target_orientation_index
+    if index is not None and not 0 <= int(index) <= task.nphi - 9:
+        raise TaskError(f'target_orientation_index must leave nine entries of phi '
+                        f'(0..{task.nphi - 9}), got {index!r}')
+    quaternion = task.target_orientation
+    if quaternion is not None and (index is None or np.shape(quaternion) != (4,) or not abs(
+            float(np.linalg.norm(np.asarray(quaternion, dtype=float))) - 1.0) < 1e-9):
+        raise TaskError(f'target_orientation must be a unit quaternion (x, y, z, w) of a task '
+                        f'with target_orientation_index, got {quaternion!r}')
+    for name, position, velocity in task.goal_joints:
+        if not all(0 <= int(i) < task.nphi for i in (position, velocity)):
+            raise TaskError(f'goal_joints: the indices of {name!r} must index phi '
+                            f'(0..{task.nphi - 1}), got {(position, velocity)!r}')
 
 
 def _evaluate(name: str, function: Any, args: tuple[np.ndarray, ...], shape: tuple[int, ...]

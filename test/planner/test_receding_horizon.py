@@ -117,3 +117,88 @@ def test_an_options_object_replaces_the_options_and_zero_means_no_ceiling():
     assert planner.solver.alpha_ceiling == np.inf
     assert planner.warm_up().iterations == 12
     assert RecedingHorizon(tasks.pendulum(horizon=30)).solver.alpha_ceiling == 1.0
+
+
+UR5_OPTIONS = {'inference': 'linearize', 'mode': 'feedback', 'warmup_iterations': 40,
+               'iterations_per_replan': 5}
+UR5_DT_NS = 20_000_000
+
+
+@pytest.fixture(scope='module')
+def ur5_task():
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    from i2c_ros.tasks.robots import ur5_reach
+
+    return ur5_reach(orientation_weight=100.0)
+
+
+def _run(planner, x, steps, replan_every=5, start=0):
+    """Closed loop on the planning model: a replan every ``replan_every`` steps."""
+    task = planner.task
+    for i in range(start, start + steps):
+        if i % replan_every == 0:
+            planner.replan(x, i * UR5_DT_NS)
+        u = planner.plan.act(x, i * UR5_DT_NS).u
+        x = task.dynamics(x[None], u[None])[0]
+    return x
+
+
+def test_a_new_goal_takes_effect_at_the_next_replan_and_is_reached(ur5_task):
+    from i2c_ros.planner.goals import goal_error, goal_reached, pose_goal
+
+    planner = RecedingHorizon(ur5_task, UR5_OPTIONS)
+    planner.warm_up()
+    x = _run(planner, ur5_task.x0.copy(), 10)
+    goal = pose_goal([0.3, -0.35, 0.5], [1.0, 0.0, 0.0, 0.0])
+    before = planner.plan
+    task = planner.set_goal(goal, x)
+    assert planner.pending and planner.plan is before and planner.task is not task
+    result = planner.replan(x, 10 * UR5_DT_NS)
+    assert not result.cold and not planner.pending and planner.base_task is task
+    assert planner.solver.task.compiled is ur5_task.compiled
+    final = planner.plan.solution.state_mean[-1]
+    assert not np.allclose(final, before.solution.state_mean[-1], atol=1e-3)
+    x = _run(planner, x, 140, start=10)
+    distance, angle = goal_error(task, goal, x)
+    assert distance < 0.005 and angle < 0.05
+    assert goal_reached((distance, angle), 0.005, 0.05)
+
+
+def test_a_weight_change_changes_the_next_plan(ur5_task):
+    twins = [RecedingHorizon(ur5_task, UR5_OPTIONS) for _ in range(2)]
+    for planner in twins:
+        planner.warm_up()
+        planner.adopt_origin(0)
+    x = twins[0].plan.solution.state_mean[1]
+    same = [p.replan(x, UR5_DT_NS).plan.policy.k for p in twins]
+    np.testing.assert_array_equal(same[0], same[1])
+    twins[1].set_weights(position_weight=10.0, velocity_weight=5.0)
+    plans = [p.replan(x, 2 * UR5_DT_NS).plan for p in twins]
+    assert twins[1].solver.task.Q[12, 12] == 10.0 and twins[0].solver.task.Q[12, 12] == 1e4
+    assert np.abs(plans[0].policy.k - plans[1].policy.k).max() > 1e-2
+
+
+def test_the_first_plan_is_solved_from_the_first_received_state(ur5_task):
+    planner = RecedingHorizon(ur5_task, UR5_OPTIONS)
+    planner.warm_up()
+    assert not planner.started
+    x = np.concatenate([ur5_task.x0[:6] + 0.3, np.zeros(6)])
+    result = planner.first_plan(x, 7 * UR5_DT_NS)
+    assert result.cold and result.iterations == 40 and planner.started
+    assert planner.plan.origin_ns == 7 * UR5_DT_NS
+    np.testing.assert_array_equal(planner.plan.solution.x0, x)
+    u = planner.plan.act(x, 7 * UR5_DT_NS).u
+    assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= ur5_task.u_max)
+
+
+def test_a_bad_goal_or_task_changes_nothing(ur5_task):
+    from i2c_ros.planner.goals import GoalError, pose_goal
+
+    planner = RecedingHorizon(ur5_task, UR5_OPTIONS)
+    with pytest.raises(GoalError, match='beyond its reach'):
+        planner.set_goal(pose_goal([3.0, 0.0, 0.0]), ur5_task.x0)
+    assert not planner.pending
+    with pytest.raises(ValueError, match="differs from 'ur5_reach' in \\['nx', 'nu'"):
+        planner.set_task(tasks.pendulum())
+    assert not planner.pending and planner.next_task() is ur5_task

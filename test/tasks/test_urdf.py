@@ -249,3 +249,85 @@ def test_host_flags_are_given_only_to_a_cpu_with_both_features(monkeypatch) -> N
     assert native.host_flags() == ()
     monkeypatch.setattr(llvm, 'get_host_cpu_features', lambda: {})
     assert native.host_flags() == ()
+
+
+DOWN = (1.0, 0.0, 0.0, 0.0)  # tool0 pointing down (pi about the base's x axis)
+
+
+def _fd_jacobian(task: tasks.Task, x: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    return np.stack([(task.phi((x + h * e)[None])[0] - task.phi((x - h * e)[None])[0])
+                     / (2 * h) for e in np.eye(x.size)], axis=1)
+
+
+@pytest.mark.parametrize('compiled', [True, False])
+def test_orientation_feature_is_zero_at_the_target_and_its_jacobian_exact(compiled: bool
+                                                                          ) -> None:
+    task = ur5_reach(target_orientation=DOWN, compiled=compiled)
+    n, i = 6, task.target_orientation_index
+    assert i == 15 and task.nphi == 24 and task.target_orientation == DOWN
+    goal = np.concatenate([task.zT_target[:n], np.zeros(n)])
+    np.testing.assert_allclose(task.phi(goal[None])[0][i:], task.zT_target[i:], atol=1e-12)
+    np.testing.assert_allclose(task.zT_target[i:] * np.sqrt(2.0),
+                               np.diag([1.0, -1.0, -1.0]).ravel(order='F'), atol=1e-12)
+    rng = np.random.default_rng(3)
+    for x in (goal, np.concatenate([rng.uniform(-2, 2, n), rng.normal(size=n)])):
+        if compiled:
+            c = task.compiled
+            y, J = np.empty(task.nphi), np.empty((task.nphi, 2 * n))
+            c.features_jacobian(c.params, x, y, J)
+        else:
+            J = task.phi.__self__.phi_jacobian(x)  # PinocchioModel's analytical Jacobian
+        np.testing.assert_allclose(J, _fd_jacobian(task, x), rtol=0, atol=1e-8)
+
+
+def test_orientation_feature_paths_agree_and_shipped_tasks_have_none() -> None:
+    compiled, plain = (ur5_reach(orientation_weight=5.0, compiled=c) for c in (True, False))
+    x, _ = random_batch(6, 6, 7, seed=11)
+    np.testing.assert_allclose(compiled.phi(x), plain.phi(x), rtol=0, atol=1e-12)
+    assert compiled.target_orientation is None and compiled.Q[15, 15] == 0.0
+    assert compiled.cost_weights.orientation_weight == 5.0
+    shipped = ur5_reach()
+    assert shipped.nphi == 15 and shipped.target_orientation_index is None
+    assert double_pendulum().nphi == 7
+
+
+def test_ur5_reach_with_an_orientation_target_reaches_it() -> None:
+    from i2c_ros.tasks.robots.kinematics import frame_pose, quaternion_matrix, rotation_angle
+
+    task = ur5_reach(target_orientation=DOWN)
+    assert task.Q[15, 15] == pytest.approx(1e4 * 0.01)  # the default per position_weight
+    start = rotation_angle(frame_pose(task, task.x0[:6])[1], quaternion_matrix(DOWN))
+    sol = I2C(task, inference='linearize', mode='feedback').solve(iterations=40)
+    p, R = frame_pose(task, sol.state_mean[-1, :6])
+    assert start > 1.0
+    assert rotation_angle(R, quaternion_matrix(DOWN)) < 0.05
+    assert np.linalg.norm(p - task.zT_target[12:15]) < 0.01
+
+
+@pytest.mark.parametrize('kwargs,expected', [
+    (dict(target_orientation=(1.0, 1.0, 0.0, 0.0)), 'unit quaternion'),
+    (dict(target_orientation=(np.nan, 0.0, 0.0, 1.0)), 'unit quaternion'),
+    (dict(orientation_weight=-1.0), 'orientation_weight must be finite and >= 0'),
+    (dict(frame='', target_position=None, orientation_weight=1.0), 'end-effector frame'),
+])
+def test_orientation_arguments_are_checked(kwargs: dict[str, object], expected: str) -> None:
+    with pytest.raises(TaskError) as error:
+        ur5_reach(**kwargs)
+    assert expected in _one_line(error)
+
+
+def test_validation_checks_the_goal_fields() -> None:
+    from dataclasses import replace
+
+    from i2c_ros.tasks.validation import validate_task
+
+    task = ur5_reach(orientation_weight=1.0)
+    validate_task(task)
+    for changes, expected in (
+            (dict(target_orientation=(1.0, 1.0, 0.0, 0.0)), 'target_orientation must be'),
+            (dict(target_orientation_index=20), 'must leave nine entries of phi (0..15)'),
+            (dict(position_limits=((1.0, 0.0),) * 6), 'position_limits must be one'),
+            (dict(goal_joints=(('elbow_joint', 2, 40),)), "indices of 'elbow_joint'")):
+        with pytest.raises(TaskError) as error:
+            validate_task(replace(task, **changes))
+        assert expected in _one_line(error)

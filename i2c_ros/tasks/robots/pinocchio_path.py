@@ -50,7 +50,7 @@ class PinocchioModel:
     """Batched ``f(x, u)`` and ``phi(x)`` of a robot at parameters ``p`` (module docstring)."""
 
     def __init__(self, robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None,
-                 params: Array, tangent: bool = True) -> None:
+                 params: Array, tangent: bool = True, rotation: Array | None = None) -> None:
         pin = pinocchio()
         self.pin, self.robot = pin, robot
         self.layout = Layout(robot.nj, len(actuated))
@@ -69,7 +69,9 @@ class PinocchioModel:
                               pin.FrameType.OP_FRAME)
             self.frame_id = model.addFrame(frame)
         self.model, self.data = model, model.createData()
-        self.nphi = 2 * robot.nj + (3 if point is not None else 0)
+        self.rotation = None if point is None or rotation is None else np.asarray(rotation, float)
+        self.nphi = 2 * robot.nj + (3 if point is not None else 0) \
+            + (9 if self.rotation is not None else 0)
 
     def _torque(self, v: Array, u: Array) -> Array:
         L, p = self.layout, self.p
@@ -126,12 +128,19 @@ class PinocchioModel:
         return np.vstack([dq, dv])
 
     def phi_one(self, x: Array) -> Array:
-        """Features ``[q; v; p_point]`` of one state."""
+        """Features ``[q; v; p_point; r]`` of one state.
+
+        ``r``: :mod:`.symbolic`'s ``orientation_feature``, when a rotation is given.
+        """
         n = self.robot.nj
         if self.point is None:
             return np.array(x, dtype=float)
         self.pin.framesForwardKinematics(self.model, self.data, self.robot.pinocchio_q(x[:n]))
-        return np.concatenate([x, self.data.oMf[self.frame_id].translation])
+        placement = self.data.oMf[self.frame_id]
+        if self.rotation is None:
+            return np.concatenate([x, placement.translation])
+        R = np.asarray(placement.rotation) @ self.rotation
+        return np.concatenate([x, placement.translation, R.ravel(order='F') / np.sqrt(2.0)])
 
     def phi_jacobian(self, x: Array) -> Array:
         """``d phi / d x`` with the point's Jacobian from ``computeFrameJacobian``."""
@@ -143,8 +152,20 @@ class PinocchioModel:
             frame = pin.computeFrameJacobian(self.model, self.data,
                                              self.robot.pinocchio_q(x[:n]), self.frame_id,
                                              pin.LOCAL_WORLD_ALIGNED)
-            J[2 * n:, :n] = frame[:3]
+            J[2 * n:2 * n + 3, :n] = frame[:3]
+            if self.rotation is not None:
+                J[2 * n + 3:, :n] = self._rotation_jacobian(x, frame[3:])
         return J
+
+    def _rotation_jacobian(self, x: Array, omega: Array) -> Array:
+        """``d r / dq`` of the orientation feature ``r = vec(R) / sqrt(2)``.
+
+        Joint ``j`` turns every column ``c`` of ``R`` by ``d c / d q_j = omega_j x c``
+        (``omega_j`` its angular Jacobian, base axes).
+        """
+        R = self.phi_one(x)[2 * self.robot.nj + 3:].reshape(3, 3, order='F')
+        cols = [np.cross(omega.T, R[:, c]).T for c in range(3)]
+        return np.vstack(cols)
 
     def dynamics(self, x: Array, u: Array) -> Array:
         """Batched step (leading axes broadcast)."""

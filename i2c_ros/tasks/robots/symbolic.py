@@ -30,9 +30,10 @@ speed limits: without it the explicit step diverges (velocity-squared terms) at 
 sigma points of a closed loop that spreads, as the double pendulum's does. A hard clip
 would give every sigma point beyond it the same velocity, and a singular prediction.
 
-Features ``phi(x) = [q; v; p_frame(q)]`` (the frame's position in the base frame, when a
-frame is given); the task's weights pick the joint-space goal, the end-effector goal and
-the regularisation (method section 1).
+Features ``phi(x) = [q; v; p_frame(q); r_frame(q)]`` (the frame's position in the base
+frame, when a frame is given, and its orientation feature :func:`orientation_feature`,
+when an orientation is asked); the task's weights pick the joint-space goal, the
+end-effector goal and the regularisation (method section 1).
 """
 from __future__ import annotations
 
@@ -223,8 +224,8 @@ def aba(robot: Robot, q: Sym, v: Sym, tau: Sym, gravity: Sym, inertia: Sym,
     return ca.vertcat(*qdd)
 
 
-def frame_position(robot: Robot, q: Sym, joint: int, t_f: Array) -> Sym:
-    """Position in the base frame of the point ``t_f`` of joint ``joint``'s frame."""
+def _chain_placement(robot: Robot, q: Sym, joint: int) -> tuple[Sym, Sym]:
+    """``(R, t)`` of joint ``joint``'s frame in the base frame at positions ``q``."""
     chain = []
     j = joint
     while j >= 0:
@@ -236,7 +237,32 @@ def frame_position(robot: Robot, q: Sym, joint: int, t_f: Array) -> Sym:
         R, t, _ = _joint(robot, i, q[i])
         t_o = t_o + ca.mtimes(R_o, t)
         R_o = ca.mtimes(R_o, R)
+    return R_o, t_o
+
+
+def frame_position(robot: Robot, q: Sym, joint: int, t_f: Array) -> Sym:
+    """Position in the base frame of the point ``t_f`` of joint ``joint``'s frame."""
+    R_o, t_o = _chain_placement(robot, q, joint)
     return t_o + ca.mtimes(R_o, ca.DM(t_f))
+
+
+def orientation_feature(robot: Robot, q: Sym, joint: int, R_f: Array) -> Sym:
+    """``vec(R) / sqrt(2)`` (column-major, nine entries) of the frame's rotation ``R``.
+
+    ``R = R_joint(q) R_f`` in the base frame, ``R_f`` the frame's rotation in joint
+    ``joint``'s frame. Against a target ``R*`` (its feature in ``z_target``) the cost
+    ``w |r - r*|^2 = (w / 2) |R - R*|_F^2 = 4 w sin^2(theta / 2) = w theta^2 (1 + O(theta^2))``,
+    ``theta`` the angle of ``R*' R``: the weight is per rad^2 near the goal, as the
+    position's is per m^2. Chosen over the log map because the feature is a polynomial
+    in the joints' sines and cosines: smooth everywhere, its Jacobian exact from the same
+    algorithmic derivative as the position's and finite at the target (the log map's
+    ``theta / (2 sin theta)`` is ``0/0`` there and singular at ``theta = pi``), and the
+    target enters linearly through ``z_target``, so a new orientation goal changes no
+    code. The cost is quadratic in ``theta`` near the goal and bounded (``4 w``) far
+    from it.
+    """
+    R_o, _ = _chain_placement(robot, q, joint)
+    return ca.reshape(ca.mtimes(R_o, ca.DM(R_f)), 9, 1) / np.sqrt(2.0)
 
 
 def armed_joints(layout: Layout, params: Array) -> tuple[int, ...]:
@@ -264,14 +290,16 @@ class Expressions:
 
 
 def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None,
-                armed: Sequence[int] = ()) -> Expressions:
+                armed: Sequence[int] = (), rotation: Array | None = None) -> Expressions:
     """The step and features of ``robot`` (module docstring).
 
     ``actuated``: the joint index of each input; ``point``: ``(joint, position in the
     joint's frame)`` of the end-effector point, or ``None`` for joint-space features only;
     ``armed``: the joints whose ``D_i`` gets the armature and implicit-dissipation term
     (:func:`armed_joints`), the others' stays ``S_i' U_i``, as the same floating-point
-    operations as a model without that term.
+    operations as a model without that term; ``rotation``: the frame's rotation in the
+    point's joint frame, for the orientation feature (:func:`orientation_feature`) after
+    the position, or ``None`` for none.
     """
     n, nu = robot.nj, len(actuated)
     layout = Layout(n, nu)
@@ -293,4 +321,6 @@ def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] 
     parts = [q, v]
     if point is not None:
         parts.append(frame_position(robot, q, *point))
+        if rotation is not None:
+            parts.append(orientation_feature(robot, q, point[0], rotation))
     return Expressions(x, u, p, step, ca.vertcat(*parts))

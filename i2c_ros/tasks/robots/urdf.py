@@ -7,15 +7,31 @@ URDF's joints in Pinocchio's order (:attr:`Task.joint_names`, the order the node
 the URDF's effort limits or the given ones; the step is semi-implicit Euler on the
 articulated-body forward dynamics with the URDF's damping and friction (:mod:`.symbolic`).
 
-Cost (method section 1) on the features ``phi = [q; v; p]`` (``p`` the end-effector
-point, when a ``frame`` is given) and the torques::
+Cost (method section 1) on the features ``phi = [q; v; p; r]`` (``p`` the end-effector
+point, when a ``frame`` is given; ``r`` its orientation feature, when an orientation is
+asked) and the torques::
 
-    J = sum_t  w_q |q - q*|^2 + w_v |v|^2 + w_p |p - p*|^2 + sum_i w_u (u_i - u*_i)^2 / u_max_i^2
+    J = sum_t  w_q |q - q*|^2 + w_v |v|^2 + w_p |p - p*|^2 + w_o |r - r*|^2
+               + sum_i w_u (u_i - u*_i)^2 / u_max_i^2
         + terminal: the same state terms times ``terminal_scale``
 
-``p*`` is ``target_position``; ``q*`` is ``target_q``, else the inverse kinematics of
-``p*`` from ``q0`` (a posture the reach settles in); ``u*`` is the static gravity torque
-at ``q*`` (so holding a pose under gravity costs nothing), clipped to the limits.
+built by :func:`~i2c_ros.tasks.weights.weight_matrices` from the six named weights
+(:attr:`Task.cost_weights`). ``p*`` is ``target_position``; ``q*`` is ``target_q``, else
+the inverse kinematics of ``p*`` (and of the orientation, when given) from ``q0`` (a
+posture the reach settles in); ``u*`` is the static gravity torque at ``q*`` (so holding
+a pose under gravity costs nothing), clipped to the limits.
+
+Orientation: ``r = vec(R) / sqrt(2)`` of the frame's rotation ``R``
+(:func:`~.symbolic.orientation_feature`: smooth, exact Jacobian, finite at the target;
+``w_o |r - r*|^2 = w_o theta^2`` near the goal, ``theta`` the angle to it). The feature is
+in ``phi`` when ``target_orientation`` (a quaternion ``x, y, z, w``) or
+``orientation_weight`` is given, so a task without them has the features (and the
+generated code) of before; :attr:`Task.target_orientation_index` says where it sits.
+``orientation_weight`` counts while the task has an orientation goal
+(:attr:`Task.target_orientation`), and defaults to ``ORIENTATION_PER_POSITION``
+times ``position_weight`` with a ``target_orientation``, to 0 without. Give
+``orientation_weight`` alone to have the feature for orientation goals at run time
+(:mod:`i2c_ros.planner.goals`); its target is then the frame's rotation at ``q*``.
 
 Joints to plan: ``planned_joints`` (the others locked) or ``locked_joints`` (a list, or a
 mapping to their positions); a locked joint is held at its given position, else at its
@@ -42,17 +58,27 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from i2c_ros.tasks.model import CompiledModel, batch_dynamics, batch_features
-from i2c_ros.tasks.robots.description import Robot, load_robot, pinocchio
+from i2c_ros.tasks.robots.description import Robot, load_robot
+from i2c_ros.tasks.robots.kinematics import (
+    QUATERNION_TOLERANCE,
+    Arm,
+    inverse_kinematics,
+    quaternion_matrix,
+)
 from i2c_ros.tasks.robots.native import build_library, c_source, contract_functions
 from i2c_ros.tasks.robots.pinocchio_path import PinocchioModel
 from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout, armed_joints, expressions
 from i2c_ros.tasks.task import Task
 from i2c_ros.tasks.validation import TaskError
+from i2c_ros.tasks.weights import CostWeights, WeightError, weight_matrices
 
 Array = np.ndarray
 Vector = float | Sequence[float] | None
 Joints = Sequence[str] | Mapping[str, float] | None
 _LIBRARIES: dict[tuple[str, bool], tuple[object, ...]] = {}
+ORIENTATION_PER_POSITION = 0.01
+"""The default ``orientation_weight`` per ``position_weight`` (m^2 per rad^2): an
+orientation error of 0.05 rad costs as much as a position error of 5 mm."""
 
 
 def _vector(name: str, value: Vector, n: int, default: Array, infinite: bool = False
@@ -151,41 +177,41 @@ def _limits(robot: Robot, joints: list[int], u_max: Vector) -> Array:
     return limits
 
 
-def _inverse_kinematics(robot: Robot, point: tuple[int, Array], target: Array, q0: Array
-                        ) -> Array:
-    """A posture reaching ``target`` (damped least squares from ``q0``), within limits."""
-    model = PinocchioModel(robot, list(range(robot.nj)), point,
-                           Layout(robot.nj, robot.nj).pack(
-                               0.01, robot.gravity, 1.0, -np.ones(robot.nj), np.ones(robot.nj),
-                               robot.damping, robot.friction, robot.inertia), tangent=False)
-    n, q = robot.nj, q0.copy()
-    for _ in range(200):
-        x = np.concatenate([q, np.zeros(n)])
-        error = target - model.phi_one(x)[2 * n:]
-        if np.linalg.norm(error) < 1e-10:
-            break
-        J = model.phi_jacobian(x)[2 * n:, :n]
-        q = np.clip(q + J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), error),
-                    robot.lower, robot.upper)
-    return q
+def _quaternion(value: Sequence[float]) -> Array:
+    """A unit quaternion ``(x, y, z, w)`` (norm within ``QUATERNION_TOLERANCE`` of 1)."""
+    out = np.asarray(value, dtype=float)
+    if out.shape != (4,) or not np.all(np.isfinite(out)) \
+            or abs(float(np.linalg.norm(out)) - 1.0) > QUATERNION_TOLERANCE:
+        raise TaskError(f'target_orientation must be a unit quaternion (x, y, z, w), '
+                        f'got {value!r}')
+    return np.asarray(out / np.linalg.norm(out))
 
 
-def _gravity(robot: Robot, q: Array) -> Array:
-    pin = pinocchio()
-    data = robot.model.createData()
-    return np.asarray(pin.computeGeneralizedGravity(robot.model, data, robot.pinocchio_q(q)))
+def _arm(robot: Robot, joints: list[int], frame: str, frame_offset: Sequence[float],
+         orientation: bool) -> Arm:
+    """The task's :class:`~.kinematics.Arm`: the robot, its actuated joints and the frame."""
+    if not frame:
+        return Arm(robot, tuple(joints))
+    joint, R, t = robot.frame(frame)
+    if joint < 0:
+        raise TaskError(f'{robot.source}: frame {frame!r} is fixed to the base')
+    n = robot.nj
+    return Arm(robot, tuple(joints), frame, joint, t + R @ np.asarray(frame_offset, dtype=float),
+               R, 2 * n, 2 * n + 3 if orientation else None)
 
 
 def compiled_model(robot: Robot, actuated: list[int], point: tuple[int, Array] | None,
-                   params: Array, tangent: bool = True) -> CompiledModel:
+                   params: Array, tangent: bool = True, rotation: Array | None = None
+                   ) -> CompiledModel:
     """The robot's :class:`CompiledModel` (:mod:`.native`), its library loaded once.
 
     The code has the armature term on the joints that carry one at ``params``
     (:func:`~.symbolic.armed_joints`); parameters that give another joint one need
-    their own model.
+    their own model. ``rotation``: the frame's rotation in the point's joint, for the
+    orientation feature (:func:`~.symbolic.orientation_feature`; ``None``: none).
     """
     armed = armed_joints(Layout(robot.nj, len(actuated)), params)
-    source = c_source(expressions(robot, actuated, point, armed))
+    source = c_source(expressions(robot, actuated, point, armed, rotation))
     key = (source, tangent)
     if key not in _LIBRARIES:
         _LIBRARIES[key] = contract_functions(build_library(source), tangent)
@@ -196,9 +222,50 @@ def compiled_model(robot: Robot, actuated: list[int], point: tuple[int, Array] |
                          features_jacobian)
 
 
+def _goal(arm: Arm, q_start: Array, target_position: Sequence[float] | None,
+          target_q: Sequence[float] | None, target_orientation: Sequence[float] | None
+          ) -> tuple[Array, Array, Array | None]:
+    """``(q*, p*, R*)``: the posture, point and rotation targets (module docstring).
+
+    ``R*`` is the ``target_orientation``, else the frame's rotation at ``q*`` (``None``
+    without an orientation feature).
+    """
+    n = arm.robot.nj
+    if target_position is not None and arm.joint < 0:
+        raise TaskError('target_position needs the end-effector frame (frame=...)')
+    p_goal = np.zeros(3) if target_position is None else \
+        _vector('target_position', target_position, 3, np.zeros(3))
+    R_goal = None if target_orientation is None else \
+        quaternion_matrix(_quaternion(target_orientation))
+    if target_q is not None:
+        q_goal = _vector('target_q', target_q, n, np.zeros(n))
+    elif target_position is not None:
+        q_goal = inverse_kinematics(arm, q_start, p_goal, R_goal)
+    else:
+        q_goal = q_start
+    if arm.orientation_index is not None and R_goal is None:
+        R_goal = arm.pose(q_goal)[1]
+    return q_goal, p_goal, R_goal
+
+
+def _weights(position_weight: float, orientation_weight: float | None, joint_weight: float,
+             velocity_weight: float, torque_weight: float, terminal_scale: float,
+             target_orientation: Sequence[float] | None) -> CostWeights:
+    """The task's :class:`~i2c_ros.tasks.weights.CostWeights`; one :class:`TaskError` line."""
+    if orientation_weight is None:
+        orientation_weight = 0.0 if target_orientation is None else \
+            ORIENTATION_PER_POSITION * float(position_weight)
+    try:
+        return CostWeights(position_weight, orientation_weight, joint_weight,
+                           velocity_weight, torque_weight, terminal_scale)
+    except WeightError as error:
+        raise TaskError(str(error)) from None
+
+
 def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '',
               frame_offset: Sequence[float] = (0.0, 0.0, 0.0),
               target_position: Sequence[float] | None = None,
+              target_orientation: Sequence[float] | None = None,
               target_q: Sequence[float] | None = None, q0: Sequence[float] | None = None,
               actuated: Sequence[str] | None = None, planned_joints: Sequence[str] | None = None,
               locked_joints: Joints = None, armature: Vector | Mapping[str, float] = None,
@@ -206,7 +273,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               v_max: Vector = None,
               damping: Vector = None, friction: Vector = None, friction_eps: float = 0.1,
               mass_scale: float = 1.0, damping_scale: float = 1.0, dt: float = 0.01,
-              horizon: int = 100, position_weight: float = 0.0, joint_weight: float = 0.0,
+              horizon: int = 100, position_weight: float = 0.0,
+              orientation_weight: float | None = None, joint_weight: float = 0.0,
               velocity_weight: float = 1.0, torque_weight: float = 1.0,
               terminal_scale: float = 10.0, process_noise: float = 1e-6,
               x0_cov: float = 1e-6, input_prior_std: float = 0.5, alpha0: float = 1.0,
@@ -223,7 +291,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     and gives the compiled model's Jacobians. ``planned_joints``, ``locked_joints``,
     ``armature`` and ``implicit_damping``: the module docstring; ``q0``, ``target_q``,
     ``damping``, ``friction``, ``v_max`` and a list of ``armature`` values cover the
-    planned joints (``q0`` may also cover every URDF joint).
+    planned joints (``q0`` may also cover every URDF joint). ``target_orientation`` and
+    ``orientation_weight``: the orientation feature (module docstring).
     """
     description, start = _lock(load_robot(urdf or robot), planned_joints, locked_joints, q0)
     n = description.nj
@@ -231,22 +300,15 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     nu = len(joints)
     hi = _limits(description, joints, u_max)
     q_start = _vector('q0', start, n, np.zeros(n))
-    point = None
-    if frame:
-        joint, R, t = description.frame(frame)
-        if joint < 0:
-            raise TaskError(f'{description.source}: frame {frame!r} is fixed to the base')
-        point = (joint, t + R @ np.asarray(frame_offset, dtype=float))
-    if target_position is not None and point is None:
-        raise TaskError('target_position needs the end-effector frame (frame=...)')
-    p_goal = np.zeros(3) if target_position is None else \
-        _vector('target_position', target_position, 3, np.zeros(3))
-    if target_q is not None:
-        q_goal = _vector('target_q', target_q, n, np.zeros(n))
-    elif target_position is not None and point is not None:
-        q_goal = _inverse_kinematics(description, point, p_goal, q_start)
-    else:
-        q_goal = q_start
+    oriented = target_orientation is not None or orientation_weight is not None
+    if oriented and not frame:
+        raise TaskError('target_orientation and orientation_weight need the end-effector '
+                        'frame (frame=...)')
+    arm = _arm(description, joints, frame, frame_offset, oriented)
+    weights = _weights(position_weight, orientation_weight, joint_weight, velocity_weight,
+                       torque_weight, terminal_scale, target_orientation)
+    q_goal, p_goal, R_goal = _goal(arm, q_start, target_position, target_q,
+                                   target_orientation)
     inertia = description.inertia * float(mass_scale)
     params = Layout(n, nu).pack(
         dt, description.gravity, friction_eps, -hi, hi,
@@ -254,28 +316,34 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         _vector('friction', friction, n, description.friction), inertia,
         _vector('v_max', v_max, n, description.velocity, infinite=True),
         _armature(description, armature), bool(implicit_damping))
+    point = None if arm.joint < 0 else (arm.joint, arm.offset)
+    rotation = arm.rotation if oriented else None
     if compiled:
-        model: CompiledModel | None = compiled_model(description, joints, point, params, tangent)
+        model: CompiledModel | None = compiled_model(description, joints, point, params,
+                                                     tangent, rotation)
         assert model is not None
-        nphi = 2 * n + (3 if point is not None else 0)
+        nphi = 2 * n + (3 if point is not None else 0) + (9 if oriented else 0)
         f, phi = batch_dynamics(model, 2 * n), batch_features(model, nphi)
     else:
-        plain = PinocchioModel(description, joints, point, params, tangent)
+        plain = PinocchioModel(description, joints, point, params, tangent, rotation)
         model, f, phi, nphi = None, plain.dynamics, plain.phi, plain.nphi
-    u_goal = np.clip(_gravity(description, q_goal)[joints], -hi, hi)
-    u_prior = np.clip(_gravity(description, q_start)[joints], -hi, hi)
-    state_w = np.concatenate([np.full(n, joint_weight), np.full(n, velocity_weight),
-                              np.full(nphi - 2 * n, position_weight)])
-    state_target = np.concatenate([q_goal, np.zeros(n), p_goal[: nphi - 2 * n]])
+    u_goal = np.clip(arm.gravity(q_goal)[joints], -hi, hi)
+    u_prior = np.clip(arm.gravity(q_start)[joints], -hi, hi)
+    Q, R, Qf = weight_matrices(weights, n, hi, 3 if point is not None else 0,
+                               9 if oriented else 0, target_orientation is not None)
+    state_target = np.concatenate([q_goal, np.zeros(n), p_goal[: 3 if point is not None else 0]]
+                                  + ([] if R_goal is None else
+                                     [R_goal.ravel(order='F') / np.sqrt(2.0)]))
     rng = np.random.default_rng(seed)
+    v_limits = np.broadcast_to(_vector('v_max', v_max, n, description.velocity, infinite=True),
+                               (n,))
     return Task(
         name=name or f'urdf:{description.source}', nx=2 * n, nu=nu, dt=dt, horizon=horizon,
         x0=np.concatenate([q_start, np.zeros(n)]), x0_cov=x0_cov * np.eye(2 * n),
         process_noise=process_noise * np.eye(2 * n), u_min=-hi, u_max=hi,
         dynamics=f, phi=phi, phi_T=phi,
         z_target=np.concatenate([state_target, u_goal]), zT_target=state_target,
-        Q=np.diag(state_w), R=np.diag(torque_weight / hi ** 2),
-        Qf=terminal_scale * np.diag(state_w),
+        Q=Q, R=R, Qf=Qf,
         input_prior_mean=u_prior + 1e-3 * hi * rng.standard_normal((horizon, nu)),
         input_prior_cov=np.diag((input_prior_std * hi) ** 2), alpha0=alpha0,
         state_names=tuple(f'{j}_position' for j in description.joint_names)
@@ -283,14 +351,19 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         joint_names=description.joint_names,
         actuated_joints=tuple(description.joint_names[j] for j in joints),
         joint_kinds=description.kinds,
-        velocity_limits=tuple(float(v) for v in np.broadcast_to(
-            _vector('v_max', v_max, n, description.velocity, infinite=True), (n,))),
+        velocity_limits=tuple(float(v) for v in v_limits),
+        position_limits=tuple((float(lo), float(up))
+                              for lo, up in zip(description.lower, description.upper)),
         locked_joints=description.locked_joints,
         locked_positions=tuple(float(p) for p in description.locked_positions),
         angle_indices=tuple(i for i, k in enumerate(description.kinds) if k == 'continuous'),
         upright_index=upright_index,
         target_position_index=2 * n if target_position is not None else None,
-        compiled=model)
+        target_orientation_index=arm.orientation_index,
+        target_orientation=None if target_orientation is None else
+        tuple(float(c) for c in _quaternion(target_orientation)),  # type: ignore[arg-type]
+        goal_joints=tuple((j, i, n + i) for i, j in enumerate(description.joint_names)),
+        cost_weights=weights, compiled=model, arm=arm)
 
 
 __all__ = ['INERTIA_PARAMS', 'compiled_model', 'urdf_task']
