@@ -206,3 +206,21 @@ REALTIME_PRIORITY = 'realtime_priority'
 
 __all__ += ['APPLIED_INPUT_TOPIC', 'POLICY_AGE_MS_P50', 'POLICY_AGE_MS_P99',
             'POLICY_STEP_CPU_US', 'POLICY_STEP_US_P99', 'REALTIME_PRIORITY']
+
+GOAL_POSE_TOPIC = 'goal_pose'
+"""Planner input, ``geometry_msgs/PoseStamped``: the target of the task's end-effector frame."""
+GOAL_JOINTS_TOPIC = 'goal_joints'
+"""Planner input, ``sensor_msgs/JointState``: joint-space targets by name."""
+ROBOT_MARKERS_TOPIC = 'robot_markers'
+"""Simulator output, ``visualization_msgs/MarkerArray``: the links from forward kinematics."""
+REJECTED_GOALS = 'rejected_goals'
+GOALS_ACCEPTED = 'goals'
+GOAL = 'goal'
+GOAL_ERROR_M = 'goal_error_m'
+GOAL_ERROR_RAD = 'goal_error_rad'
+GOAL_REACHED = 'goal_reached'
+"""Planner status values: goals refused and taken, the active goal (text), its error (m or
+rad of a joints goal's largest joint error, and rad of orientation) and whether it is
+reached within ``goal_tolerance_m`` / ``goal_tolerance_rad``."""
+__all__ += ['GOALS_ACCEPTED', 'GOAL', 'GOAL_ERROR_M', 'GOAL_ERROR_RAD', 'GOAL_JOINTS_TOPIC',
+            'GOAL_POSE_TOPIC', 'GOAL_REACHED', 'REJECTED_GOALS', 'ROBOT_MARKERS_TOPIC']
