@@ -21,7 +21,8 @@ from i2c_ros.ros import bringup
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / 'launch' / 'demo.launch.py'
-TASKS = sorted(p.stem for p in (ROOT / 'config').glob('*.yaml'))
+TASKS = sorted(p.stem for p in (ROOT / 'config').glob('*.yaml')
+               if not p.stem.endswith('_goals'))  # goal sequences, not parameter files
 DEFAULTS_SET = {'planner_node': {'use_sim_time': False, 'command_format': 'joint_state'},
                 'simulator_node': {'wait_for_planner': True, 'publish_clock': False,
                                    'time_scale': 1.0, 'command_format': 'joint_state',

@@ -33,7 +33,8 @@ def test_shipped_configs_are_valid_for_the_parameter_tables():
     simulator waits for the planner (so a hand-started run loses no state)."""
     from i2c_ros.ros import simulator_parameters
 
-    configs = sorted((ROOT / 'config').glob('*.yaml'))
+    configs = sorted(p for p in (ROOT / 'config').glob('*.yaml')
+                     if not p.stem.endswith('_goals'))  # goal sequences, not parameters
     assert len(configs) >= 4
     for path in configs:
         cfg = yaml.safe_load(path.read_text())

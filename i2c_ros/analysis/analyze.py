@@ -31,6 +31,8 @@ The summary, part by part, each part's definitions in its module:
 - the planner diagnostics, with the planner's command latency, and the last statuses
   (:mod:`~i2c_ros.analysis.diagnostics`; the names are those of :mod:`i2c_ros.wire.names`);
 - the policy path (:mod:`~i2c_ros.analysis.policy_track`);
+- the goals, each reached or not, its time to reach and final errors
+  (:mod:`~i2c_ros.analysis.goal_track`);
 - the recorded parameters (:mod:`~i2c_ros.analysis.recorded`) and the warnings.
 
 The result types are in :mod:`~i2c_ros.analysis.result`. Messages are read with
@@ -47,6 +49,7 @@ from i2c_ros.analysis.command_track import CommandTrack
 from i2c_ros.analysis.cost_track import CostTrack
 from i2c_ros.analysis.covariance_track import CovarianceTrack
 from i2c_ros.analysis.diagnostics import DiagnosticsTrack
+from i2c_ros.analysis.goal_track import GoalTrack, recorded_tolerances
 from i2c_ros.analysis.latency_track import LatencyTrack
 from i2c_ros.analysis.plan_track import PlanTrack
 from i2c_ros.analysis.policy_track import PolicyTrack
@@ -78,9 +81,10 @@ class Analyzer:
         self.plans = PlanTrack(max_plans)
         self.diagnostics = DiagnosticsTrack(max_points, reservoir_size)
         self.policy = PolicyTrack(reservoir_size)
+        self.goals = GoalTrack(lambda: recorded_tolerances(self.bag_pass.metadata))
         self.bag_pass = BagPass(
             [self.cost, self.upright, self.states, self.commands, self.latency,
-             self.covariance, self.plans, self.diagnostics, self.policy],
+             self.covariance, self.plans, self.diagnostics, self.policy, self.goals],
             warn=warn, task_name=task_name, task_args=task_args, dt=dt)
 
     def add(self, m: BagMessage) -> None:
@@ -120,6 +124,7 @@ class Analyzer:
             **self.plans.summary(),
             **self.diagnostics.summary(),
             **self.policy.summary(),
+            **self.goals.summary(self.diagnostics.planner),
             'planner_parameters': planner_parameters(metadata) or None,
             'simulator_parameters': simulator_parameters(metadata) or None,
             'warnings': [*reader_warnings, *self.bag_pass.warnings],

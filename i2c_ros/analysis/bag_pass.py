@@ -12,13 +12,16 @@ A message that cannot be read is skipped with a warning (the first three per top
 a count at :meth:`BagPass.finish`). A command that fails its checks (names, length, a
 non-finite value) is no :class:`Command` but a rejected one, with its efforts as recorded
 where they can be read. A plan is handed undecoded (:class:`Plan`): its points are
-decoded only by a track that keeps it.
+decoded only by a track that keeps it. A recorded goal (``goal_pose``, ``goal_joints``) is
+read with :mod:`i2c_ros.planner.goal_messages`; one that is no goal is handed on as
+``None`` (the planner refuses such messages, and a fuzzed run has many).
 """
 from __future__ import annotations
 
 import math
 import os
 from collections.abc import Callable, Iterable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -28,6 +31,8 @@ from i2c_ros.analysis.run_task import RunTask
 from i2c_ros.analysis.topic_track import TopicTrack
 from i2c_ros.analysis.track import Command, Plan, State, Status, Track, is_planner_status
 from i2c_ros.bag.reader import BagError, BagMessage, BagReader, Warn
+from i2c_ros.planner.goal_messages import goal_from_joints, goal_from_pose
+from i2c_ros.planner.goals import Goal, GoalError
 from i2c_ros.tasks import Task
 from i2c_ros.wire import names
 from i2c_ros.wire.decode import (
@@ -77,7 +82,9 @@ class BagPass:
             names.STATE_TOPIC: self._on_state, names.COMMAND_TOPIC: self._on_command,
             names.COVARIANCE_TOPIC: self._on_covariance, names.PLAN_TOPIC: self._on_plan,
             names.DIAGNOSTICS_TOPIC.lstrip('/'): self._on_diagnostics,
-            names.POLICY_TOPIC: self._on_policy, names.APPLIED_INPUT_TOPIC: self._on_applied}
+            names.POLICY_TOPIC: self._on_policy, names.APPLIED_INPUT_TOPIC: self._on_applied,
+            names.GOAL_POSE_TOPIC: partial(self._on_goal, goal_from_pose),
+            names.GOAL_JOINTS_TOPIC: partial(self._on_goal, goal_from_joints)}
 
     @property
     def task(self) -> Task | None:
@@ -230,6 +237,16 @@ class BagPass:
             u = command_from_msg(task, m.message)
             for track in self.tracks:
                 track.on_applied(m.log_time, u)
+
+
+    def _on_goal(self, read: Callable[[Any], Goal], m: BagMessage) -> None:
+        """A recorded goal; one that is no goal is handed on as ``None`` (counted, not warned)."""
+        try:
+            goal: Goal | None = read(m.message)
+        except (GoalError, TypeError, AttributeError):
+            goal = None
+        for track in self.tracks:
+            track.on_goal(self.t(m.log_time), goal)
 
 
 def _command_stamp(msg: Any) -> int:

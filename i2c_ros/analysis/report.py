@@ -127,6 +127,24 @@ def _parameter_rows(params: dict[str, Any], defaults: bool) -> list[str]:
     return rows
 
 
+def _goal_table(goals: list[dict[str, Any]]) -> list[str]:
+    """The per-goal table (:mod:`~i2c_ros.analysis.goal_track`); nothing without goals."""
+    if not goals:
+        return []
+    esc = html.escape
+    rows = ['<h2>Goals</h2><table id="goals"><tr><th>goal</th><th>at [s]</th><th>reached</th>'
+            '<th>time to reach [s]</th><th>position error [m]</th>'
+            '<th>orientation error [rad]</th></tr>']
+    for i, g in enumerate(goals, 1):
+        cells = [_format(g.get('time_s')), 'yes' if g.get('reached') else 'no',
+                 _format(g.get('time_to_reach_s')), _format(g.get('position_error_m')),
+                 _format(g.get('orientation_error_rad'))]
+        rows.append(f"<tr><td>{i} ({esc(str(g.get('kind')))})</td>"
+                    + ''.join(f'<td class="num">{esc(c)}</td>' for c in cells) + '</tr>')
+    rows.append('</table>')
+    return rows
+
+
 def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
     """Return the page as a string (``pngs``: figure name -> PNG bytes)."""
     s = analysis.summary
@@ -159,6 +177,7 @@ def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
                      f'<td class="num">{t["count"]}</td>'
                      f'<td class="num">{esc(_format(t.get("rate_hz")))}</td></tr>')
     parts.append('</table>')
+    parts += _goal_table(s.get('goals') or [])
     for title, key, table_id, defaults in (
             ('Simulator parameters', 'simulator_parameters', 'simulator-parameters', False),
             ('Planner parameters', 'planner_parameters', 'parameters', True)):

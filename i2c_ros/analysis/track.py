@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from i2c_ros.bag.reader import BagMessage
+from i2c_ros.planner.goals import Goal
 from i2c_ros.tasks import Task
 from i2c_ros.wire import names
 from i2c_ros.wire.decode import plan_states_from_msg, stamp_to_ns
@@ -104,6 +105,9 @@ class Track:
 
     def on_applied(self, log_ns: int, u: np.ndarray) -> None:
         """The simulator's applied input (:mod:`.policy_track`)."""
+
+    def on_goal(self, t: float, goal: Goal | None) -> None:
+        """A goal logged ``t`` s into the bag (:mod:`.goal_track`); ``None``: no goal."""
 
 
 def is_planner_status(name: str) -> bool:

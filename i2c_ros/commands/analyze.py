@@ -106,6 +106,8 @@ LATENCY_LABELS = {
 
 def text_summary(summary: dict[str, Any]) -> str:
     """Return the human-readable summary printed without ``--json``."""
+    from i2c_ros.analysis.goal_track import goal_lines
+
     s = summary
     lines = [f"bag: {s['bag']}" + ('  (truncated)' if s['truncated'] else ''),
              f"task: {_fmt(s['task'])}  dt: {_fmt(s['dt_s'], 's')}  "
@@ -128,6 +130,7 @@ def text_summary(summary: dict[str, Any]) -> str:
         f"{_percent(s['gate_inside_fraction'])} of replans  replans: {_fmt(s['replans'])}  "
         f"overruns: {_fmt(s['overruns'])}  rejected states: {_fmt(s['rejected_states'])}",
     ]
+    lines += goal_lines(s)
     if s.get('policy_count'):
         sim = s.get('simulator_status') or {}
         lines.append(

@@ -16,6 +16,13 @@ The parameter file is ``--config``, else the shipped ``config/<task>.yaml``; a U
 without either gets defaults for URDF tasks, stated in one line and recorded in the
 summary (:mod:`i2c_ros.commands.demo_config`).
 
+``--goals FILE`` sends a sequence of goals to the planner while the loop runs (a YAML list
+of timed ``goal_pose`` / ``goal_joints`` targets, :mod:`i2c_ros.commands.demo_goals`, e.g.
+the shipped ``config/ur5_goals.yaml``); the summary then reports each goal (``goals``:
+reached, time to reach, final position and orientation error) and the planner's
+``goal_latency_ms_p99`` (a goal's arrival to the end of the first replan using it), in
+place of the figures of the task's own target (:data:`TARGET_KEYS`).
+
 ``--control-source policy`` runs the simulator on the planner's ``policy`` topic instead
 (executed at every plant step, docs/policy.md); the summary then adds the policy path's
 figures (:mod:`i2c_ros.commands.demo_runs`). ``--runs N`` repeats the run and reports the
@@ -34,7 +41,7 @@ import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
@@ -43,6 +50,10 @@ from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
 from i2c_ros.ros import bringup
 from i2c_ros.ros.processes import ChildError, ChildProcesses, DomainLock, exited
 from i2c_ros.wire import names
+
+if TYPE_CHECKING:
+    from i2c_ros.commands.demo_goals import GoalSchedule, TimedGoal
+    from i2c_ros.ros.goal_publisher import GoalPublisher
 
 HELP = 'run the closed-loop demo (planner + stochastic simulator over DDS) and summarise it'
 READY_TIMEOUT_S = 300.0
@@ -69,6 +80,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--runs', type=int, default=1,
                         help='run N times (bags numbered -run1, -run2, ...) and report the '
                         'median of each figure, the load average and every run')
+    parser.add_argument('--goals', default=None, metavar='YAML',
+                        help='goals to send while the loop runs: a list of {at: SECONDS, '
+                        'position: [x, y, z], orientation: [x, y, z, w], frame_id: ...} '
+                        '(orientation optional) or {at: SECONDS, joints: {NAME: VALUE}}, '
+                        'e.g. config/ur5_goals.yaml; the summary reports each goal')
     parser.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                         help='extra parameter, e.g. planner_node:iterations_per_replan:=5')
     parser.add_argument('--no-report', action='store_true',
@@ -107,12 +123,13 @@ class Status:
 
 def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                     params: list[str], log_dir: Path, config: Path | None = None,
-                    task_args: str = '', status: Status | None = None
-                    ) -> dict[str, int | None]:
+                    task_args: str = '', status: Status | None = None,
+                    goals: list[TimedGoal] | None = None) -> dict[str, int | None]:
     """Run both nodes; returns their exit codes. The bag is finalised on return.
 
     The nodes are those of :func:`i2c_ros.ros.bringup.node_specs` for the task, its
     parameter file ``config`` and ``bag``; ``params`` are ``NODE:NAME:=VALUE`` overrides.
+    ``goals`` are sent at their times after the loop starts (:func:`_goal_schedule`).
     """
     status = status or Status(False)
     extra: dict[str, list[str]] = {names.PLANNER_NODE: [], names.SIMULATOR_NODE: []}
@@ -125,7 +142,9 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                                                       bag_path=str(bag))
     children = ChildProcesses(log_dir, env=bringup.environment(domain_id),
                               stop_sequence=STOP_SEQUENCE)
+    publisher: GoalPublisher | None = None
     try:
+        publisher = _goal_publisher(goals, domain_id)
         planner = bringup.start(children, planner_spec, extra[names.PLANNER_NODE])
         begun = time.monotonic()
         _wait_until_ready(children, planner, planner_spec, status,
@@ -134,20 +153,55 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         simulator = bringup.start(children, simulator_spec, extra[names.SIMULATOR_NODE])
         _wait_until_ready(children, simulator, simulator_spec, status,
                           'simulator: starting, waiting for the planner')
+        schedule = None if publisher is None or not goals \
+            else _matched_schedule(goals, publisher)
         status.done(f'closed loop running for {duration:g} s')
-        end = time.monotonic() + duration
+        start = time.monotonic()
+        end = start + duration
         while time.monotonic() < end:
             for name, proc in ((names.PLANNER_NODE, planner), (names.SIMULATOR_NODE, simulator)):
                 if proc.poll() is not None:
                     raise CommandError(str(exited(name, proc, children.log_path(proc))))
+            if schedule is not None:
+                schedule.due(time.monotonic() - start)
             status.update(f'closed loop: {duration - (end - time.monotonic()):.0f} of '
                           f'{duration:g} s')
-            time.sleep(0.05)
+            time.sleep(0.02 if schedule is not None else 0.05)
     finally:
+        if publisher is not None:
+            publisher.close()
         status.update('stopping the nodes (the simulator finalises the bag)')
         codes = children.stop_all()
         status.done('nodes stopped')
     return codes
+
+
+GOAL_MATCH_S = 10.0
+"""How long the demo waits for the planner and the simulator to match its goal publishers."""
+
+
+def _goal_publisher(goals: list[TimedGoal] | None, domain_id: int) -> GoalPublisher | None:
+    """A publisher of goals in the nodes' domain (``None`` without goals).
+
+    Made before the nodes start: DDS discovery has the planner's start-up to match it, and
+    the simulator's recorder matches it before stepping (``wait_for_planner``).
+    """
+    if not goals:
+        return None
+    from i2c_ros.ros.goal_publisher import GoalPublisher
+
+    return GoalPublisher(domain_id)
+
+
+def _matched_schedule(goals: list[TimedGoal], publisher: GoalPublisher) -> GoalSchedule:
+    """The schedule of ``goals``, once the planner and the simulator's recorder take them."""
+    from i2c_ros.commands.demo_goals import GoalSchedule
+
+    schedule = GoalSchedule(goals, publisher.publish)
+    if not publisher.wait_matched(schedule.topics, 2, GOAL_MATCH_S):
+        raise CommandError(f'the planner and the simulator did not subscribe to the goal '
+                           f'topics {sorted(schedule.topics)} within {GOAL_MATCH_S:g} s')
+    return schedule
 
 
 def _wait_until_ready(children: ChildProcesses, proc: subprocess.Popen[bytes],
@@ -201,6 +255,10 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     }
 
 
+TARGET_KEYS = ('reached', 'final_position_error_m', 'max_position_error_last_s_m',
+               'time_to_target_s')
+"""The figures of the task's own target, left out of a summary with ``--goals``."""
+
 LATENCIES = (names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99,
              names.ROUND_TRIP_MS_P50, names.ROUND_TRIP_MS_P99)
 
@@ -237,7 +295,10 @@ def run(args: argparse.Namespace) -> int:
     from i2c_ros import tasks
 
     task = tasks.make(args.task, args.task_args or None)
-    setup = choose_setup(args.task, task, args.config, args.task_args)
+    goals, task_args = None, args.task_args
+    if args.goals:
+        goals, task_args, task = _read_goals(args, task)
+    setup = choose_setup(args.task, task, args.config, task_args)
     if setup.config is not None and not setup.config.is_file():
         raise CommandError(f'no parameter file {setup.config}')
     if setup.text:
@@ -252,12 +313,14 @@ def run(args: argparse.Namespace) -> int:
     first.parent.mkdir(parents=True, exist_ok=True)
     results, load, ok = [], [os.getloadavg()[0]], True
     for bag in bags:
-        result = _run_once(args, bag, setup)
+        result = _run_once(args, bag, setup, task_args, goals)
         results.append(result)
         load.append(os.getloadavg()[0])
         ok = ok and all(c == 0 for c in result['exit_codes'].values())
     result = results[0] if args.runs == 1 else median_of_runs(results, load)
     result.update(setup.record())
+    if task_args != args.task_args:
+        result['task_args'] = task_args
     if args.json:
         print(json.dumps(result))
     else:
@@ -265,7 +328,29 @@ def run(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _run_once(args: argparse.Namespace, bag: Path, setup: Setup) -> dict[str, Any]:
+def _read_goals(args: argparse.Namespace, task: Any) -> tuple[list[TimedGoal], str, Any]:
+    """The goals of ``--goals``, the task arguments they need and the task built with them.
+
+    An orientation goal adds ``orientation_weight`` (:mod:`i2c_ros.commands.demo_goals`),
+    said in one line; every goal is checked against the task before a node starts.
+    """
+    from i2c_ros import tasks
+    from i2c_ros.commands.demo_goals import args_text, check_goals, orientation_args, read_goals
+
+    goals = read_goals(args.goals)
+    task_args = args.task_args
+    changed = orientation_args(task, task_args, goals)
+    if changed is not None:
+        task_args = args_text(changed)
+        print(f"demo: the goals ask for an orientation: task_args {task_args} "
+              '(orientation_weight added)', file=sys.stderr, flush=True)
+        task = tasks.make(args.task, task_args)
+    check_goals(args.goals, task, goals, args.duration)
+    return goals, task_args, task
+
+
+def _run_once(args: argparse.Namespace, bag: Path, setup: Setup, task_args: str = '',
+              goals: list[TimedGoal] | None = None) -> dict[str, Any]:
     """One closed-loop run into ``bag``: its summary (with the report and plots)."""
     log_dir = Path(tempfile.mkdtemp(prefix='i2c-ros-demo-'))
     status = Status(not args.json)
@@ -276,10 +361,19 @@ def _run_once(args: argparse.Namespace, bag: Path, setup: Setup) -> dict[str, An
                   f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
                   *args.param]
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
-                                log_dir, setup.config, args.task_args, status)
+                                log_dir, setup.config, task_args, status, goals)
     status.update('reading the bag')
-    analysis = analyse(args.task, bag, args.task_args)
-    result = summarise(args.task, args.duration, bag, analysis, args.task_args)
+    analysis = analyse(args.task, bag, task_args)
+    result = summarise(args.task, args.duration, bag, analysis, task_args)
+    if goals:
+        from i2c_ros.commands.demo_goals import with_times
+
+        s = analysis.summary
+        for key in TARGET_KEYS:  # the task's own target: not the goals sent
+            result.pop(key, None)
+        result.update(goals=with_times(s.get('goals') or [], goals),
+                      goals_refused=s.get('goals_refused'),
+                      goal_latency_ms_p99=s.get('goal_latency_ms_p99'))
     if not args.no_report:
         status.update('writing the report and the plots')
         result.update(write_outputs(analysis, bag))
@@ -303,6 +397,9 @@ LINES = (
     ('final_position_error_m', 'final position error', '{:.4f} m'),
     ('max_position_error_last_s_m', 'max error, last second', '{:.4f} m'),
     ('time_to_target_s', 'time to target', '{:.2f} s'),
+    ('goals', 'goals', ''),
+    ('goals_refused', 'goals refused', ''),
+    ('goal_latency_ms_p99', 'goal to replan p99', '{:.1f} ms'),
     ('final_state', 'final state', ''),
     ('cost', 'closed-loop cost J', '{:,.0f}'),
     ('replan_hz', 'replan rate', '{:.1f} Hz'),
@@ -346,6 +443,10 @@ def _text(value: Any, fmt: str) -> str:
         return 'yes' if value else 'no'
     if isinstance(value, (int, float)) and fmt:
         return fmt.format(value)
+    if isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+        from i2c_ros.commands.demo_goals import goals_text
+
+        return goals_text(value)
     if isinstance(value, list) and all(isinstance(v, float) for v in value):
         return ', '.join(f'{v:.3f}' for v in value)
     if isinstance(value, dict) and 'text' in value:

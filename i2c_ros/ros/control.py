@@ -11,6 +11,13 @@ updated on the planning thread and lags the plant's stamps by its delay times th
 scale; no stamp can then hold control for longer than ``state_timeout``), newer than the
 previous one) and answered at once from the current
 plan; a bad one is refused with a throttled warning and a counter and changes nothing.
+A plan answers only the states of the start it was solved in: until the planning side has
+solved the first plan of a start from a received state (activation, or the first state
+after a state timeout), states get the ``start_output``
+(:class:`~i2c_ros.ros.task_settings.StartOutput`: none, a hold, gravity; counted as
+``start_commands``), never a command of the warm-up plan solved from the task's ``q0``.
+With ``effort_offset`` gravity, the model's gravity torque at the state is subtracted from
+every effort sent for it (:class:`~i2c_ros.ros.task_settings.EffortOffset`).
 Its wait set holds one subscription, so a state is not held up behind the planning side's
 timers, services and replans (docs/design.md). Time is the planning node's clock (ROS
 time: sim time under ``use_sim_time``), read here without a ``/clock`` subscription of
@@ -48,6 +55,7 @@ from i2c_ros.ros.latency import LatencyHistogram
 from i2c_ros.ros.lifecycle_support import Deferred
 from i2c_ros.ros.qos import COMMAND_QOS, STATE_SUBSCRIPTION_QOS, declare_overrides
 from i2c_ros.ros.realtime import request_fifo
+from i2c_ros.ros.task_settings import EffortOffset, StartOutput
 from i2c_ros.tasks import Task
 from i2c_ros.wire import names
 from i2c_ros.wire.decode import MessageError, command_joints, stamp_to_ns, state_from_msg
@@ -109,8 +117,9 @@ class ControlSide:
         self.newest: tuple[np.ndarray, int] | None = None
         self.timed_out = False
         self.last_inside = True
-        self.on_origin: Callable[[Plan], None] | None = None
-        """Called with the warm-up plan once it has its origin (the first state's stamp)."""
+        self.start_output = StartOutput(task)
+        self.start_output.prepare(str(values['start_output']))
+        self.offset = EffortOffset(task, str(values['effort_offset']))
         self._last_u = np.zeros(task.nu)
         self._last_x: np.ndarray | None = None
         self._lock = threading.Lock()
@@ -140,24 +149,39 @@ class ControlSide:
         self.newest = (x, stamp)
         if not self.active:
             return
-        adopted = self.planner.adopt_origin(stamp)
         plan = self.planner.plan
-        if plan is None or plan is self.stale_plan:
-            return
+        if plan is None or plan is self.stale_plan or plan.origin_ns is None:
+            return self._start(x, stamp)
+        self.start_output.reset()
         action = plan.act(x, stamp)
         u, cov = action.u, action.cov
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(cov))):
+        finite = bool(np.all(np.isfinite(u)) and np.all(np.isfinite(cov)))
+        if not finite:  # the driver's zero: no offset
             self.counters['non_finite_commands'] += 1
             self._warn('nonfinite', 'policy gave a non-finite command; sending zero effort')
             u, cov = np.zeros(self.task.nu), np.zeros((self.task.nu, self.task.nu))
-        self.publish(u, cov, stamp, x, plan)
+        self.publish(u, cov, stamp, x, plan, offset=finite)
         done_ns = time.time_ns()
         self.latency_ms.add((done_ns - received_ns) * 1e-6)
         self.callback_ms.add((done_ns - started_ns) * 1e-6)
         self.counters['commands'] += 1
         self.last_inside = action.inside
-        if adopted and self.on_origin is not None:  # after the command: off its latency
-            self.on_origin(plan)
+
+    def _start(self, x: np.ndarray, stamp: int) -> None:
+        """Answer a state before the first plan of this start: the ``start_output``."""
+        mode = str(self.values['start_output'])
+        try:
+            u = self.start_output(mode, x)
+        except (ValueError, np.linalg.LinAlgError) as err:
+            return self._warn('start', f'start_output {mode} failed: {err}; no command '
+                              'until the first plan')
+        if u is None:
+            return
+        if not np.all(np.isfinite(u)):
+            self.counters['non_finite_commands'] += 1
+            return self._warn('nonfinite', f'start_output {mode} is not finite; no command')
+        self.publish(u, np.zeros((self.task.nu, self.task.nu)), stamp, x, None, offset=True)
+        self.counters['start_commands'] += 1
 
     @property
     def last_stamp(self) -> int:
@@ -180,8 +204,14 @@ class ControlSide:
         return x[i], x[self._n + i]
 
     def publish(self, u: np.ndarray, cov: np.ndarray, stamp: int, x: np.ndarray | None,
-                plan: Plan | None) -> None:
-        """Publish the command ``u`` (and ``cov``) for the state ``x`` stamped ``stamp``."""
+                plan: Plan | None, offset: bool = False) -> None:
+        """Publish the command ``u`` (and ``cov``) for the state ``x`` stamped ``stamp``.
+
+        ``offset``: subtract the ``effort_offset`` at ``x`` (and at the planned states of
+        the points ahead); the command is remembered as sent, for ``publish_safe``.
+        """
+        if offset and x is not None:
+            u = u - self.offset(x)
         with self._lock:
             self._last_u, self._last_x = u, x
             self.counters['published_commands'] += 1
@@ -200,7 +230,8 @@ class ControlSide:
                     t = first + k
                     if t >= sol.input_mean.shape[0]:
                         break
-                    efforts.append(self.task.clip(sol.input_mean[t]))
+                    ahead = self.task.clip(sol.input_mean[t])
+                    efforts.append(ahead - self.offset(sol.state_mean[t]) if offset else ahead)
                     pos, vel = self._joint_values(sol.state_mean[t])
                     positions.append(pos)
                     velocities.append(vel)
@@ -209,6 +240,29 @@ class ControlSide:
                 self.command_names, efforts, stamp, self.task.dt,
                 positions if known else None, velocities if known else None))
         self.pub_cov.publish(covariance_to_msg(cov))
+
+    def check_timeout(self) -> tuple[float, bool] | None:
+        """After ``state_timeout`` without a state: zero effort, the plan stale.
+
+        Returns ``(seconds without a state, whether the timeout is new)``, or ``None``
+        within the timeout (or before any state). A new timeout makes the next plan a first
+        plan (cold, from the next state; the start output until then).
+        """
+        if self.last_stamp < 0:
+            return None
+        now = self.clock.now().nanoseconds
+        idle = (now - self.last_state_ns) * 1e-9
+        if idle <= float(self.values['state_timeout']):
+            return None
+        new = not self.timed_out
+        if new:
+            self.timed_out = True
+            self.planner.reset()
+            self.stale_plan = self.planner.plan  # no command from it: wait for the new plan
+            self.newest = None
+        nu = self.task.nu
+        self.publish(np.zeros(nu), np.zeros((nu, nu)), now, None, None)
+        return idle, new
 
     def publish_safe(self, mode: str) -> None:
         """The safe output: zero effort (``zero``) or the last command again (``hold``).

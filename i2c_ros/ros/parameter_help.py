@@ -35,11 +35,12 @@ def qos_topics(node: str) -> str:
 SUMMARY = {
     names.PLANNER_NODE: 'Receding-horizon i2c planner (a lifecycle node): answers every '
                         'message on the `state` topic with one on `command`, replans on a '
-                        'timer or on new states, publishes `policy`, `plan`, `plan_markers` '
-                        'and `/diagnostics`.',
+                        'timer or on new states, takes goals on `goal_pose` and `goal_joints`, '
+                        'publishes `policy`, `plan`, `plan_markers` and `/diagnostics`.',
     names.SIMULATOR_NODE: "Steps a task's stochastic plant, holds the latest message on "
-                          '`command`, publishes `state` (and `/clock` with publish_clock) '
-                          'and records an MCAP bag.',
+                          '`command`, publishes `state` (and `/clock` with publish_clock, '
+                          '`robot_markers` for URDF tasks) and records an MCAP bag, the '
+                          "planner's goals among its topics.",
 }
 
 
@@ -137,14 +138,24 @@ TOPICS: dict[str, tuple[Topic, ...]] = {
         Topic(names.COVARIANCE_TOPIC, _PUB, _ARRAY, qos.COMMAND_QOS,
               'with every command: nu x nu, row major, dims `rows`/`cols`', _CONTROL),
         Topic(names.POLICY_TOPIC, _PUB, _ARRAY, qos.POLICY_QOS,
-              'after each replan (before `plan`), and for the warm-up plan at the first '
-              'state (docs/policy.md)'),
+              'after each replan (before `plan`; docs/policy.md), from the first plan of a '
+              'start (solved from a received state) on; a first plan that took longer than '
+              'a replan period is left to the replan due at once after it'),
         Topic(names.PLAN_TOPIC, _PUB, _TRAJECTORY, qos.PLAN_QOS,
               'after each replan: the posterior means, efforts on the actuated joints, at '
               'most `plan_points` points'),
         Topic(names.MARKERS_TOPIC, _PUB, 'visualization_msgs/msg/MarkerArray',
               qos.MARKERS_QOS, 'after each replan, while someone subscribes and the task '
-              'has visual points (the pendulum, the cartpole)'),
+              'has visual points (the pendulum, the cartpole; a URDF task\'s end-effector '
+              'path, its 2-sigma ellipsoids and the active goal, in the URDF root frame)'),
+        Topic(names.GOAL_POSE_TOPIC, _SUB, 'geometry_msgs/msg/PoseStamped', qos.GOAL_QOS,
+              "a target of the task's end-effector frame (URDF tasks): position, and "
+              'orientation unless the quaternion is all zero; `frame_id` the URDF root link '
+              'or empty; from the next replan, warm-started; a bad one is refused '
+              '(`rejected_goals`)'),
+        Topic(names.GOAL_JOINTS_TOPIC, _SUB, _JOINT_STATE, qos.GOAL_QOS,
+              "joint targets by name (every planned joint of a URDF task, the cartpole's "
+              'cart), velocities optional; from the next replan; a bad one is refused'),
         Topic(names.DIAGNOSTICS_TOPIC, _PUB, _DIAGNOSTICS, qos.DIAGNOSTICS_QOS,
               f'status `{names.PLANNER_STATUS}` (hardware_id: the node\'s full name) every '
               '`diagnostics_period` s while configured; at once on a change of level, the '
@@ -178,6 +189,17 @@ TOPICS: dict[str, tuple[Topic, ...]] = {
         Topic(names.DIAGNOSTICS_TOPIC, _SUB, _DIAGNOSTICS, qos.RECORDER_QOS,
               "recorded only (with a `bag_path`): every node's statuses, its own included",
               optional=True),
+        Topic(names.GOAL_POSE_TOPIC, _SUB, 'geometry_msgs/msg/PoseStamped', qos.RECORDER_QOS,
+              "recorded only (with a `bag_path`): the planner's pose goals, for `i2c-ros "
+              "analyze`'s per-goal figures", optional=True),
+        Topic(names.GOAL_JOINTS_TOPIC, _SUB, _JOINT_STATE, qos.RECORDER_QOS,
+              "recorded only (with a `bag_path`): the planner's joints goals",
+              optional=True),
+        Topic(names.ROBOT_MARKERS_TOPIC, _PUB, 'visualization_msgs/msg/MarkerArray',
+              qos.MARKERS_QOS, 'URDF tasks, `robot_markers_rate` per second of plant time: '
+              "the links (`LINE_LIST`) and joints (`SPHERE_LIST`) by forward kinematics in "
+              'the URDF root frame; sent while someone subscribes, recorded with a '
+              '`bag_path`', optional=True),
         Topic(names.ROBOT_DESCRIPTION_TOPIC, _SUB, 'std_msgs/msg/String',
               qos.ROBOT_DESCRIPTION_QOS, _URDF, f'{names.SIMULATOR_NODE}_robot_description',
               optional=True),

@@ -4,7 +4,8 @@ The solver and planner options (method sections 2-6) come from
 :data:`~i2c_ros.solver.options.OPTIONS` with their defaults, ranges, choices and descriptions; the
 node's own parameters (:data:`NODE`: the task, the replan timer, the published plan, the
 state timeouts, the lifecycle start, the command format, the markers, the policy message and
-the control thread's scheduling, the diagnostics period) are declared here
+the control thread's scheduling, the diagnostics period) and :data:`GOALS` (the goal
+tolerances, the live cost weights, ``start_output``, ``effort_offset``) are declared here
 the same way, as :class:`~i2c_ros.solver.options.Option` records; :data:`JOINT_NAMES` (a string
 array, empty by default: the task's joint names) is declared by :func:`declare_arrays`.
 :func:`declare` declares them with ``ParameterDescriptor`` (ranges as
@@ -92,12 +93,71 @@ NODE = (
 )
 """The node's own parameters: not options of the solver or the planner."""
 
+TASK_WEIGHT = -1.0
+"""The value of a cost weight parameter that stands for the task's own weight."""
+
+WEIGHT_HELP = {
+    'position_weight': "the end-effector point's squared distance from its target (per m^2)",
+    'orientation_weight': "the frame's orientation error (vec(R - R*)/sqrt(2), squared); "
+                          'counts only under a goal with an orientation, on a task built '
+                          'with the orientation feature (task_args orientation_weight or '
+                          'target_orientation)',
+    'joint_weight': 'each joint position error from the posture target (per rad^2 or m^2)',
+    'velocity_weight': 'each joint velocity (per (rad/s)^2 or (m/s)^2)',
+    'torque_weight': 'each input relative to its limit, (u - u*)^2 / u_max^2',
+    'terminal_scale': 'the factor of the state terms at the last step',
+}
+"""The live cost weights of a URDF task (:mod:`i2c_ros.tasks.weights`), by parameter name."""
+
+WEIGHTS = tuple(
+    Option(name, TASK_WEIGHT, f'Cost weight of {text} (URDF tasks; method section 1). '
+           f"-1: the task's own (its task_args or its default); otherwise >= 0. Applied "
+           'through new cost matrices, the compiled model unchanged, warm-started; on a '
+           'task without named weights (pendulum, cartpole) a value other than -1 is '
+           'refused.', TASK_WEIGHT, 1e12)
+    for name, text in WEIGHT_HELP.items())
+"""The cost weights as parameters (:data:`TASK_WEIGHT`: the task's)."""
+
+START_OUTPUTS = ('none', 'hold', 'gravity')
+EFFORT_OFFSETS = ('none', 'gravity')
+
+GOALS = (
+    Option('goal_tolerance_m', 0.005, 'A goal counts as reached (goal_reached in the status) '
+           'when the end-effector point is within this many metres of a pose goal, or every '
+           'prismatic joint of a joints goal within this of its target.', 0.0, 100.0,
+           applies='at once'),
+    Option('goal_tolerance_rad', 0.05, 'A goal counts as reached when the orientation of a '
+           'pose goal with one, or every revolute joint of a joints goal, is within this '
+           'many radians of its target.', 0.0, 3.2, applies='at once'),
+    *WEIGHTS,
+    Option('start_output', 'none', 'What a state gets before the first plan of a start '
+           '(activation, or the first state after a state timeout) exists: that plan is '
+           'solved from the newest received state (cold; warm-started from the warm-up '
+           "plan where the state lies inside that plan's gate), never the warm-up plan "
+           "from the task's q0 itself. none: no command; hold: a zero-velocity hold of the "
+           "first state's position through an LQR feedback about it "
+           "(i2c_ros/planner/start.py); gravity: the static gravity torque at each state's "
+           'position (URDF tasks).',
+           choices=START_OUTPUTS,
+           applies='at the next start'),
+    Option('effort_offset', 'none', "Subtracted from every effort the planner sends in "
+           "answer to a state (the plan's command, its points ahead and the start output): "
+           'none, for a driver that applies the effort as it is (effort_controllers/'
+           "JointGroupEffortController, the simulator); gravity: the model's static gravity "
+           "torque at the state's position (at each planned state for a joint_trajectory's "
+           "points ahead), for a driver that compensates gravity itself (Franka's "
+           'franka_ros2 torque command interface). URDF tasks only. The zero effort after a '
+           "state timeout and deactivate's output are sent as they are (the driver's zero).",
+           choices=EFFORT_OFFSETS, applies=AT_CONFIGURE),
+)
+"""The parameters of goals, cost weights and the start (:mod:`i2c_ros.ros.task_settings`)."""
+
 OFFLINE_ONLY = ('smooth_terminal', 'covariance_control')
 """Solver options the node does not declare: an ablation, and covariance control (the
 node's tasks have no covariance target)."""
 
 PLANNER = NODE[:4] + tuple(o for o in OPTIONS.values() if o.name not in OFFLINE_ONLY) \
-    + NODE[4:]
+    + NODE[4:] + GOALS
 BY_NAME = {s.name: s for s in PLANNER}
 
 JOINT_NAMES = 'joint_names'
@@ -249,7 +309,7 @@ def declare(node: Any, specs: Iterable[Option] = PLANNER,
     for spec in specs:
         default = overrides.get(spec.name, spec.default)
         values[spec.name] = declare_one(node, spec.name, default, descriptor(spec))
-        reason = spec.check(values[spec.name])
+        reason = spec.check(values[spec.name]) or weight_reason(spec.name, values[spec.name])
         if reason:
             raise ValueError(f'parameter {reason}')
     return values
@@ -269,10 +329,22 @@ def validate(changes: Mapping[str, object], specs: Mapping[str, Option] | None =
             continue
         if spec.read_only:
             return f'{name} is read-only'
-        reason = spec.check(value)
+        reason = spec.check(value) or weight_reason(name, value)
         if reason:
             return reason
     return None
+
+
+def weight_reason(name: str, value: object) -> str | None:
+    """Why ``value`` is refused for the cost weight ``name`` (in ``(-1, 0)``), or ``None``.
+
+    The descriptor's range admits ``[-1, 1e12]``; of the negative values only
+    :data:`TASK_WEIGHT` (the task's) has a meaning.
+    """
+    if name not in WEIGHT_HELP or not isinstance(value, (int, float)) \
+            or isinstance(value, bool) or value >= 0.0 or value == TASK_WEIGHT:
+        return None
+    return f"{name} must be >= 0, or {TASK_WEIGHT:g} for the task's, got {value}"
 
 
 def planner_options(values: Mapping[str, object]) -> PlannerOptions:

@@ -1,30 +1,32 @@
 """``planner_node``: a managed (lifecycle) node running receding-horizon i2c.
 
 Lifecycle (``~/change_state``, ``~/get_state``, ... as nav2's lifecycle manager drives
-them): *configure* loads the task, builds the planner, compiles and solves cold, and
+them): *configure* loads the task, builds the planner, compiles and solves cold (a warm-up
+from the task's ``q0`` that only prepares the solver: its plan answers no state), and
 creates the control side (:mod:`i2c_ros.ros.control`: ``state`` in, ``command`` and
-``command_covariance`` out, on its own node and executor thread) and the planning side's
-publishers; *activate* starts the replan timer and the watchdog, and states get commands;
-*deactivate* stops both and sends the safe output once (``inactive_output``: zero effort
-or the last command again); *cleanup* destroys what configure made; *shutdown* (from any
-state) does the same and ends the process. ``autostart`` (default true) configures and
-activates at start-up, as a plain node would.
+``command_covariance`` out, on its own node and executor thread), the goal topics
+(:mod:`i2c_ros.ros.goal_input`: ``goal_pose``, ``goal_joints``) and the publishers;
+*activate* starts the replan timer and the watchdog; *deactivate* stops both and sends
+the safe output once (``inactive_output``); *cleanup* destroys what configure made;
+*shutdown* (from any state) does the same and ends the process. ``autostart`` (default
+true) configures and activates at start-up, as a plain node would.
 
+Safe start: the first plan of a start (activation, the first state after a state timeout)
+is solved from the newest received state (cold, or warm-started from the warm-up plan
+inside its gate: :func:`~i2c_ros.ros.task_settings.start_plan`); until it exists states
+get the ``start_output`` (:mod:`i2c_ros.ros.task_settings`). Goals and cost weight
+changes (``position_weight``, ...) apply at the next replan, warm-started.
 After each replan the planning side publishes ``policy``, ``plan`` (``JointTrajectory`` of
 the posterior means) and ``plan_markers`` (``MarkerArray``, only while someone subscribes
 and the task has visual points). Its status ``i2c_planner`` goes to ``/diagnostics`` every
-``diagnostics_period`` seconds of wall time while configured (ROS convention: about 1 Hz,
-not once per replan), and at once when its level changes (the first error of a run of
-failing replans among them; the next ones go out with the timer), for the first plan of an
-activation and at deactivate.
+``diagnostics_period`` seconds of wall time while configured, and at once when its level
+changes, for the first plan of an activation and at deactivate.
 Timers, state ages, timeouts and stamps are in ROS time (sim time under ``use_sim_time``).
-Parameters: :mod:`i2c_ros.ros.parameters` (generated from :mod:`i2c_ros.solver.options`);
-QoS overrides: :mod:`i2c_ros.ros.qos`. Bad states are refused with a throttled warning and
-a counter; no non-finite command is ever published.
-A failed warm-up solve fails configure with its reason (an E-step failure names the
-stiffest joint, :mod:`i2c_ros.tasks.stiffness`): with ``autostart`` one FATAL line, exit
-code 1. A failed replan keeps the last policy, counts ``solver_failures``, reports ERROR
-and logs one ERROR line per ``THROTTLE_S``, never a traceback.
+Parameters: :mod:`i2c_ros.ros.parameters`; QoS overrides: :mod:`i2c_ros.ros.qos`. Bad
+states and goals are refused with a throttled warning and a counter; no non-finite command
+is ever published. A failed warm-up fails configure with its reason (with ``autostart``
+one FATAL line, exit code 1); a failed replan keeps the last policy, counts
+``solver_failures``, reports ERROR and logs one ERROR line per ``THROTTLE_S``.
 """
 from __future__ import annotations
 
@@ -56,9 +58,10 @@ from visualization_msgs.msg import MarkerArray
 
 from i2c_ros import tasks
 from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon, ReplanResult, SolverError
-from i2c_ros.ros import node_main, parameters, robot_description
+from i2c_ros.ros import node_main, parameters, robot_description, task_settings
 from i2c_ros.ros.control import ControlSide, spin_control
 from i2c_ros.ros.conversions import diagnostics_to_msg, plan_to_msg, policy_to_msg
+from i2c_ros.ros.goal_input import GOAL_COUNTERS, GoalInput
 from i2c_ros.ros.latency import LatencyHistogram
 from i2c_ros.ros.lifecycle_support import (
     Deferred,
@@ -67,6 +70,7 @@ from i2c_ros.ros.lifecycle_support import (
 )
 from i2c_ros.ros.markers import PointFunction, plan_markers, visual_points
 from i2c_ros.ros.node_main import Spin, StartError
+from i2c_ros.ros.planner_status import replan_values
 from i2c_ros.ros.qos import DIAGNOSTICS_QOS, MARKERS_QOS, OVERRIDES, PLAN_QOS, POLICY_QOS
 from i2c_ros.wire import names
 from i2c_ros.wire.policy_message import encode
@@ -74,8 +78,9 @@ from i2c_ros.wire.policy_message import encode
 THROTTLE_S = 2.0
 STATE_POLLS = 4
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
-COUNTERS = ('states', 'commands', 'rejected_states', 'replans', 'overruns', 'solver_failures',
-            'timeouts', 'non_finite_commands', 'published_commands')
+COUNTERS = ('states', 'commands', 'start_commands', 'rejected_states', 'replans', 'overruns',
+            'solver_failures', 'timeouts', 'non_finite_commands', 'published_commands',
+            *GOAL_COUNTERS)
 
 
 class PlannerNode(LifecycleNode):
@@ -103,6 +108,7 @@ class PlannerNode(LifecycleNode):
         self.task: tasks.Task | None = None
         self.planner: RecedingHorizon | None = None
         self.control: ControlSide | None = None
+        self.goals: GoalInput | None = None
         self._points: PointFunction | None = None
         self._run_publishers: list[Publisher] = []
         self._run_timers: list[Timer] = []
@@ -158,6 +164,10 @@ class PlannerNode(LifecycleNode):
                              f'{len(task.joint_names)} joints of {task.name} '
                              f'{list(task.joint_names)}, in order')
         planner = RecedingHorizon(task, parameters.planner_options(self._values))
+        task_settings.check_task(task, v)
+        reason = task_settings.set_weights(planner, task, task_settings.given_weights(v))
+        if reason:
+            raise ValueError(reason)
         try:
             warm = planner.warm_up()
         except SolverError as error:
@@ -179,8 +189,9 @@ class PlannerNode(LifecycleNode):
         self.control = ControlSide(self, task, planner, self._values,
                                    None if joints is None else list(joints), self.counters,
                                    self._warn)
-        self.control.on_origin = self._publish_policy
         self._control_executor.add_node(self.control.node)
+        self.goals = GoalInput(self, planner, self._newest_state, self.counters, self._warn,
+                               self._planning)
         self._points = visual_points(planner.task)
         self._reset_run()
         self._diag_timer = self.create_timer(
@@ -198,6 +209,7 @@ class PlannerNode(LifecycleNode):
         if self._last_result is not None:  # a reactivation: no command from the old plan
             planner.reset()
             control.stale_plan = planner.plan
+        self._apply_pending(planner)
         control.newest = None
         control.last_state_ns = self.get_clock().now().nanoseconds
         control.active = True
@@ -259,8 +271,10 @@ class PlannerNode(LifecycleNode):
         if diag_timer is not None:
             diag_timer.cancel()
             self.deferred_planning.add(lambda: self.destroy_timer(diag_timer))
-        control, publishers = self.control, self._run_publishers
-        self.control, self._run_publishers = None, []
+        control, publishers, goals = self.control, self._run_publishers, self.goals
+        self.control, self._run_publishers, self.goals = None, [], None
+        if goals is not None:
+            self.deferred_planning.add(goals.destroy)
         self.task = self.planner = None
         if control is not None:
             control.active = False
@@ -304,9 +318,14 @@ class PlannerNode(LifecycleNode):
             self._last_warn[key] = now
             self.get_logger().warning(text)
 
+    def _newest_state(self) -> np.ndarray | None:
+        newest = None if self.control is None else self.control.newest
+        return None if newest is None else newest[0]
+
     def _on_parameters(self, params: list) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
-        reason = parameters.validate(changes)
+        reason = parameters.validate(changes) \
+            or task_settings.change_reason(self.task, self.planner, changes)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         with self._pending_lock:
@@ -314,22 +333,14 @@ class PlannerNode(LifecycleNode):
         return SetParametersResult(successful=True, reason='applies at the next replan')
 
     def _check_timeout(self) -> None:
-        control, task, planner = self.control, self.task, self.planner
-        if control is None or task is None or planner is None or control.last_stamp < 0:
+        control = self.control
+        idle = None if control is None else control.check_timeout()
+        if idle is None:
             return
-        now = self.get_clock().now().nanoseconds
-        idle = (now - control.last_state_ns) * 1e-9
-        if idle <= float(self._values['state_timeout']):
-            return
-        if not control.timed_out:
-            control.timed_out = True
+        if idle[1]:
             self.counters['timeouts'] += 1
-            planner.reset()
-            control.stale_plan = planner.plan  # no command from it: wait for the cold plan
-            control.newest = None
-            self._report('WARN', f'no state for {idle:.2f} s: zero effort')
-        self._warn('timeout', f'no state for {idle:.2f} s; commanding zero effort')
-        control.publish(np.zeros(task.nu), np.zeros((task.nu, task.nu)), now, None, None)
+            self._report('WARN', f'no state for {idle[0]:.2f} s: zero effort')
+        self._warn('timeout', f'no state for {idle[0]:.2f} s; commanding zero effort')
 
     def _apply_pending(self, planner: RecedingHorizon) -> None:
         with self._pending_lock:
@@ -337,7 +348,8 @@ class PlannerNode(LifecycleNode):
         if not changes:
             return
         self._values.update(changes)
-        planner.configure(parameters.planner_options(self._values))
+        if any(name in parameters.OPTIONS for name in changes):
+            planner.configure(parameters.planner_options(self._values))
         if 'replan_rate' in changes or 'replan_trigger' in changes:
             self._make_timer()
         self.get_logger().info(f'applied parameters {sorted(changes)}')
@@ -353,15 +365,20 @@ class PlannerNode(LifecycleNode):
             return
         self._planned_stamp = newest[1]
         x, stamp = newest
+        first = control.stale_plan is not None or not planner.started
         try:
-            result = planner.replan(x, stamp)
+            result = task_settings.start_plan(planner, x, stamp) if first \
+                else planner.replan(x, stamp)
         except Exception as error:  # noqa: BLE001 - a failed replan keeps the last policy
             self._solver_failed(planner, error)
             return
         control.stale_plan = None
+        if self.goals is not None:
+            self.goals.replanned()
         self.counters['replans'] += 1
-        self._publish_policy(result.plan)  # first, for a plant-side executor
         period_ms = 1e3 / float(self._values['replan_rate'])
+        if not (first and result.solve_ms > period_ms):  # else stale: the overdue replan's
+            self._publish_policy(result.plan)  # first, for a plant-side executor
         if result.solve_ms > period_ms:
             self.counters['overruns'] += 1
         self._last_result = result
@@ -372,7 +389,8 @@ class PlannerNode(LifecycleNode):
                                           reuse=self._plan_points))
         if self._points is not None and self.pub_markers.get_subscription_count() > 0:
             self.pub_markers.publish(plan_markers(self._points, sol.state_mean, sol.state_cov,
-                                                  stamp, str(self._values['frame_id'])))
+                                                  stamp, str(self._values['frame_id']),
+                                                  task=planner.base_task))
         self._report('OK', 'cold start' if result.cold else 'replanned')
 
     def _solver_failed(self, planner: RecedingHorizon, error: Exception) -> None:
@@ -403,20 +421,15 @@ class PlannerNode(LifecycleNode):
     def publish_diagnostics(self) -> None:
         """Send ``i2c_planner``: the last replan's figures, the run's percentiles, counters."""
         control, r, task, solve = self.control, self._last_result, self.task, self._solve_ms
-        if control is None or task is None:
+        goals = self.goals
+        if control is None or task is None or goals is None:
             return
         now = self.get_clock().now().nanoseconds
         values = {
-            'task': task.name,
-            'solve_ms': r.solve_ms if r else float('nan'),
-            names.SOLVE_MS_P50: solve.percentile(50), names.SOLVE_MS_P99: solve.percentile(99),
-            names.SOLVE_MS_MAX: solve.max if solve.count else float('nan'),
-            'iterations': r.iterations if r else 0,
-            'alpha': r.plan.solution.alpha if r else float('nan'),
-            'expected_cost': r.plan.solution.expected_cost if r else float('nan'),
-            'cold_start': bool(r.cold) if r else True,
-            'shift': r.shift if r else 0,
+            **replan_values(task.name, r, solve),
             **control.status_values(now),
+            **goals.status_values(*(float(self.get_parameter(name).value) for name in
+                                    ('goal_tolerance_m', 'goal_tolerance_rad'))),
             **self.counters,
         }
         level, message = self._status

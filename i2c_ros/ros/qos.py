@@ -75,6 +75,10 @@ replan, published and subscribed (the simulator executes and records it): reliab
 large message sent best effort is lost whole with any one of its fragments; keep last 5, as
 only the newest one is executed."""
 
+GOAL_QOS = reliable(1)
+"""The planner's ``goal_pose`` and ``goal_joints`` subscriptions: reliable, so a goal sent
+once arrives; keep last 1, as a new goal replaces the one before."""
+
 RECORDER_QOS = reliable(200)
 """Subscriptions that only record (raw bytes into the MCAP bag)."""
 
@@ -86,7 +90,9 @@ PUBLISHER, SUBSCRIPTION = 'publisher', 'subscription'
 OVERRIDABLE: dict[str, tuple[tuple[str, str], ...]] = {
     names.PLANNER_NODE: ((names.STATE_TOPIC, SUBSCRIPTION), (names.COMMAND_TOPIC, PUBLISHER),
                          (names.COVARIANCE_TOPIC, PUBLISHER), (names.POLICY_TOPIC, PUBLISHER),
-                         (names.PLAN_TOPIC, PUBLISHER), (names.MARKERS_TOPIC, PUBLISHER)),
+                         (names.PLAN_TOPIC, PUBLISHER), (names.MARKERS_TOPIC, PUBLISHER),
+                         (names.GOAL_POSE_TOPIC, SUBSCRIPTION),
+                         (names.GOAL_JOINTS_TOPIC, SUBSCRIPTION)),
     names.SIMULATOR_NODE: ((names.STATE_TOPIC, PUBLISHER), (names.CLOCK_TOPIC, PUBLISHER),
                            (names.COMMAND_TOPIC, SUBSCRIPTION),
                            (names.POLICY_TOPIC, SUBSCRIPTION)),
@@ -140,7 +146,7 @@ def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> Qo
     return result
 
 
-__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'MARKERS_QOS', 'OVERRIDABLE',
-           'OVERRIDES', 'PLAN_QOS', 'POLICY_QOS', 'PUBLISHER', 'RECORDER_QOS',
+__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'GOAL_QOS', 'MARKERS_QOS',
+           'OVERRIDABLE', 'OVERRIDES', 'PLAN_QOS', 'POLICY_QOS', 'PUBLISHER', 'RECORDER_QOS',
            'ROBOT_DESCRIPTION_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS', 'SUBSCRIPTION',
            'best_effort', 'declare_overrides', 'describe', 'reliable']

@@ -5,6 +5,9 @@ import sys
 from pathlib import Path
 
 PACKAGE = 'i2c_ros'
+GOALS_SUFFIX = '_goals'
+"""``config/<robot>_goals.yaml`` is a goal sequence (``i2c-ros demo --goals``), no task's
+parameter file."""
 
 
 def share_dirs() -> list[Path]:
@@ -31,5 +34,9 @@ def config_path(task: str) -> Path:
 
 
 def shipped_tasks() -> list[str]:
-    """The tasks with a shipped parameter file (each a ``config_path`` finds), sorted."""
-    return sorted({path.stem for d in share_dirs() for path in (d / 'config').glob('*.yaml')})
+    """The tasks with a shipped parameter file (each a ``config_path`` finds), sorted.
+
+    The goal sequences (:data:`GOALS_SUFFIX`) beside them are not tasks.
+    """
+    return sorted({path.stem for d in share_dirs() for path in (d / 'config').glob('*.yaml')
+                   if not path.stem.endswith(GOALS_SUFFIX)})

@@ -26,9 +26,16 @@ sees the whole robot; a command naming a locked joint is refused
 ``command`` is held until the next one and drops to zero after ``command_timeout``
 (:mod:`i2c_ros.ros.command_source`, with what it refuses and counts).
 
+A URDF task's robot is drawn on ``robot_markers`` (``visualization_msgs/MarkerArray``, the
+links and joints by forward kinematics in the URDF's root frame, ``robot_markers_rate``
+per second of plant time), sent only while someone subscribes and recorded
+(:class:`~i2c_ros.ros.simulator_record.RobotMarkers`).
+
 Recording (``bag_path``, ``''`` disables it): the MCAP bag (:mod:`i2c_ros.bag.writer`,
-through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` as published, and ``command``,
-``command_covariance``, ``plan``, ``policy`` and ``/diagnostics`` as received (raw bytes),
+through :mod:`i2c_ros.ros.node_recorder`) holds ``state`` and ``robot_markers`` as
+published, and ``command``, ``command_covariance``, ``plan``, ``policy``, the planner's
+goals (``goal_pose``, ``goal_joints``: whoever sends them, the planner's topics, so that
+``i2c-ros analyze`` reports each goal) and ``/diagnostics`` as received (raw bytes),
 with the metadata records ``i2c_ros.simulator_parameters`` (at start and after each change,
 :mod:`i2c_ros.ros.simulator_record`), ``i2c_ros.planner_parameters`` (once matched) and
 ``i2c_ros.simulator_summary`` (counters, at close). The status ``simulator`` goes to
@@ -54,6 +61,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -76,7 +84,7 @@ from i2c_ros.ros.parameters import accept_integers_for_doubles, validate
 from i2c_ros.ros.policy_source import PolicySource
 from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
-from i2c_ros.ros.simulator_record import parameter_record
+from i2c_ros.ros.simulator_record import RobotMarkers, has_robot, parameter_record
 from i2c_ros.wire import names
 
 NODE_NAME = names.SIMULATOR_NODE
@@ -91,8 +99,11 @@ RECORDED_TOPICS: dict[str, type] = {
     names.COVARIANCE_TOPIC: Float64MultiArray,
     names.PLAN_TOPIC: JointTrajectory,
     names.DIAGNOSTICS_TOPIC: DiagnosticArray,
+    names.GOAL_POSE_TOPIC: PoseStamped,
+    names.GOAL_JOINTS_TOPIC: JointState,
 }
-"""Topics recorded as received, besides ``state`` (as published) and ``command``."""
+"""Topics recorded as received, besides ``state`` and ``robot_markers`` (as published) and
+``command``."""
 
 
 class SimulatorNode(Node):
@@ -137,6 +148,8 @@ class SimulatorNode(Node):
         self._policy.attach(self, self._recorder, self.now_ns)
         if self._recorder is not None:
             self._recorder.subscribe(RECORDED_TOPICS, RECORDER_QOS)
+        self._robot_markers = RobotMarkers(self, self._task, self._markers_rate,
+                                           self._recorder) if has_robot(self._task) else None
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._first_tick_ns: int | None = None
@@ -171,6 +184,7 @@ class SimulatorNode(Node):
         self._command_format = p.command_format
         self._set_process_noise(p.process_noise)
         self._control_source = p.control_source
+        self._markers_rate = p.robot_markers_rate
         self._policy = PolicySource(p.task, p.policy_timeout, p.policy_future_tolerance)
         self._commands = CommandSource(self._task, COMMAND_TYPES[p.command_format],
                                        p.command_timeout, self.get_logger())
@@ -225,6 +239,10 @@ class SimulatorNode(Node):
                     self._policy.executor.policy_timeout = float(p.value)
                 elif p.name == names.POLICY_FUTURE_TOLERANCE:
                     self._policy.executor.future_tolerance = float(p.value)
+                elif p.name == simulator_parameters.ROBOT_MARKERS_RATE:
+                    self._markers_rate = float(p.value)
+                    if self._robot_markers is not None:
+                        self._robot_markers.rate = self._markers_rate
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}={p.value}' for p in parameters))
         self._record_parameters()
@@ -344,6 +362,8 @@ class SimulatorNode(Node):
         if self._recorder is not None:
             self._recorder.write(self._state_topic, serialize(msg), now_ns, now_ns,
                                  sequence=sequence)
+        if self._robot_markers is not None:
+            self._robot_markers.step(x, self._steps, now_ns)
         if self._status()[0] != self._sent_level:  # a new level goes out at once
             self._publish_diagnostics()
 
@@ -364,6 +384,8 @@ class SimulatorNode(Node):
                 'catch_up_steps': self._catch_up_steps,
                 'diagnostics_published': self._diagnostics_sent,
                 'process_noise': self._process_noise,
+                'robot_markers_sent': 0 if self._robot_markers is None
+                else self._robot_markers.sent,
                 **self._policy.counters(),
             }
 

@@ -38,6 +38,7 @@ def default_bag_path(task: str, now: float | None = None) -> str:
 
 
 AT_ONCE = 'at once'
+ROBOT_MARKERS_RATE = 'robot_markers_rate'
 
 SIMULATOR = (
     Option('task', 'pendulum', 'Task whose plant is simulated: ' + parameters.TASK_HELP + '.',
@@ -89,6 +90,10 @@ SIMULATOR = (
     Option(names.POLICY_FUTURE_TOLERANCE, 0.02, "Seconds that a policy's start stamp may lie "
            "ahead of the plant's clock; a policy further ahead is refused (a bad stamp cannot "
            'take control away).', 0.0, 60.0, applies=AT_ONCE),
+    Option(ROBOT_MARKERS_RATE, 10.0, 'URDF tasks: robot_markers (the links and joints by '
+           'forward kinematics, in the URDF\'s root frame) per second of plant time, sent '
+           'while someone subscribes and recorded in the bag; 0: none.', 0.0, 1000.0,
+           applies=AT_ONCE),
     Option('real_time', True, 'Kept for older parameter files; no effect (the pace is '
            'time_scale).', read_only=True),
 )
@@ -128,6 +133,7 @@ class Settings:
     control_source: str
     policy_timeout: float
     policy_future_tolerance: float
+    robot_markers_rate: float
 
 
 def declare(node: Any) -> Settings:
@@ -163,8 +169,9 @@ def declare(node: Any) -> Settings:
                     diagnostics_period=float(values['diagnostics_period']),
                     control_source=str(values[names.CONTROL_SOURCE]),
                     policy_timeout=float(values[names.POLICY_TIMEOUT]),
-                    policy_future_tolerance=float(values[names.POLICY_FUTURE_TOLERANCE]))
+                    policy_future_tolerance=float(values[names.POLICY_FUTURE_TOLERANCE]),
+                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]))
 
 
-__all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'SIMULATOR', 'Settings', 'TASK_DEFAULTS',
-           'declare', 'default_bag_path']
+__all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'ROBOT_MARKERS_RATE', 'SIMULATOR', 'Settings',
+           'TASK_DEFAULTS', 'declare', 'default_bag_path']

@@ -39,7 +39,8 @@ def test_each_latency_has_one_name_and_one_value(run: Run, mcap_bag: Path, capsy
     for key, value in expected.items():
         assert s[key] == pytest.approx(value), key
     assert not any('latency' in k and k not in expected and not k.startswith(
-        ('command_latency_ms_', 'round_trip_ms_', 'policy_latency_ms_')) for k in s)
+        ('command_latency_ms_', 'round_trip_ms_', 'policy_latency_ms_', 'goal_latency_ms_'))
+        for k in s)
 
     summary = demo.summarise('pendulum', 8.0, mcap_bag, analysis)
     shared = set(summary) & set(s)

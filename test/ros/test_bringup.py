@@ -20,7 +20,8 @@ from i2c_ros.wire import names
 from i2c_ros.wire.decode import COMMAND_FORMATS
 
 REPO = Path(__file__).resolve().parents[2]
-SHIPPED = sorted(p.stem for p in (REPO / 'config').glob('*.yaml'))
+SHIPPED = sorted(p.stem for p in (REPO / 'config').glob('*.yaml')
+                 if not p.stem.endswith('_goals'))  # goal sequences, not parameter files
 LAUNCH_SET = {names.PLANNER_NODE: {'use_sim_time', 'command_format'},
               names.SIMULATOR_NODE: {'wait_for_planner', 'publish_clock', 'time_scale',
                                      'command_format', names.CONTROL_SOURCE}}

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from i2c_ros.analysis.analyze import analyze_bag
@@ -152,3 +153,47 @@ def test_demo_runs_a_users_urdf_without_a_config(tmp_path, ros_domain_id):
     assert recorded['inference'] == 'linearize' and recorded['horizon'] == 50
     assert recorded['replan_rate'] == planner['replan_rate']
     assert recorded['iterations_per_replan'] == planner['iterations_per_replan']
+
+
+UR5_JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
+              'wrist_2_joint', 'wrist_3_joint')
+
+
+def test_demo_sends_a_goal_sequence_and_reports_each_goal(tmp_path, ros_domain_id):
+    """``--goals``: a pose goal then a joints goal, published by the demo over DDS at their
+    times to the planner (which takes both) and recorded by the simulator; the summary
+    reports each one. Whether the arm reaches them is a figure of the planner (measured in
+    docs/results), not checked here."""
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    goals = tmp_path / 'goals.yaml'
+    posture = dict(zip(UR5_JOINTS, (0.5, -1.3, 1.5, -1.8, -1.57, 0.0), strict=True))
+    goals.write_text('- {at: 0.0, position: [0.45, 0.20, 0.35], frame_id: world}\n'
+                     f'- {{at: 2.5, joints: {json.dumps(posture)}}}\n')
+    bag = tmp_path / 'goals.mcap'
+    out = subprocess.run(
+        [sys.executable, '-m', 'i2c_ros.cli', 'demo', '--task', 'ur5_reach', '--goals',
+         str(goals), '--duration', '6', '--bag', str(bag), '--domain-id', str(ros_domain_id),
+         '--json', '--no-report'], capture_output=True, text=True, timeout=400)
+    assert out.returncode == 0, out.stderr[-3000:]
+    result = json.loads(out.stdout)
+    first, second = result['goals']
+    assert (first['kind'], first['at_s'], second['kind'], second['at_s']) == (
+        'pose', 0.0, 'joints', 2.5)
+    assert first['position'] == [0.45, 0.2, 0.35] and second['joints'] == posture
+    assert second['time_s'] - first['time_s'] == pytest.approx(2.5, abs=0.2)  # sent on time
+    for goal in (first, second):
+        assert isinstance(goal['reached'], bool) and goal['states'] > 50
+        assert (goal['time_to_reach_s'] is None) == (not goal['reached'])
+        assert np.isfinite(goal['position_error_m'])
+    assert first['orientation_error_rad'] is None  # a point goal: no angle asked
+    assert np.isfinite(second['orientation_error_rad'])  # a joints goal: its largest joint error
+    assert result['goals_refused'] == 0 and 'task_args' not in result  # no orientation asked
+    assert 'reached' not in result  # the task's own target is no goal of this run
+    assert result['goal_latency_ms_p99'] is not None and result['goal_latency_ms_p99'] > 0
+    summary = analyze_bag(bag).summary
+    assert summary['topics']['/goal_pose']['count'] == 1
+    assert summary['topics']['/goal_joints']['count'] == 1
+    assert summary['planner_status']['goals'] == '2'  # the planner took both
+    assert summary['goals'] == [{k: v for k, v in g.items() if k != 'at_s'}
+                                for g in result['goals']]

@@ -357,3 +357,67 @@ def test_the_panda_with_locked_fingers_reports_them_held_and_refuses_efforts_for
     states = [m for *_, m in _read_bag(bag)[0]['/state']]
     assert states and all(list(m.name) == PANDA_ARM + PANDA_FINGERS for m in states)
     assert all(list(m.position[7:]) == [0.02, 0.02] for m in states)
+
+
+UR5_JOINTS = ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
+              'wrist_2_joint', 'wrist_3_joint']
+
+
+def test_the_ur5_is_drawn_only_while_watched_and_the_goals_sent_to_the_planner_are_recorded(
+        ros, processes, tmp_path: Path) -> None:
+    """robot_markers: in the URDF's root frame, a link per joint and the tool's, recorded
+    from the start but sent only once someone subscribes; goal_pose and goal_joints (no
+    planner here) recorded as received, and analysed per goal."""
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    from geometry_msgs.msg import PoseStamped
+    from visualization_msgs.msg import MarkerArray
+
+    from i2c_ros.analysis.analyze import analyze_bag
+    from i2c_ros.ros.qos import MARKERS_QOS
+
+    bag = tmp_path / 'ur5.mcap'
+    proc = processes.simulator('task:=ur5_reach', 'process_noise:=0.0', 'robot_markers_rate:=50.0',
+                               'diagnostics_period:=0.2', f'bag_path:={bag}')
+    peer = Peer(ros)
+    pose = ros.node.create_publisher(PoseStamped, 'goal_pose', COMMAND_QOS)
+    joints = ros.node.create_publisher(JointState, 'goal_joints', COMMAND_QOS)
+    peer.wait_ready(proc, processes)
+    assert ros.spin_until(lambda: pose.get_subscription_count() >= 1
+                          and joints.get_subscription_count() >= 1, 10.0)
+    ros.spin_for(0.5)
+    peer.wait_status('robot_markers_sent', '0')  # nobody watches: none sent
+    assert ros.node.count_publishers('/robot_markers') == 1
+
+    goal = PoseStamped()
+    goal.header.frame_id = 'world'
+    goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = 0.45, 0.2, 0.35
+    goal.pose.orientation.w = 0.0  # all zero: no orientation (a Quaternion's default is w 1)
+    pose.publish(goal)
+    arrays: list = []
+    ros.node.create_subscription(MarkerArray, 'robot_markers', arrays.append, MARKERS_QOS)
+    assert ros.spin_until(lambda: len(arrays) >= 5, 10.0), processes.log(proc)[-2000:]
+    joints.publish(JointState(name=UR5_JOINTS, position=[0.5, -1.3, 1.5, -1.8, -1.57, 0.0]))
+    ros.spin_for(0.3)
+    links, spheres = arrays[-1].markers
+    assert {links.header.frame_id, spheres.header.frame_id} == {'world'}
+    assert (links.ns, links.type, spheres.ns, spheres.type) == (
+        'links', links.LINE_LIST, 'joints', spheres.SPHERE_LIST)
+    assert len(links.points) == 2 * (6 + 1) and len(spheres.points) == 6
+    assert int(peer.status['robot_markers_sent']) > 0
+    assert processes.stop(proc, signal.SIGINT) == 0
+
+    by_topic, _, _ = _read_bag(bag)
+    (recorded_pose,) = [m for *_, m in by_topic['/goal_pose']]
+    assert recorded_pose.header.frame_id == 'world'
+    assert recorded_pose.pose.position.x == 0.45 and recorded_pose.pose.orientation.w == 0.0
+    (recorded_joints,) = [m for *_, m in by_topic['/goal_joints']]
+    assert list(recorded_joints.name) == UR5_JOINTS
+    markers = by_topic['/robot_markers']  # recorded before anyone watched, too
+    assert len(markers) > len(arrays) and markers[0][0] < by_topic['/goal_pose'][0][0]
+    assert all(m.markers[0].header.frame_id == 'world' for *_, m in markers)
+    summary = analyze_bag(bag).summary
+    assert [g['kind'] for g in summary['goals']] == ['pose', 'joints']
+    assert summary['goals'][0]['position'] == [0.45, 0.2, 0.35]
+    assert summary['goals'][0]['states'] > 0 and summary['goals_refused'] == 0
+    assert summary['topics']['/robot_markers']['count'] == len(markers)
