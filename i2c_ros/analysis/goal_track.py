@@ -37,12 +37,13 @@ from i2c_ros.analysis.recorded import Metadata, parse_float, planner_parameters
 from i2c_ros.analysis.track import State, Track
 from i2c_ros.planner.goals import Goal, GoalError, check_goal, goal_error, goal_reached
 from i2c_ros.tasks import Task
+from i2c_ros.wire import names
 
 TOLERANCE_M = 0.005
 """Position tolerance (m) of a reached goal when the bag records no ``goal_tolerance_m``."""
 TOLERANCE_RAD = 0.05
 """Angle tolerance (rad) of a reached goal when the bag records no ``goal_tolerance_rad``."""
-GOAL_LATENCY_MS_P99 = 'goal_latency_ms_p99'
+GOAL_LATENCY_MS_P99 = names.GOAL_LATENCY_MS_P99
 """The planner status key of the goal-to-first-replan latency's p99 (ms)."""
 
 

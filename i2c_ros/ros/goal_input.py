@@ -47,8 +47,8 @@ from i2c_ros.tasks import Task
 from i2c_ros.tasks.robots.kinematics import Arm
 from i2c_ros.wire import names
 
-GOAL_LATENCY_MS_P50 = 'goal_latency_ms_p50'
-GOAL_LATENCY_MS_P99 = 'goal_latency_ms_p99'
+GOAL_LATENCY_MS_P50 = names.GOAL_LATENCY_MS_P50
+GOAL_LATENCY_MS_P99 = names.GOAL_LATENCY_MS_P99
 """Status keys: a goal's arrival to the end of the first replan that used it, ms."""
 
 GOAL_COUNTERS = (names.GOALS_ACCEPTED, names.REJECTED_GOALS)

@@ -222,5 +222,9 @@ GOAL_REACHED = 'goal_reached'
 """Planner status values: goals refused and taken, the active goal (text), its error (m or
 rad of a joints goal's largest joint error, and rad of orientation) and whether it is
 reached within ``goal_tolerance_m`` / ``goal_tolerance_rad``."""
+GOAL_LATENCY_MS_P50 = 'goal_latency_ms_p50'
+GOAL_LATENCY_MS_P99 = 'goal_latency_ms_p99'
+"""Planner status values: a goal's arrival to the end of the first replan that used it."""
+__all__ += ['GOAL_LATENCY_MS_P50', 'GOAL_LATENCY_MS_P99']
 __all__ += ['GOALS_ACCEPTED', 'GOAL', 'GOAL_ERROR_M', 'GOAL_ERROR_RAD', 'GOAL_JOINTS_TOPIC',
             'GOAL_POSE_TOPIC', 'GOAL_REACHED', 'REJECTED_GOALS', 'ROBOT_MARKERS_TOPIC']
