@@ -204,9 +204,11 @@ def _bad_goals(task: tasks.Task) -> list[tuple[str, object]]:
 def test_ur5_refuses_bad_goals_takes_good_ones_and_replans_on_a_new_weight(
         ros, processes, ur5):
     # One replan per state, the states 5 steps apart: from a robot standing still the plan
-    # settles (every replan shifts it by the same 5 steps), so a change stands out.
+    # settles (every replan shifts it by the same 5 steps), so a change stands out; without
+    # predict_ahead, which would solve from where the plan's command moves a robot that here
+    # does not move.
     proc = start_planner(processes, 'diagnostics_period:=0.1', 'replan_trigger:=state',
-                         params_file=UR5_CONFIG)
+                         'predict_ahead:=false', params_file=UR5_CONFIG)
     robot = Robot(ros, ur5)
     robot.wait_ready(proc, processes)
     x = ur5.x0.copy()
