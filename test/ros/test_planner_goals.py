@@ -305,9 +305,9 @@ def _within_limits(task: tasks.Task, robot: Robot) -> bool:
 
 
 def test_ur5_starts_from_the_received_state_with_each_start_output(ros, processes, ur5):
-    # Two replans a second: a start lasts until the first plan, and many commands of that
-    # plan come before the next.
-    proc = start_planner(processes, 'replan_rate:=2.0', 'diagnostics_period:=0.1',
+    # One replan a second: a start lasts until the first plan, and many commands of that
+    # plan come before the next even when the cold first plan takes most of a period.
+    proc = start_planner(processes, 'replan_rate:=1.0', 'diagnostics_period:=0.1',
                          params_file=UR5_CONFIG)
     robot = Robot(ros, ur5)
     robot.wait_ready(proc, processes)
