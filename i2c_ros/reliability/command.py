@@ -4,7 +4,8 @@ Parts: ``soak`` (``--duration`` seconds of the cartpole closed loop at 250 Hz, r
 ``faults`` (SIGSTOP and SIGKILL of the planner, SIGKILL of the simulator while
 recording), ``twohosts`` (planner and simulator in two network namespaces over a lossy
 link; needs root), ``fuzz`` (generated states and parameter sets into a running loop,
-mutated bags into ``analyze`` and ``replay``), or ``all`` in that order. Progress goes to
+mutated bags into ``analyze`` and ``replay``), ``goals`` (bad goals into a UR5 loop
+holding a good one), or ``all`` in that order. Progress goes to
 stderr; each part writes ``<results>/reliability/<part>.json`` and rebuilds
 ``<results>/reliability.md``. Exit code 1 when a check fails.
 """
@@ -22,13 +23,14 @@ from i2c_ros.ros.processes import DomainLock
 
 HELP = 'reliability harness: soak, process faults, two hosts over a lossy link, fuzzing'
 QUICK: dict[str, Any] = {'soak_s': 10.0, 'soak_task': 'pendulum', 'settle_s': 6.0, 'link_s': 6.0,
-         'states': 300, 'param_sets': 20, 'mutants': 30, 'replays': 3}
+         'states': 300, 'param_sets': 20, 'mutants': 30, 'replays': 3,
+                         'goals': 60}
 """The sizes of ``--quick`` (the test suite's smoke runs)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``reliability``."""
-    parser.add_argument('part', choices=('soak', 'faults', 'twohosts', 'fuzz', 'all'))
+    parser.add_argument('part', choices=('soak', 'faults', 'twohosts', 'fuzz', 'goals', 'all'))
     parser.add_argument('--duration', type=float, default=1800.0,
                         help='soak: seconds of closed loop (default 1800)')
     parser.add_argument('--soak-task', default='cartpole', help='soak: task (default cartpole)')
@@ -39,10 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--mutants', type=int, default=1000, help='fuzz: mutated bags')
     parser.add_argument('--replays', type=int, default=100,
                         help='fuzz: how many of the mutated bags also go through replay')
-    parser.add_argument('--seed', type=int, default=0, help='fuzz: seed')
+    parser.add_argument('--goals', type=int, default=500, help='goals: bad goals')
+    parser.add_argument('--seed', type=int, default=0, help='fuzz, goals: seed')
     parser.add_argument('--quick', action='store_true',
                         help='smoke sizes: a 10-s pendulum soak, short faults, two link '
-                        'conditions of 6 s, 300 states, 20 parameter sets, 30 mutants')
+                        'conditions of 6 s, 300 states, 20 parameter sets, 30 mutants, '
+                        '60 bad goals')
     parser.add_argument('--results', default='docs/results', metavar='DIR',
                         help='where reliability.md and reliability/*.json go '
                         '(default docs/results)')
@@ -66,6 +70,10 @@ def _run_part(part: str, args: argparse.Namespace, work: Path, domain: int) -> d
         conditions = (CONDITIONS[0], CONDITIONS[2]) if quick else CONDITIONS
         return run_twohosts(work / 'twohosts', domain, duration_s=quick['link_s'] if quick
                             else args.link_duration, conditions=conditions)
+    if part == 'goals':
+        from i2c_ros.reliability.goals import run_goals
+        return run_goals(work / 'goals', domain, count=quick['goals'] if quick else args.goals,
+                         settle_s=quick['settle_s'] if quick else 8.0, seed=args.seed)
     from i2c_ros.reliability.fuzz import run_fuzz
     sizes: dict[str, Any] = quick or {'states': args.states, 'param_sets': args.param_sets,
                       'mutants': args.mutants, 'replays': args.replays, 'settle_s': 8.0}
@@ -84,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     results = Path(args.results)
     (results / 'reliability').mkdir(parents=True, exist_ok=True)
     work = Path(args.work or tempfile.mkdtemp(prefix='i2c-ros-reliability-'))
-    parts = ('soak', 'faults', 'twohosts', 'fuzz') if args.part == 'all' else (args.part,)
+    parts = report.PARTS if args.part == 'all' else (args.part,)
     failed = 0
     print(f'reliability: {", ".join(parts)}; bags and logs in {work}', file=sys.stderr)
     with DomainLock(args.domain_id) as domain:

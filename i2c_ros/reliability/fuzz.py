@@ -40,7 +40,7 @@ from i2c_ros.wire import names
 JOB_TIMEOUT_S = 60.0
 
 
-def _fuzzer(loop: Loop, args: list[str], timeout: float) -> dict[str, Any]:
+def fuzzer(loop: Loop, args: list[str], timeout: float) -> dict[str, Any]:
     """Run the fuzzing publisher with the loop's environment; its last JSON line."""
     cmd = [sys.executable, '-m', 'i2c_ros.ros.fuzz_publisher', *args]
     try:
@@ -85,14 +85,14 @@ def run_live(work_dir: Path, domain_id: int, task: str, states: int, rate: float
         time.sleep(settle_s)
         say(f'{states} generated states at {rate:g} Hz')
         marks['states'] = time.time_ns()
-        sent = _fuzzer(loop, ['states', str(states), str(seed), str(rate)],
+        sent = fuzzer(loop, ['states', str(states), str(seed), str(rate)],
                        states / rate + 60.0)
         marks['states_end'] = time.time_ns()
         time.sleep(2.0)
         loop.check_alive(planner, sim)
         say(f'{param_sets} random parameter sets to both nodes, then restored')
         marks['params'] = time.time_ns()
-        params = _fuzzer(loop, ['params', str(param_sets), str(seed)], param_sets * 5.0 + 60.0)
+        params = fuzzer(loop, ['params', str(param_sets), str(seed)], param_sets * 5.0 + 60.0)
         marks['restored'] = time.time_ns()
         time.sleep(settle_s)
         alive = planner.poll() is None and sim.poll() is None
@@ -191,4 +191,4 @@ def run_fuzz(work_dir: Path, domain_id: int, task: str = 'pendulum', states: int
     return {'task': task, 'seed': seed, 'load_average': load, 'live': live, 'files': files}
 
 
-__all__ = ['run_files', 'run_fuzz', 'run_live']
+__all__ = ['fuzzer', 'run_files', 'run_fuzz', 'run_live']

@@ -18,7 +18,7 @@ from typing import Any
 
 from i2c_ros.evaluation.machine import commit, cpu_model
 
-PARTS = ('soak', 'faults', 'twohosts', 'fuzz')
+PARTS = ('soak', 'faults', 'twohosts', 'fuzz', 'goals')
 
 
 def machine() -> str:
@@ -77,6 +77,8 @@ def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
     if part == 'twohosts':
         return [(f"{run['condition']}: no crash", not run['crash']) for run in r['runs']] + [
             ('namespaces removed', not r.get('namespaces_left'))]
+    if part == 'goals':
+        return _goal_checks(r)
     live, files = r['live'], r['files']
     rows = [('live: no non-finite command', live['non_finite_commands'] == 0),
             ('live: nodes alive, clean exits', bool(live['nodes_alive_at_the_end']) and all(
@@ -88,6 +90,23 @@ def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
                      row['tracebacks'] + row['hangs'] + row['crashes']
                      + row['non_finite_outputs'] == 0))
     return rows
+
+
+def _goal_checks(r: dict[str, Any]) -> list[tuple[str, bool]]:
+    good, bad = r['good_goal'], r['bad_goals']
+    return [('no non-finite command', r['non_finite_commands'] == 0),
+            ('nodes alive, clean exits', bool(r['nodes_alive_at_the_end']) and all(
+                c == 0 for c in r['exit_codes'].values())),
+            ('no traceback', r['tracebacks'] == 0),
+            ('every bad goal sent', bad.get('sent') is not None and 'error' not in bad),
+            ('no bad goal taken', r['taken_by_planner'] == 0),
+            ('most bad goals reached the planner and were refused',
+             r['refused_by_planner'] >= 0.5 * bad.get('sent', 0) > 0),
+            ('good goal reached before the fuzz', good['time_to_reach_s'] is not None),
+            ('good goal held within tolerance through the fuzz',
+             good['max_error_during_fuzz_m'] is not None
+             and good['max_error_during_fuzz_m'] <= good['tolerance_m']),
+            ('good goal reached at the end', bool(good['reached_at_end']))]
 
 
 def _soak(r: dict[str, Any]) -> list[str]:
@@ -206,6 +225,35 @@ def _fuzz(r: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _goals(r: dict[str, Any]) -> list[str]:
+    bad, good = r['bad_goals'], r['good_goal']
+    return [f"{r['task']} closed loop holding a good goal ({good['position']} m) while "
+            f"{bad.get('sent')} bad goals arrive at {r['rate_hz']:g} Hz, seed {r['seed']}; "
+            f"by kind: {bad.get('by_kind')}.", '',
+            *_table({'refused by the planner': r['refused_by_planner'],
+                     'taken by the planner': r['taken_by_planner'],
+                     'dropped by the depth-1 goal queue': r['dropped_by_the_queue'],
+                     'good goal: time to reach (s)': good['time_to_reach_s'],
+                     'good goal: error before the fuzz (mm)': _mm(good['error_before_fuzz_m']),
+                     'good goal: largest error during the fuzz (mm)':
+                     _mm(good['max_error_during_fuzz_m']),
+                     'good goal: error at the end (mm)': _mm(good['error_at_end_m']),
+                     'largest command step during the fuzz (N m)':
+                     r['max_command_step_during_fuzz_nm'],
+                     'largest command step in the hold before it (N m)':
+                     r['max_command_step_in_the_hold_before_nm'],
+                     'control lost during the fuzz (s)': r['control_lost_during_fuzz_s'],
+                     'solver failures': r['solver_failures'],
+                     'non-finite commands': r['non_finite_commands'],
+                     'tracebacks': r['tracebacks'],
+                     'nodes alive at the end': r['nodes_alive_at_the_end'],
+                     'exit codes': r['exit_codes']})]
+
+
+def _mm(metres: float | None) -> float | None:
+    return None if metres is None else 1e3 * metres
+
+
 def _loads(loads: list[str]) -> str:
     """The load averages at the start and the end (and the highest 1-min one between)."""
     if len(loads) <= 2:
@@ -214,9 +262,10 @@ def _loads(loads: list[str]) -> str:
     return f'{loads[0]} at the start, {loads[-1]} at the end, highest 1-min {peak}'
 
 
-RENDER = {'soak': _soak, 'faults': _faults, 'twohosts': _twohosts, 'fuzz': _fuzz}
+RENDER = {'soak': _soak, 'faults': _faults, 'twohosts': _twohosts, 'fuzz': _fuzz,
+          'goals': _goals}
 TITLES = {'soak': 'Soak', 'faults': 'Process faults', 'twohosts': 'Two hosts over a lossy link',
-          'fuzz': 'Fuzzed inputs'}
+          'fuzz': 'Fuzzed inputs', 'goals': 'Bad goals into a running arm'}
 
 
 def write(results_dir: Path) -> Path:

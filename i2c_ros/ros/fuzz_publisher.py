@@ -15,6 +15,11 @@ values out of range, non-finite, huge, empty, long and unicode, and values in ra
 iterations, rates, noise). It then sets every changed parameter back to its value at
 start. Each line of output is one JSON object; the last is the summary (counts by
 outcome; ``timeouts``: service calls not answered within 5 s).
+
+``... goals COUNT SEED RATE TASK`` publishes ``COUNT`` bad goals for the URDF task ``TASK``
+on ``goal_pose`` and ``goal_joints`` at ``RATE`` Hz, the kinds of
+:mod:`i2c_ros.ros.goal_fuzz` in turn (counts by kind in the summary); ``... goal TASK X Y
+Z`` publishes one good point goal (the URDF's root frame) and waits until it is delivered.
 """
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ import time
 from typing import Any
 
 import rclpy
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import (
     DescribeParameters,
@@ -34,14 +40,21 @@ from rcl_interfaces.srv import (
     ListParameters,
     SetParameters,
 )
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from i2c_ros import tasks
 from i2c_ros.ros.conversions import ns_to_stamp
-from i2c_ros.ros.qos import STATE_QOS
+from i2c_ros.ros.goal_fuzz import bad_goal, kinds_for
+from i2c_ros.ros.qos import STATE_QOS, reliable
+from i2c_ros.tasks.robots.kinematics import Arm
 from i2c_ros.wire import names
 
 CALL_TIMEOUT_S = 5.0
+PLANNER_NODE = 'planner_node'
+GOAL_FUZZ_QOS = reliable(10)
+"""The goal publishers: reliable (as the planner's goal subscriptions), a few deep."""
 DISCOVERY_S = 30.0
 COSTLY = {'horizon': 4, 'warmup_iterations': 2, 'iterations_per_replan': 2, 'replan_rate': 2,
           'open_loop_iterations': 2, 'process_noise': 10, 'plan_points': 2, 'command_points': 2}
@@ -222,20 +235,91 @@ def run_params(node: Node, count: int, seed: int) -> dict[str, Any]:
     return out
 
 
+def _goal_publishers(node: Node) -> dict[str, Any]:
+    """Publishers on both goal topics, matched to every subscription of their topics.
+
+    They wait until each has matched every subscription the graph shows on its topic, the
+    planner's among them (or :data:`DISCOVERY_S`): a goal published before the planner's
+    reader matched would be lost (volatile).
+    """
+    pubs = {names.GOAL_POSE_TOPIC: node.create_publisher(PoseStamped, names.GOAL_POSE_TOPIC,
+                                                         GOAL_FUZZ_QOS),
+            names.GOAL_JOINTS_TOPIC: node.create_publisher(JointState, names.GOAL_JOINTS_TOPIC,
+                                                           GOAL_FUZZ_QOS)}
+
+    def matched(topic: str) -> bool:
+        readers = node.get_subscriptions_info_by_topic(pubs[topic].topic_name)
+        planner = any(r.node_name == PLANNER_NODE for r in readers)
+        return planner and pubs[topic].get_subscription_count() >= len(readers)
+
+    deadline = time.monotonic() + DISCOVERY_S
+    while not all(matched(t) for t in pubs) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return pubs
+
+
+def run_goals(node: Node, count: int, seed: int, rate: float, task_name: str
+              ) -> dict[str, Any]:
+    """Publish ``count`` bad goals at ``rate`` Hz (module docstring); counts by kind."""
+    task = tasks.make(task_name)
+    kinds = kinds_for(task)
+    rng = random.Random(seed)
+    pubs = _goal_publishers(node)
+    sent: dict[str, int] = {}
+    period, start = 1.0 / rate, time.monotonic()
+    for i in range(count):
+        kind = kinds[i % len(kinds)]
+        topic, msg = bad_goal(task, kind, rng, node.get_clock().now().nanoseconds)
+        pubs[topic].publish(msg)
+        sent[kind] = sent.get(kind, 0) + 1
+        pause = start + (i + 1) * period - time.monotonic()
+        if pause > 0:
+            time.sleep(pause)
+    return {'part': 'goals', 'sent': count, 'by_kind': sent,
+            'seconds': time.monotonic() - start,
+            'subscribers': {t: p.get_subscription_count() for t, p in pubs.items()}}
+
+
+def run_goal(node: Node, task_name: str, point: list[float]) -> dict[str, Any]:
+    """Publish one good point goal in the URDF's root frame (module docstring)."""
+    task = tasks.make(task_name)
+    arm = task.arm
+    pub = _goal_publishers(node)[names.GOAL_POSE_TOPIC]
+    msg = PoseStamped()
+    msg.header.stamp = node.get_clock().now().to_msg()
+    msg.header.frame_id = arm.base_frame if isinstance(arm, Arm) else ''
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = point
+    msg.pose.orientation.w = 0.0
+    published_ns = time.time_ns()
+    pub.publish(msg)
+    delivered = pub.wait_for_all_acked(Duration(seconds=5.0))
+    return {'part': 'goal', 'position': point, 'published_ns': published_ns,
+            'acknowledged': bool(delivered),
+            'subscribers': pub.get_subscription_count()}
+
+
+USAGE = ('usage: fuzz_publisher states COUNT SEED RATE | params COUNT SEED | '
+         'goals COUNT SEED RATE TASK | goal TASK X Y Z')
+ARITY = {'states': 4, 'params': 3, 'goals': 5, 'goal': 5}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``states COUNT SEED RATE`` or ``params COUNT SEED`` (module docstring)."""
+    """The parts of the module docstring, by their first argument."""
     args = sys.argv[1:] if argv is None else argv
-    if len(args) < 3 or args[0] not in ('states', 'params'):
-        print('usage: fuzz_publisher states COUNT SEED RATE | params COUNT SEED',
-              file=sys.stderr)
+    if not args or args[0] not in ARITY or len(args) < ARITY[args[0]]:
+        print(USAGE, file=sys.stderr)
         return 2
     rclpy.init()
     node = rclpy.create_node(f'i2c_fuzzer_{args[0]}')
     try:
         if args[0] == 'states':
             result = run_states(node, int(args[1]), int(args[2]), float(args[3]))
-        else:
+        elif args[0] == 'params':
             result = run_params(node, int(args[1]), int(args[2]))
+        elif args[0] == 'goals':
+            result = run_goals(node, int(args[1]), int(args[2]), float(args[3]), args[4])
+        else:
+            result = run_goal(node, args[1], [float(v) for v in args[2:5]])
         print(json.dumps(result), flush=True)
     finally:
         node.destroy_node()

@@ -71,3 +71,12 @@ def test_fuzz_smoke(tmp_path, ros_domain_id):
     assert r['live']['states']['refused_by_planner'] > 100
     assert r['live']['params']['known']['/planner_node'] > 20
     assert r['files']['by_command']['analyze --json']['runs'] == 30
+
+
+def test_goals_smoke(tmp_path, ros_domain_id):
+    """Bad goals of every kind into a UR5 holding a good one: none taken, the good goal held
+    (each kind refused for its reason: test/ros/test_goal_fuzz.py)."""
+    r = harness('goals', tmp_path, ros_domain_id)
+    assert r['bad_goals']['sent'] == 60 and len(r['bad_goals']['by_kind']) == 13
+    assert r['taken_by_planner'] == 0 and r['refused_by_planner'] >= 30
+    assert r['good_goal']['time_to_reach_s'] is not None
