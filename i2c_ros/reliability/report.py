@@ -284,13 +284,22 @@ def write(results_dir: Path) -> Path:
                   f"Command: `{info.get('command', '')}`; machine: {info.get('machine', '')}; "
                   f"{info.get('started', '')} to {info.get('finished', '')}"
                   f"{'; commit ' + info['commit'] if 'commit' in info else ''}; load average "
-                  f"(1, 5, 15 min) {_loads(r.get('load_average', []))}.", '',
-                  *RENDER[part](r), '', 'Checks:', '']
-        lines += [f"- {'pass' if ok else 'FAIL'}: {text}" for text, ok in checks(part, r)]
-        lines.append('')
+                  f"(1, 5, 15 min) {_loads(r.get('load_average', []))}.", '']
+        lines += _section(part, r)
     out = results_dir / 'reliability.md'
     out.write_text('\n'.join(lines))
     return out
+
+
+def _section(part: str, r: dict[str, Any]) -> list[str]:
+    """The figures and checks of one part; a JSON file an older harness wrote, said so."""
+    try:
+        body = [*RENDER[part](r), '', 'Checks:', '']
+        body += [f"- {'pass' if ok else 'FAIL'}: {text}" for text, ok in checks(part, r)]
+    except (KeyError, TypeError) as error:
+        return [f'These figures were written by an older version of the harness (no '
+                f'{error}); run `i2c-ros reliability {part}` to measure them again.', '']
+    return [*body, '']
 
 
 __all__ = ['PARTS', 'checks', 'machine', 'meta', 'write']
