@@ -1,4 +1,4 @@
-"""How a recorded run started: from the robot's state, within the limits (issue's safe start).
+"""How a recorded run started: from the robot's state, within the limits (the safe start).
 
 ``python -m i2c_ros.evaluation.safe_start BAG TASK`` reads a demo's bag
 (:func:`~i2c_ros.analysis.scan.scan`) and prints one JSON object:
