@@ -2,7 +2,7 @@
 
 :func:`bad_goal` makes a ``geometry_msgs/PoseStamped`` (``goal_pose``) or a
 ``sensor_msgs/JointState`` (``goal_joints``) that is wrong in one way, drawn from
-:data:`KINDS` for a URDF task (issue's list of refusals, :func:`~i2c_ros.planner.goals.check_goal`
+:data:`KINDS` for a URDF task (the planner's refusals, :func:`~i2c_ros.planner.goals.check_goal`
 and :mod:`~i2c_ros.planner.goal_messages`):
 
 - ``non_finite_position``, ``non_finite_orientation``: NaN or infinity in the pose;
