@@ -17,7 +17,7 @@ Orientation goals need the task's orientation feature (``orientation_weight`` or
 ``target_orientation`` in ``task_args``): when a goal has an orientation and the task
 arguments set neither, the demo adds ``orientation_weight`` at
 :data:`~i2c_ros.tasks.robots.urdf.ORIENTATION_PER_POSITION` times the task's position
-weight (0.05 rad cost as much as 5 mm; for the UR5, 100), for both nodes and the
+weight (0.016 rad cost as much as 5 mm; for the UR5, 1000), for both nodes and the
 analysis, says so in one line and records it (``task_args`` in the summary).
 Position-only goals leave the task as it is.
 

@@ -104,11 +104,11 @@ def test_an_orientation_goal_adds_the_orientation_weight_unless_the_task_args_se
     ur5 = tasks.make('ur5_reach')
     goals = demo_goals.read_goals(SHIPPED)
     args = demo_goals.orientation_args(ur5, '{horizon: 40}', goals)
-    assert args == {'horizon': 40, 'orientation_weight': 100.0}  # 0.01 x position weight 1e4
+    assert args == {'horizon': 40, 'orientation_weight': 1000.0}  # 0.1 x position weight 1e4
     assert demo_goals.orientation_args(ur5, '{orientation_weight: 5}', goals) is None
     positions = [g for g in goals if g.goal.orientation is None]
     assert demo_goals.orientation_args(ur5, '', positions) is None  # the task as shipped
-    assert demo_goals.args_text(args) == '{"horizon": 40, "orientation_weight": 100.0}'
+    assert demo_goals.args_text(args) == '{"horizon": 40, "orientation_weight": 1000.0}'
 
 
 def test_the_shipped_ur5_goals_are_four_two_with_orientation_all_taken_by_the_task():

@@ -295,7 +295,7 @@ def test_ur5_reach_with_an_orientation_target_reaches_it() -> None:
     from i2c_ros.tasks.robots.kinematics import frame_pose, quaternion_matrix, rotation_angle
 
     task = ur5_reach(target_orientation=DOWN)
-    assert task.Q[15, 15] == pytest.approx(1e4 * 0.01)  # the default per position_weight
+    assert task.Q[15, 15] == pytest.approx(1e4 * 0.1)  # the default per position_weight
     start = rotation_angle(frame_pose(task, task.x0[:6])[1], quaternion_matrix(DOWN))
     sol = I2C(task, inference='linearize', mode='feedback').solve(iterations=40)
     p, R = frame_pose(task, sol.state_mean[-1, :6])

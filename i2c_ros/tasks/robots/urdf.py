@@ -76,9 +76,11 @@ Array = np.ndarray
 Vector = float | Sequence[float] | None
 Joints = Sequence[str] | Mapping[str, float] | None
 _LIBRARIES: dict[tuple[str, bool], tuple[object, ...]] = {}
-ORIENTATION_PER_POSITION = 0.01
+ORIENTATION_PER_POSITION = 0.1
 """The default ``orientation_weight`` per ``position_weight`` (m^2 per rad^2): an
-orientation error of 0.05 rad costs as much as a position error of 5 mm."""
+orientation error of 0.016 rad costs as much as a position error of 5 mm. Weaker (0.01),
+the UR5 held some orientation goals 0.06-0.14 rad off, where the M-step had lowered
+alpha (docs/results/goals.md)."""
 
 
 def _vector(name: str, value: Vector, n: int, default: Array, infinite: bool = False
