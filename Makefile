@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: demo test bench lint readme venv venv-test clean
+.PHONY: demo test bench lint readme venv venv-test clean peer-crocoddyl
 
 venv:
 	scripts/setup-venv.sh
@@ -27,6 +27,11 @@ lint: venv-test
 # (command options) from the code (after adding one; test/test_readme.py fails until then).
 readme: venv
 	$(PY) -m i2c_ros.cli readme
+
+# crocoddyl's BoxFDDP beside i2c and iLQR on the UR5 reach, in its own environment
+# (.venv-peer-crocoddyl; docs/results/limits.md, "Peer: crocoddyl BoxFDDP").
+peer-crocoddyl: venv
+	scripts/peers/run-crocoddyl.sh
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache

@@ -21,6 +21,10 @@ backtracking over ``alpha = 10^linspace(0, -3, 11)`` on the forward rollout
 over expected reduction exceeds ``z_min`` (all candidates rolled out in one batched call).
 Convergence: relative cost improvement below ``tol``, or a vanishing feed-forward step.
 Initialisation: the task's ``input_prior_mean`` (as i2c).
+
+``limits='clamp'`` is the naive alternative Tassa et al. compare against: the backward
+pass ignores the box (the unconstrained ``k = -Quu^-1 Qu``, ``K = -Quu^-1 Qux``) and only
+the forward rollout clamps, so a saturated input keeps a gain that pushes it further out.
 """
 from __future__ import annotations
 
@@ -34,6 +38,8 @@ from i2c_ros.baselines.lqr import BaselineResult, feedback_policy
 from i2c_ros.tasks.task import Task
 
 ALPHAS = 10.0 ** np.linspace(0.0, -3.0, 11)
+LIMITS = ('box', 'clamp')
+"""How the input box enters: box-QP in the backward pass, or only the forward pass's clamp."""
 
 
 def box_qp(H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -101,7 +107,10 @@ def box_qp(H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray,
 
 def _backward(A: np.ndarray, B: np.ndarray, cq, us: np.ndarray, k_prev: np.ndarray,
               u_min: np.ndarray, u_max: np.ndarray, mu: float):
-    """One box-DDP backward pass; ``None`` if some ``Quu`` is not positive definite."""
+    """One box-DDP backward pass; ``None`` if some ``Quu`` is not positive definite.
+
+    Infinite ``u_min``, ``u_max`` give the unconstrained pass (``limits='clamp'``).
+    """
     H, nx, nu = B.shape
     K = np.zeros((H, nu, nx))
     k = np.zeros((H, nu))
@@ -154,8 +163,11 @@ def _forward(task: Task, xs: np.ndarray, us: np.ndarray, K: np.ndarray, k: np.nd
 def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 5000, tol: float = 1e-7,
          mu_init: float = 1.0, mu_min: float = 1e-6, mu_max: float = 1e10,
          mu_factor: float = 1.6, z_min: float = 0.0, grad_tol: float = 1e-7,
-         patience: int = 3, alphas: np.ndarray = ALPHAS) -> BaselineResult:
+         patience: int = 3, alphas: np.ndarray = ALPHAS, limits: str = 'box') -> BaselineResult:
     """Optimise ``J`` by box-DDP iLQR and return the feedback policy about its optimum.
+
+    ``limits``: ``'box'`` (box-QP in the backward pass, the default) or ``'clamp'`` (the
+    backward pass unconstrained, only the forward pass clamps; module docstring).
 
     ``us0`` initial inputs (default: the task's ``input_prior_mean``, clipped). The
     regularisation ``mu`` starts at ``mu_init`` and follows the schedule of Tassa et al.
@@ -176,6 +188,10 @@ def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 5000, tol: f
     backward pass about the optimum (clamped directions carry no feedback). ``info``
     holds the regularisation and step-size histories.
     """
+    if limits not in LIMITS:
+        raise ValueError(f"limits must be one of {', '.join(LIMITS)}, got {limits!r}")
+    lower, upper = (task.u_min, task.u_max) if limits == 'box' else \
+        (np.full(task.nu, -np.inf), np.full(task.nu, np.inf))
     start = time.perf_counter()
     us = task.clip(np.array(task.input_prior_mean if us0 is None else us0, dtype=float))
     xs = rollout(task, us)
@@ -199,7 +215,7 @@ def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 5000, tol: f
             recompute = False
         out = None
         while out is None:
-            out = _backward(A, B, cq, us, k_prev, task.u_min, task.u_max, mu)
+            out = _backward(A, B, cq, us, k_prev, lower, upper, mu)
             if out is None:
                 dmu = max(dmu * mu_factor, mu_factor)
                 mu = max(mu * dmu, mu_min)
@@ -248,12 +264,13 @@ def ilqr(task: Task, us0: np.ndarray | None = None, max_iter: int = 5000, tol: f
     final = None
     mu_final = 0.0
     while final is None and mu_final <= mu_max:
-        final = _backward(A, B, cq, us, np.zeros_like(us), task.u_min, task.u_max, mu_final)
+        final = _backward(A, B, cq, us, np.zeros_like(us), lower, upper, mu_final)
         mu_final = max(mu_final * 10.0, mu_min)
     K = final[0] if final is not None else np.zeros((task.horizon, task.nu, task.nx))
     policy = feedback_policy(task, xs, us, K)
     return BaselineResult(
-        name='ilqr', policy=policy, xs=xs, us=us, cost=cost, cost_history=history,
+        name='ilqr' if limits == 'box' else 'ilqr_clamp', policy=policy, xs=xs, us=us,
+        cost=cost, cost_history=history,
         iterations=iterations, converged=converged, wall_time=time.perf_counter() - start,
-        info={'mu': mus, 'alpha': steps, 'gains': K, 'feedforward': final[1]
+        info={'limits': limits, 'mu': mus, 'alpha': steps, 'gains': K, 'feedforward': final[1]
               if final is not None else None})

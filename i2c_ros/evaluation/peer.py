@@ -1,10 +1,13 @@
 """i2c against the project's iLQR on a robot task (method sections 1, 4 and 8).
 
 Both plan under certainty equivalence on the same task (same model, cost, limits and
-initial inputs, ``input_prior_mean``); i2c with cubature in expert mode, executed with
-its expert controller, iLQR (box-DDP, :func:`i2c_ros.baselines.ilqr`) with its feedback
-gains about the optimum. Figures: the cost ``J`` of one noiseless rollout of each policy,
-and the 10th/50th/90th percentiles of ``J`` over ``rollouts`` rollouts on the plant with
+initial inputs, ``input_prior_mean``); i2c with cubature in expert mode and its
+``input_bounds`` (the task's default unless given), executed with its expert controller;
+iLQR with its feedback gains about the optimum, in both of its ``limits``
+(:func:`i2c_ros.baselines.ilqr`): ``ilqr`` the box-DDP (box-QP in the backward pass,
+Tassa et al. 2014), ``ilqr_clamp`` the same with only the forward pass clamped.
+Figures: the cost ``J`` of one noiseless rollout of each policy, and the 10th/50th/90th
+percentiles of ``J`` over ``rollouts`` rollouts on the plant with
 the task's process noise (the protocol of section 8, fixed seeds).
 
     python -m i2c_ros.evaluation.peer double_pendulum 200
@@ -31,47 +34,76 @@ if TYPE_CHECKING:
     from i2c_ros.solver.solution import Solution
 
 
-def plans(task: Task, iterations: int, inference: str = 'cubature'
+def plans(task: Task, iterations: int, inference: str = 'cubature',
+          input_bounds: str = 'off', limits: str = 'box'
           ) -> tuple[tuple[Solution, float], tuple[BaselineResult, float]]:
     """Both plans of the comparison, each with its solve time in seconds.
 
-    i2c: ``iterations`` EM iterations of ``inference`` in expert mode; iLQR to its stopping
-    rule; both from the task's ``input_prior_mean``.
+    i2c: ``iterations`` EM iterations of ``inference`` in expert mode with ``input_bounds``
+    (``off``: the task's); iLQR with ``limits`` to its stopping rule; both from the task's
+    ``input_prior_mean``.
     """
-    from i2c_ros.baselines import ilqr
     from i2c_ros.solver.i2c import I2C
 
     start = time.perf_counter()
-    sol = I2C(task, inference=inference, mode='expert').solve(iterations=iterations)
+    sol = I2C(task, inference=inference, mode='expert',
+              input_bounds=input_bounds).solve(iterations=iterations)
     i2c_seconds = time.perf_counter() - start
+    return (sol, i2c_seconds), ilqr_plan(task, limits)
+
+
+def ilqr_plan(task: Task, limits: str = 'box') -> tuple[BaselineResult, float]:
+    """The iLQR plan with ``limits`` (``box`` or ``clamp``) and its solve time in seconds."""
+    from i2c_ros.baselines import ilqr
+
     start = time.perf_counter()
-    peer = ilqr(task)
-    return (sol, i2c_seconds), (peer, time.perf_counter() - start)
+    peer = ilqr(task, limits=limits)
+    return peer, time.perf_counter() - start
 
 
 def compare(task: Task, iterations: int, rollouts: int = 100, seed: int = 0,
-            inference: str = 'cubature') -> dict[str, Any]:
-    """The figures of the module docstring for ``task``."""
+            inference: str = 'cubature', input_bounds: str = 'off') -> dict[str, Any]:
+    """The figures of the module docstring for ``task``.
+
+    ``max_input_ratio``: the largest ``u / u_max`` (``u / u_min`` below zero) of i2c's
+    posterior input means and of iLQR's plan.
+    """
     from i2c_ros.evaluation.rollouts import rollout
 
-    (mine, i2c_seconds), (peer, ilqr_seconds) = plans(task, iterations, inference)
+    (mine, i2c_seconds), (peer, ilqr_seconds) = plans(task, iterations, inference,
+                                                      input_bounds)
+    clamp, clamp_seconds = ilqr_plan(task, 'clamp')
     quiet = np.zeros((task.nx, task.nx))
     out: dict[str, Any] = {'task': task.name, 'rollouts': rollouts, 'seed': seed,
                            'process_noise': float(task.process_noise[0, 0])}
     for name, policy, seconds in (('i2c', mine.policy, i2c_seconds),
-                                  ('ilqr', peer.policy, ilqr_seconds)):
+                                  ('ilqr', peer.policy, ilqr_seconds),
+                                  ('ilqr_clamp', clamp.policy, clamp_seconds)):
         noiseless = float(rollout(task, policy, n=1, seed=seed, process_noise=quiet).costs[0])
         costs = rollout(task, policy, n=rollouts, seed=seed).costs
         out[name] = {'noiseless_cost': noiseless, 'seconds': seconds,
                      'p10': float(np.percentile(costs, 10)),
                      'p50': float(np.percentile(costs, 50)),
                      'p90': float(np.percentile(costs, 90))}
-    out['i2c']['iterations'] = iterations
-    out['ilqr'].update(iterations=peer.iterations, converged=peer.converged,
-                       nominal_cost=peer.cost)
+    out['i2c'].update(iterations=iterations, input_bounds=mine_bounds(task, input_bounds),
+                      max_input_ratio=input_ratio(task, mine.input_mean))
+    for name, result in (('ilqr', peer), ('ilqr_clamp', clamp)):
+        out[name].update(iterations=result.iterations, converged=result.converged,
+                         nominal_cost=result.cost, max_input_ratio=input_ratio(task, result.us))
     out['noiseless_ratio'] = out['i2c']['noiseless_cost'] / out['ilqr']['noiseless_cost']
     out['p90_ratio'] = out['i2c']['p90'] / out['ilqr']['p90']
     return out
+
+
+def mine_bounds(task: Task, input_bounds: str) -> str:
+    """The input-bounds rule i2c planned with (``off``: the task's)."""
+    return task.input_bounds if input_bounds == 'off' else input_bounds
+
+
+def input_ratio(task: Task, us: np.ndarray) -> list[float]:
+    """Per input, the largest ``u / u_max`` (``u / u_min`` where ``u < 0``) over the plan."""
+    ratio = np.where(us > 0, us / task.u_max, us / task.u_min)
+    return [float(v) for v in np.max(ratio.reshape(-1, task.nu), axis=0)]
 
 
 def seed_sweep(task: Task, iterations: int, seeds: int = 10, rollouts: int = 100,

@@ -36,7 +36,8 @@ def apply_weights(task: Task, **weights: float) -> Task:
                           'orientation_weight or target_orientation)')
     n = len(task.joint_names)
     n_orientation = ORIENTATION_ENTRIES if oriented else 0
-    Q, R, Qf = weight_matrices(new, n, task.u_max, task.nphi - 2 * n - n_orientation,
+    n_position = task.nphi - 2 * n - n_orientation - task.constraint_features
+    Q, R, Qf = weight_matrices(new, n, task.u_max, n_position,
                                n_orientation, task.target_orientation is not None)
     return replace(task, Q=Q, R=R, Qf=Qf, cost_weights=new)
 

@@ -27,6 +27,24 @@ OPT_SCHEDULES = ('expert', 'open_loop_first', 'tempered', 'best')
 EXECUTION_GATES = ('posterior', 'induced')
 """Regions of the expert gate at run time (:mod:`i2c_ros.solver.induced`)."""
 
+BOUNDS_CLIP = 0
+BOUNDS_CLAMP = 1
+BOUNDS_NUV = 2
+BOUNDS_SQUASH = 3
+BOUNDS_ACTIVE = 4
+BOUNDS_SMOOTH = 5
+INPUT_BOUNDS = {'clip': BOUNDS_CLIP, 'clamp': BOUNDS_CLAMP, 'nuv': BOUNDS_NUV,
+                'squash': BOUNDS_SQUASH, 'active': BOUNDS_ACTIVE, 'smooth': BOUNDS_SMOOTH}
+"""How the input bounds ``[u_min, u_max]`` enter the inference (docs/method.md,
+"Input bounds"): ``clip`` only the saturation inside the dynamics; ``clamp`` that and
+the controller clamped when it is read out (:mod:`i2c_ros.solver.clamp`); ``nuv`` a box
+prior on the inputs re-estimated each iteration, then clamped
+(:mod:`i2c_ros.solver.box_prior`); ``squash`` inference on ``v`` with
+``u = squash(v)`` inside ``[u_min, u_max]`` (:mod:`i2c_ros.solver.squash`); ``active``
+the box factor only on the inputs on or past a bound (an active set re-estimated each
+iteration, :mod:`i2c_ros.solver.active_set`), then clamped; ``smooth`` as ``squash`` with
+the smooth clip, the identity inside the box's margins (:mod:`i2c_ros.solver.smooth_clip`)."""
+
 OK = 0
 NOT_PD = 1
 NOT_FINITE = 2

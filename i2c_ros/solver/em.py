@@ -12,7 +12,9 @@ import math
 import numpy as np
 
 from i2c_ros.numerics.jit import entry
-from i2c_ros.solver.constants import OK
+from i2c_ros.solver.active_set import active_factor
+from i2c_ros.solver.box_prior import box_factor
+from i2c_ros.solver.constants import BOUNDS_ACTIVE, BOUNDS_NUV, OK
 from i2c_ros.solver.estep import e_step
 from i2c_ros.solver.mstep import alpha_update
 from i2c_ros.solver.passes import AlphaRule, Cost, Model, Pass, Settings, Terminal, scratch
@@ -31,8 +33,12 @@ def em_compiled(dynamics: object, features: object, terminal_features: object,
     E-step's posterior becomes the next prior in place. ``cost.F``, ``cost.FT``: the
     unscaled square-root factors of the running and terminal weights (each iteration uses
     ``sqrt(alpha) F``); ``betas``: the covariance-control temperature of each iteration.
-    Writes ``alphas`` (the alpha of each iteration, then the final one) and ``costs``
-    (expected cost under each posterior). Returns ``(status, iteration)``:
+    Under ``BOUNDS_NUV`` the box factor of each input is re-estimated from the prior of
+    each iteration (:func:`~i2c_ros.solver.box_prior.box_factor`, in ``s.box_mean``,
+    ``s.box_var``), under ``BOUNDS_ACTIVE`` only on the inputs on or past a bound
+    (:func:`~i2c_ros.solver.active_set.active_factor`). Writes ``alphas`` (the alpha of
+    each iteration, then the final one) and ``costs`` (expected cost under each
+    posterior). Returns ``(status, iteration)``:
     ``(OK, len(betas))`` or the failing status and 1-based iteration.
     """
     model = Model(dynamics, features, terminal_features, dynamics_jacobian, features_jacobian,
@@ -52,6 +58,12 @@ def em_compiled(dynamics: object, features: object, terminal_features: object,
         for i in range(FT.shape[0]):
             for j in range(FT.shape[1]):
                 scaled.FT[i, j] = r * FT[i, j]
+        if s.bounds == BOUNDS_NUV:
+            box_factor(out.ms, out.Ss, x0.shape[0], s.lo, s.hi, s.box_weight, alpha,
+                       s.box_mean, s.box_var)
+        elif s.bounds == BOUNDS_ACTIVE:
+            active_factor(out.ms, out.Ss, x0.shape[0], s.lo, s.hi, s.box_weight, alpha,
+                          s.box_mean, s.box_var)
         status = e_step(model, s, x0, S0, out.ms, out.Ss, scaled, terminal, betas[it], out,
                         expected, scr)
         if status != OK:

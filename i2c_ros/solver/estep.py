@@ -34,6 +34,7 @@ from i2c_ros.inference.linearize import jacobian_moments
 from i2c_ros.inference.rules import LINEARIZE, fill_points, floored_points, moments
 from i2c_ros.numerics.jit import entry, inline, kernel, leaf
 from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, all_finite, floor_for, matrix
+from i2c_ros.solver.box_prior import box_update
 from i2c_ros.solver.cells import (
     cost_update,
     expected_quadratic_of,
@@ -43,6 +44,8 @@ from i2c_ros.solver.cells import (
     selection,
 )
 from i2c_ros.solver.constants import (
+    BOUNDS_ACTIVE,
+    BOUNDS_NUV,
     NOT_FINITE,
     NOT_PD,
     OK,
@@ -55,18 +58,23 @@ from i2c_ros.solver.jacobian_cost import (
     sequential_cost_update,
 )
 from i2c_ros.solver.passes import Cost, Model, Pass, Scratch, Settings, Terminal, scratch
+from i2c_ros.solver.squash import input_map, input_map_slope, mapped, squash_rows
 from i2c_ros.solver.terminal import fuse_target
 from i2c_ros.tasks.model import FUNCTION_TYPES
 
 
 @leaf
-def running_features(model: Model, nx: int, pts: np.ndarray, Z: np.ndarray) -> None:
-    """``Z = [phi(x); u]`` at joint points ``pts``."""
+def running_features(model: Model, s: Settings, nx: int, pts: np.ndarray,
+                     Z: np.ndarray) -> None:
+    """``Z = [phi(x); u]`` at joint points ``pts`` (``u = map(v)`` under ``squash``, ``smooth``)."""
     nphi = Z.shape[1] - (pts.shape[1] - nx)
     model.features(model.params, pts[:, :nx], Z[:, :nphi])
+    squashed = mapped(s.bounds)
     for b in range(pts.shape[0]):
         for i in range(pts.shape[1] - nx):
-            Z[b, nphi + i] = pts[b, nx + i]
+            v = pts[b, nx + i]
+            Z[b, nphi + i] = input_map(s.bounds, v, s.lo[i], s.hi[i], s.margin) if squashed \
+                else v
 
 
 @inline
@@ -76,12 +84,21 @@ def exact_linearization(model: Model, s: Settings) -> bool:
 
 
 @inline
-def features_at_mean(model: Model, nx: int, m: np.ndarray, scr: Scratch) -> None:
-    """``scr.mz = z(m)`` and ``scr.jz = dz/ds`` at ``m`` from the model, with its pattern."""
+def features_at_mean(model: Model, s: Settings, nx: int, m: np.ndarray, scr: Scratch) -> None:
+    """``scr.mz = z(m)`` and ``scr.jz = dz/ds`` at ``m`` from the model, with its pattern.
+
+    Under ``squash`` and ``smooth`` the input rows are ``map(v)`` and its slope.
+    """
     nphi = scr.mz.shape[0] - (m.shape[0] - nx)
     model.features_jacobian(model.params, m[:nx], scr.mz[:nphi], scr.jz[:nphi, :nx])
-    for i in range(nx, m.shape[0]):
-        scr.mz[nphi + i - nx] = m[i]
+    if mapped(s.bounds):
+        for i in range(nx, m.shape[0]):
+            lo, hi = s.lo[i - nx], s.hi[i - nx]
+            scr.mz[nphi + i - nx] = input_map(s.bounds, m[i], lo, hi, s.margin)
+            scr.jz[nphi + i - nx, i] = input_map_slope(s.bounds, m[i], lo, hi, s.margin)
+    else:
+        for i in range(nx, m.shape[0]):
+            scr.mz[nphi + i - nx] = m[i]
     row_pattern(scr.jz, scr.jcount, scr.jcols)
 
 
@@ -95,7 +112,7 @@ def feature_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nda
     if not fill_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
                        matrix(scr.work, 0, m.shape[0], m.shape[0])):
         return False
-    running_features(model, nx, scr.pts, scr.Z)
+    running_features(model, s, nx, scr.pts, scr.Z)
     moments(s.rule, m, S, scr.pts, scr.Z, scr.wm, scr.wc, scr.mz, scr.Sz, scr.Csz)
     return True
 
@@ -136,7 +153,7 @@ def cost_cell_once(model: Model, s: Settings, nx: int, cost: Cost, m: np.ndarray
     when ``S`` is not PD for the rule's points).
     """
     if exact_linearization(model, s):
-        features_at_mean(model, nx, m, scr)
+        features_at_mean(model, s, nx, m, scr)
         return sequential_cost_update(m, S, scr.mz, scr.jz, scr.jcount, scr.jcols,
                                       cost.zstar, cost.F, scr.sel, m_out, S_out, scr.cols,
                                       scr.work)
@@ -157,13 +174,13 @@ def cell_expected_cost(model: Model, s: Settings, nx: int, cost: Cost, m: np.nda
     are not finite.
     """
     if exact_linearization(model, s):
-        features_at_mean(model, nx, m, scr)
+        features_at_mean(model, s, nx, m, scr)
         return expected_cost_rows(scr.mz, scr.jz, scr.jcount, scr.jcols, S, cost.W,
                                   cost.zstar)
     if not floored_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
                           matrix(scr.work, 0, m.shape[0], m.shape[0])):
         return np.nan
-    running_features(model, nx, scr.pts, scr.Z)
+    running_features(model, s, nx, scr.pts, scr.Z)
     moments(s.rule, m, S, scr.pts, scr.Z, scr.wm, scr.wc, scr.mz, scr.Sz, scr.Csz)
     return expected_quadratic_of(scr.mz, scr.Sz, cost.W, cost.zstar)
 
@@ -177,16 +194,38 @@ def dynamics_moments(model: Model, s: Settings, nx: int, m: np.ndarray, S: np.nd
     :func:`feature_moments` (an ``S`` that does not factor gets a floor in place,
     :func:`~i2c_ros.numerics.linalg.floor_for`).
     """
+    squashed = mapped(s.bounds)
     if exact_linearization(model, s):
-        model.dynamics_jacobian(model.params, m, my, scr.jd)
+        if squashed:
+            squashed_jacobian(model, s, nx, m, my, scr)
+        else:
+            model.dynamics_jacobian(model.params, m, my, scr.jd)
         jacobian_moments(S, scr.jd, Syy, Csy, scr.cols)
         return True
     if not floored_points(s.rule, m, S, s.prm, scr.pts, scr.wm, scr.wc,
                           matrix(scr.work, 0, m.shape[0], m.shape[0])):
         return False
-    model.dynamics(model.params, scr.pts[:, :nx], scr.pts[:, nx:], scr.Y)
+    if squashed:
+        squash_rows(scr.pts[:, nx:], s.lo, s.hi, scr.U, s.bounds, s.margin)
+        model.dynamics(model.params, scr.pts[:, :nx], scr.U, scr.Y)
+    else:
+        model.dynamics(model.params, scr.pts[:, :nx], scr.pts[:, nx:], scr.Y)
     moments(s.rule, m, S, scr.pts, scr.Y, scr.wm, scr.wc, my, Syy, Csy)
     return True
+
+
+@leaf
+def squashed_jacobian(model: Model, s: Settings, nx: int, m: np.ndarray, my: np.ndarray,
+                      scr: Scratch) -> None:
+    """``my = f(x, map(v))`` and ``scr.jd = df/d[x; v]`` at ``m`` (the chain rule)."""
+    for i in range(m.shape[0]):
+        scr.zs[i] = m[i] if i < nx else input_map(s.bounds, m[i], s.lo[i - nx], s.hi[i - nx],
+                                                  s.margin)
+    model.dynamics_jacobian(model.params, scr.zs, my, scr.jd)
+    for i in range(nx, m.shape[0]):
+        slope = input_map_slope(s.bounds, m[i], s.lo[i - nx], s.hi[i - nx], s.margin)
+        for r in range(nx):
+            scr.jd[r, i] *= slope
 
 
 @leaf
@@ -207,6 +246,8 @@ def forward_sweep(model: Model, s: Settings, x0: np.ndarray, S0: np.ndarray,
         out.weight[t] = w
         if not cost_cell(model, s, nx, cost, scr.m_s, scr.S_s, out.mf[t], out.Sf[t], scr):
             return NOT_PD
+        if s.bounds == BOUNDS_NUV or s.bounds == BOUNDS_ACTIVE:
+            box_update(out.mf[t], out.Sf[t], nx, s.box_mean[t], s.box_var[t], scr.zs)
         if not dynamics_moments(model, s, nx, out.mf[t], out.Sf[t], out.mpred[t], scr.P,
                                 scr.Csx, scr):
             return NOT_PD

@@ -21,8 +21,18 @@ import numpy as np
 from i2c_ros.inference.rules import rule_id
 from i2c_ros.solver import constants, schedule
 from i2c_ros.solver import covariance_control as cc
+from i2c_ros.solver.active_set import active_factor
+from i2c_ros.solver.box_prior import NUV_TOLERANCE, box_factor, box_weights
+from i2c_ros.solver.clamp import TOLERANCE, clamp_policy
 from i2c_ros.solver.conditionals import conditionals
-from i2c_ros.solver.constants import SolverError, status_message
+from i2c_ros.solver.constants import (
+    BOUNDS_ACTIVE,
+    BOUNDS_CLIP,
+    BOUNDS_NUV,
+    INPUT_BOUNDS,
+    SolverError,
+    status_message,
+)
 from i2c_ros.solver.em import em_compiled
 from i2c_ros.solver.induced import induced_compiled, induced_states
 from i2c_ros.solver.mstep import alpha_update, expected_cost
@@ -31,6 +41,7 @@ from i2c_ros.solver.passes import AlphaRule, Cost, Pass, Settings, Terminal
 from i2c_ros.solver.plain import forward_backward_plain
 from i2c_ros.solver.policy import Policy, chi2_threshold
 from i2c_ros.solver.solution import Solution
+from i2c_ros.solver.squash import input_space, mapped, squash_inputs, unsquash
 from i2c_ros.tasks import Task
 from i2c_ros.tasks.stiffness import failure_hint
 from i2c_ros.tasks.validation import check_covariance, validate_task
@@ -82,7 +93,11 @@ class I2C:
     ``state_mean[-1]`` is still the terminal posterior. ``schedule``: how a cold expert-mode
     solve starts (:mod:`~i2c_ros.solver.schedule`); ``execution_gate`` and
     ``gate_per_trajectory``: the region of the expert policy's gate at run time
-    (:mod:`~i2c_ros.solver.induced`).
+    (:mod:`~i2c_ros.solver.induced`). ``input_bounds`` (the task's ``input_bounds`` where
+    the option's ``off`` says so): how ``[u_min, u_max]`` enter the inference
+    (:data:`~i2c_ros.solver.constants.INPUT_BOUNDS`, docs/method.md "Input bounds"); under
+    ``squash`` and ``smooth`` the joint posterior (``joint_mean``, ``joint_cov``, what warm
+    starts shift) is over ``v``, while the policy and ``input_mean`` are over ``u``.
     """
 
     def __init__(self, task: Task, options: SolverOptions | None = None, *,
@@ -130,10 +145,31 @@ class I2C:
         self._F = _sqrt_factor(task.W)
         self._FT = _sqrt_factor(task.Qf)
         nz, nzt = task.nz, task.nzT
-        self._n_obs = nz * H + (0 if self.covariance_controlled else nzt)
+        constraints = task.constraint_features  # not observations (method section 5)
+        self._n_obs = (nz - constraints) * H + (0 if self.covariance_controlled else
+                                                nzt - constraints)
         self._x0_cov = check_covariance('x0_cov', task.x0_cov, task.nx)
         self._zstar = np.ascontiguousarray(task.z_target, dtype=float)
         self._zTstar = np.ascontiguousarray(task.zT_target, dtype=float)
+        self._init_bounds(task, options)
+
+    def _init_bounds(self, task: Task, options: SolverOptions) -> None:
+        """The input bounds' code, box and (``nuv``) box-factor buffers (``input_bounds``)."""
+        name = options.resolved('input_bounds', task_default=task.input_bounds)
+        if name not in INPUT_BOUNDS:
+            raise ValueError(f"task {task.name!r}: input_bounds must be one of "
+                             f"{', '.join(INPUT_BOUNDS)}, got {name!r}")
+        self.bounds = INPUT_BOUNDS[name]
+        nu = task.nu
+        self._lo = np.ascontiguousarray(np.broadcast_to(task.u_min, (nu,)), dtype=float)
+        self._hi = np.ascontiguousarray(np.broadcast_to(task.u_max, (nu,)), dtype=float)
+        factored = self.bounds in (BOUNDS_NUV, BOUNDS_ACTIVE)
+        rows = task.horizon if factored else 0
+        self._box_weight = box_weights(self._lo, self._hi, options.nuv_weight) \
+            if factored else np.zeros(nu)
+        self._margin = float(options.smooth_margin)
+        self._box_mean = np.zeros((rows, nu))
+        self._box_var = np.full((rows, nu), np.inf)
 
     @property
     def _model_noise(self) -> np.ndarray:
@@ -151,7 +187,8 @@ class I2C:
         task = self.task
         H, nx, n = task.horizon, task.nx, task.nx + task.nu
         pm = np.zeros((H, n))
-        pm[:, nx:] = self.input_prior_mean
+        pm[:, nx:] = unsquash(self.input_prior_mean, self._lo, self._hi, self.bounds,
+                              self._margin) if mapped(self.bounds) else self.input_prior_mean
         pS = np.zeros((H, n, n))
         pS[:, :nx, :nx] = np.eye(nx)
         pS[:, nx:, nx:] = self.input_prior_cov
@@ -212,7 +249,9 @@ class I2C:
         return Settings(self.rule, self.prm, self.mode if mode is None else int(mode),
                         self.gate, self.threshold,
                         self._model_noise if noise is None else
-                        np.ascontiguousarray(noise, dtype=float))
+                        np.ascontiguousarray(noise, dtype=float),
+                        self.bounds, self._lo, self._hi, self._box_weight, self._box_mean,
+                        self._box_var, self._margin)
 
     def cost(self, alpha: float | None = None) -> Cost:
         """Cost factors and weights of a pass; factors scaled by ``sqrt(alpha)`` when given.
@@ -259,8 +298,16 @@ class I2C:
                     alpha: float, beta: float, out: Pass, mode: int | None = None,
                     noise: np.ndarray | None = None,
                     target: tuple[np.ndarray, np.ndarray] | None = None) -> int:
-        """:meth:`run_pass` returning the status code instead of raising."""
+        """:meth:`run_pass` returning the status code instead of raising.
+
+        Under ``nuv`` and ``active`` the box factor is re-estimated from the prior
+        ``(pm, pS)`` first.
+        """
         task = self.task
+        if self.bounds in (BOUNDS_NUV, BOUNDS_ACTIVE):
+            factor = box_factor if self.bounds == BOUNDS_NUV else active_factor
+            factor(np.ascontiguousarray(pm), np.ascontiguousarray(pS), task.nx, self._lo,
+                   self._hi, self._box_weight, float(alpha), self._box_mean, self._box_var)
         return int(forward_backward_plain(
             task.dynamics, task.phi, task.phi_T, self.settings(mode, noise), x0, S0,
             np.ascontiguousarray(pm), np.ascontiguousarray(pS), self.cost(alpha),
@@ -356,7 +403,10 @@ class I2C:
 
         def g(pts: np.ndarray) -> np.ndarray:
             flat = pts.reshape(-1, pts.shape[-1])
-            return task.features(flat[:, :nx], flat[:, nx:])
+            u = flat[:, nx:]
+            if mapped(self.bounds):
+                u = squash_inputs(u, self._lo, self._hi, self.bounds, self._margin)
+            return task.features(flat[:, :nx], u)
 
         return expected_cost(self.rule, self.prm, out.ms, out.Ss, out.mT, out.ST, cost.W,
                              self._zstar, cost.Qf, self._zTstar, nx, g, task.phi_T)
@@ -398,18 +448,25 @@ class I2C:
         except np.linalg.LinAlgError as error:
             raise SolverError(self.explain(f'the posterior state covariance is singular '
                                            f'({error}): no policy can be read out')) from None
+        mu = ms[:, nx:].copy()
+        if mapped(self.bounds):
+            K, k, Sigma, mu, Su = input_space(K, k, Sigma, ms[:, :nx], mu, Su, self._lo,
+                                              self._hi, self.bounds, self._margin)
         expert = self.mode == constants.EXPERT
         policy = Policy(K=K, k=k, Sigma=Sigma, mx=ms[:, :nx].copy(), Sx=Sx.copy(),
-                        mu=ms[:, nx:].copy(), Su=Su.copy(), u_min=np.asarray(task.u_min),
+                        mu=mu, Su=Su.copy(), u_min=np.asarray(task.u_min),
                         u_max=np.asarray(task.u_max), expert=expert,
                         threshold=self.threshold if expert else np.inf, Sx_inv=Sx_inv)
+        if self.bounds != BOUNDS_CLIP:
+            policy = clamp_policy(policy, NUV_TOLERANCE if self.bounds == BOUNDS_NUV
+                                  else TOLERANCE)
         if expert:
             policy = self.execution_policy(policy, x0, S0)
         state_mean = np.vstack([ms[:, :nx], out.mT[None]])
         state_cov = np.concatenate([Sx, out.ST[None]], axis=0)
         return Solution(
             policy=policy, state_mean=state_mean, state_cov=state_cov,
-            input_mean=ms[:, nx:].copy(), input_cov=Su.copy(), input_cov_conditional=Sigma,
+            input_mean=mu.copy(), input_cov=Su.copy(), input_cov_conditional=Sigma,
             joint_mean=ms, joint_cov=Ss,
             terminal_prediction=(out.mpred[-1].copy(), out.Spred[-1].copy()),
             alpha=float(alpha), alpha_history=alphas, expected_cost_history=costs,

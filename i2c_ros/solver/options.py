@@ -41,6 +41,7 @@ from i2c_ros.inference.rules import RULES
 from i2c_ros.solver.constants import (
     EXECUTION_GATES,
     GATES,
+    INPUT_BOUNDS,
     MODES,
     OPT_SCHEDULES,
     SCHEDULES,
@@ -248,6 +249,25 @@ class SolverOptions:
                                        'probability for a whole trajectory to stay inside '
                                        '(per step 1 - (1 - p) / H, the union bound) instead '
                                        'of per step.')
+    # Input bounds (issue 26): how [u_min, u_max] enter the inference.
+    input_bounds: str = option('off', 'How the input bounds enter the inference (docs/method.md, '
+                               '"Input bounds"): clip (saturation inside the dynamics '
+                               'only), clamp (and the controller clamped at read-out, zero '
+                               'gains on clamped inputs), nuv (a box prior on the inputs '
+                               're-estimated from the posterior each iteration, then clamped), '
+                               'squash (inference on v, u = squash(v) inside the bounds), '
+                               'active (the box prior only on inputs on or past a bound, '
+                               'then clamped) or smooth (as squash with a clip that is the '
+                               'identity inside the margins); off means the task default.',
+                               choices=('off', *INPUT_BOUNDS), cold=True, zero=TASK_DEFAULT)
+    nuv_weight: float = option(100.0, 'Slope of the nuv (and active) box prior: its '
+                               'penalty per unit of input beyond a bound is nuv_weight / '
+                               '(u_max - u_min) in units of the cost J (method "Input '
+                               'bounds").', low=1e-6, high=1e12, cold=True)
+    smooth_margin: float = option(0.05, 'Margin of the smooth input bounds as a fraction of '
+                                  'u_max - u_min: the map is the identity inside the bounds '
+                                  'moved in by it and saturates smoothly across it (method '
+                                  '"Input bounds").', low=1e-4, high=0.5, cold=True)
 
     def __post_init__(self) -> None:
         _validate(self, SolverOptions)

@@ -37,7 +37,15 @@ class Model(NamedTuple):
 
 
 class Settings(NamedTuple):
-    """Inference rule and its parameters, prior mode, expert gate and the model's noise."""
+    """Inference rule and its parameters, prior mode, expert gate, the model's noise and bounds.
+
+    The input bounds (docs/method.md, "Input bounds"): ``bounds`` a ``BOUNDS_*`` code,
+    ``lo``, ``hi`` the box; under ``BOUNDS_NUV`` the box factor of each cell and input,
+    ``box_mean``, ``box_var`` (``(H, nu)``, :mod:`i2c_ros.solver.box_prior`), re-estimated by
+    the caller before each pass with ``box_weight`` (also under ``BOUNDS_ACTIVE``,
+    :mod:`i2c_ros.solver.active_set`); empty otherwise. ``margin``: the smooth clip's
+    margin fraction under ``BOUNDS_SMOOTH`` (:mod:`i2c_ros.solver.smooth_clip`).
+    """
 
     rule: int
     prm: Array        # [ut_alpha, ut_beta, ut_kappa, linearize_eps]
@@ -45,6 +53,13 @@ class Settings(NamedTuple):
     gate: int
     threshold: float  # chi-squared quantile of the gate
     noise: Array      # (nx, nx) planner model process noise Sigma_eta
+    bounds: int = 0   # constants.BOUNDS_*
+    lo: Array = np.zeros(0)
+    hi: Array = np.zeros(0)
+    box_weight: Array = np.zeros(0)      # (nu,)
+    box_mean: Array = np.zeros((0, 0))   # (H, nu)
+    box_var: Array = np.zeros((0, 0))
+    margin: float = 0.0
 
 
 class Cost(NamedTuple):
@@ -127,6 +142,8 @@ class Scratch(NamedTuple):
     cols: Array  # (n,) integer scratch of the linearisation's moments and cost rows
     jcount: Array  # nonzero pattern of jz (jacobian_cost.row_pattern)
     jcols: Array
+    U: Array     # (npt, nu) squashed inputs at the points (constants.BOUNDS_SQUASH)
+    zs: Array    # (n,) a joint point with its input squashed
 
 
 @kernel
@@ -149,4 +166,4 @@ def scratch(rule: int, H: int, nx: int, n: int, nz: int, nzt: int, r: int,
                    np.empty((nptx, nzt)), np.empty(nzt), np.empty((nzt, nzt)),
                    np.empty((nx, nzt)), np.empty(r, np.int64), np.empty(rt, np.int64),
                    np.empty((nx, n)), jz, np.empty(n, np.int64), np.empty(nz, np.int64),
-                   np.empty((nz, n), np.int64))
+                   np.empty((nz, n), np.int64), np.empty((npt, n - nx)), np.empty(n))

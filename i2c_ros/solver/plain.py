@@ -14,8 +14,11 @@ import numpy as np
 
 from i2c_ros.inference.rules import fill_points, floored_points, moments, n_points
 from i2c_ros.numerics.linalg import FLOOR_ATTEMPTS, floor_for
+from i2c_ros.solver.box_prior import box_update
 from i2c_ros.solver.cells import cost_update, joint_prior, predict, rts_step, selection, workspace
 from i2c_ros.solver.constants import (
+    BOUNDS_ACTIVE,
+    BOUNDS_NUV,
     NOT_FINITE,
     NOT_PD,
     OK,
@@ -23,6 +26,7 @@ from i2c_ros.solver.constants import (
     TERMINAL_TARGET,
 )
 from i2c_ros.solver.passes import Cost, Pass, Settings, Terminal
+from i2c_ros.solver.squash import mapped, squash_inputs
 from i2c_ros.solver.terminal import fuse_target
 
 Array = np.ndarray
@@ -57,8 +61,17 @@ def _terminal_cost(phi_T: Features, s: Settings, mx: Array, Sx: Array, cost: Cos
 def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Settings,
                            x0: Array, S0: Array, prior_m: Array, prior_S: Array, cost: Cost,
                            terminal: Terminal, beta: float, out: Pass) -> int:
-    """One E-step around numpy functions; ``cost`` holds factors scaled by ``sqrt(alpha)``."""
+    """One E-step around numpy functions; ``cost`` holds factors scaled by ``sqrt(alpha)``.
+
+    The input bounds of ``s`` as in the compiled pass: under ``squash`` and ``smooth`` the
+    dynamics and the input features see ``map(v)``, under ``nuv`` and ``active`` each cell's
+    cost update is followed by its box factor (:func:`~i2c_ros.solver.box_prior.box_update`).
+    """
     H, n = prior_m.shape
+
+    def inputs(v: Array) -> Array:
+        return squash_inputs(v, s.lo, s.hi, s.bounds, s.margin) if mapped(s.bounds) else v
+
     nx = x0.shape[0]
     nz = cost.F.shape[0]
     work = workspace(n, nz, cost.FT.shape[0])
@@ -83,7 +96,7 @@ def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Setti
                 break
             if not fill_points(s.rule, m_s, S_s, s.prm, pts, wm, wc, low):
                 continue
-            Z = np.concatenate([phi(pts[:, :nx]), pts[:, nx:]], axis=1)
+            Z = np.concatenate([phi(pts[:, :nx]), inputs(pts[:, nx:])], axis=1)
             moments(s.rule, m_s, S_s, pts, Z, wm, wc, mz, Sz, Csz)
             if cost_update(m_s, S_s, mz, Sz, Csz, cost.zstar, cost.F, sel, out.mf[t],
                            out.Sf[t], work):
@@ -91,9 +104,11 @@ def forward_backward_plain(f: Dynamics, phi: Features, phi_T: Features, s: Setti
                 break
         if not updated:
             return NOT_PD
+        if s.bounds == BOUNDS_NUV or s.bounds == BOUNDS_ACTIVE:
+            box_update(out.mf[t], out.Sf[t], nx, s.box_mean[t], s.box_var[t], np.empty(n))
         if not floored_points(s.rule, out.mf[t], out.Sf[t], s.prm, pts, wm, wc, low):
             return NOT_PD
-        Y = np.ascontiguousarray(f(pts[:, :nx], pts[:, nx:]), dtype=float)
+        Y = np.ascontiguousarray(f(pts[:, :nx], inputs(pts[:, nx:])), dtype=float)
         moments(s.rule, out.mf[t], out.Sf[t], pts, Y, wm, wc, out.mpred[t], P, Csx)
         if not predict(out.mpred[t], P, Csx, s.noise, out.mpred[t], out.Spred[t], out.gain[t],
                        work):

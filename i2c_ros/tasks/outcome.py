@@ -29,6 +29,9 @@ Reach (URDF tasks with a Cartesian target: ``Task.target_position_index``)
     (``<=``). :func:`reach`: reached (within, held through the end), the error at the last
     state and its maximum over the last ``UPRIGHT_HOLD_S``, and the time to target
     (:func:`settled_from`: the first state after which it stays within to the end).
+Joint limits (URDF tasks: ``Task.position_limits``)
+    :func:`joint_limit_violations`: the recorded states with a joint position past its
+    limit (strictly).
 """
 from __future__ import annotations
 
@@ -200,7 +203,22 @@ def reach(task: Task, t: np.ndarray, states: np.ndarray,
                  time_to_target_s=None if settled is None else settled - float(t[0]))
 
 
+def joint_limit_violations(positions: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                           ) -> int:
+    """How many recorded states ``positions (T, nq)`` are past a position limit.
+
+    A state counts once however many of its joints are past ``lower`` or ``upper``
+    (per joint, ``-inf`` and ``inf``: none; the URDF's limits, ``Task.position_limits``).
+    """
+    q = np.asarray(positions, dtype=float)
+    if q.ndim != 2 or q.shape[1] != np.size(lower) or np.shape(lower) != np.shape(upper):
+        raise ValueError(f'positions must be (T, {np.size(lower)}) for {np.size(lower)} '
+                         f'limits, got shape {q.shape}')
+    past = (q < np.asarray(lower, dtype=float)) | (q > np.asarray(upper, dtype=float))
+    return int(np.count_nonzero(past.any(axis=1)))
+
+
 __all__ = ['REACH_TOLERANCE_M', 'UPRIGHT_HOLD_S', 'UPRIGHT_THRESHOLD', 'FirstHeld', 'Reach',
            'angle_from_upright', 'first_held', 'held_to_end', 'joint_angles_from_upright',
-           'joints_upright', 'last_second', 'position_error', 'reach', 'settled_from',
-           'upright', 'upright_angles', 'upright_states', 'wrap_angle']
+           'joint_limit_violations', 'joints_upright', 'last_second', 'position_error',
+           'reach', 'settled_from', 'upright', 'upright_angles', 'upright_states', 'wrap_angle']

@@ -49,7 +49,7 @@ import numpy as np
 from i2c_ros.tasks.cartpole import cartpole
 from i2c_ros.tasks.linear import linear_covariance
 from i2c_ros.tasks.pendulum import pendulum
-from i2c_ros.tasks.robots import double_pendulum, ur5_reach, urdf_task
+from i2c_ros.tasks.robots import double_pendulum, ur5_reach, ur5_reach_limited, urdf_task
 from i2c_ros.tasks.task import Task
 from i2c_ros.tasks.validation import TaskError, validate_task
 
@@ -57,8 +57,10 @@ Factory = Callable[..., Task]
 ENTRY_POINT_GROUP = 'i2c_ros.tasks'
 BUILTIN: dict[str, Factory] = {
     'pendulum': pendulum, 'cartpole': cartpole, 'linear_covariance': linear_covariance,
-    'double_pendulum': double_pendulum, 'ur5_reach': ur5_reach, 'urdf': urdf_task}
-FORWARDS: dict[Factory, Factory] = {double_pendulum: urdf_task, ur5_reach: urdf_task}
+    'double_pendulum': double_pendulum, 'ur5_reach': ur5_reach,
+    'ur5_reach_limited': ur5_reach_limited, 'urdf': urdf_task}
+FORWARDS: dict[Factory, Factory] = {double_pendulum: urdf_task, ur5_reach: urdf_task,
+                                    ur5_reach_limited: urdf_task}
 """Built-ins that pass their keyword arguments (``**changes``) on to another factory, whose
 annotations :func:`check_arguments` checks them against."""
 

@@ -58,7 +58,12 @@ class Task:
     ``cost_weights``: the named weights ``Q``, ``R`` and ``Qf`` were built from
     (:class:`~i2c_ros.tasks.weights.CostWeights`, URDF tasks). ``arm``: the robot and its
     end-effector frame (a :class:`~i2c_ros.tasks.robots.kinematics.Arm`, URDF tasks),
-    for kinematics at run time.
+    for kinematics at run time. ``joint_limits``: the joint-limit features at the end of
+    ``phi`` (a :class:`~i2c_ros.tasks.robots.joint_limits.JointLimits`, URDF tasks with
+    ``joint_limits``). ``input_bounds``: how the solver brings ``[u_min, u_max]``
+    into the inference unless told otherwise (its option ``input_bounds``,
+    :data:`~i2c_ros.solver.constants.INPUT_BOUNDS`); ``clip``, the saturation inside
+    :attr:`dynamics` alone, for the built-in pendulum and cart-pole (method section 7).
     """
 
     name: str
@@ -98,13 +103,24 @@ class Task:
     goal_joints: tuple[tuple[str, int, int], ...] = ()
     cost_weights: CostWeights | None = None
     covariance_target: CovarianceTarget | None = None
+    input_bounds: str = 'clip'
     compiled: CompiledModel | None = field(default=None, compare=False)
     arm: Any = field(default=None, compare=False, repr=False)
+    joint_limits: Any = field(default=None, compare=False, repr=False)
 
     @property
     def nphi(self) -> int:
         """Dimension of the running state features ``phi(x)``."""
         return int(self.Q.shape[0])
+
+    @property
+    def constraint_features(self) -> int:
+        """How many of the last features of ``phi`` (and ``phi_T``) are constraints.
+
+        The joint-limit features (:mod:`~i2c_ros.tasks.robots.joint_limits`): the M-step
+        does not count them as observations (method section 5).
+        """
+        return 0 if self.joint_limits is None else int(self.joint_limits.size)
 
     @property
     def nz(self) -> int:

@@ -7,10 +7,11 @@ numbers, :class:`CostWeights`::
                + sum_i w_u (u_i - u*_i)^2 / u_max_i^2
         + terminal: the same state terms times ``terminal_scale``
 
-over the features ``phi = [q; v; p; r]`` (``p`` the frame's position and ``r`` its
-orientation feature, each present only where the task has them). :func:`weight_matrices`
-is the only place that builds ``Q``, ``R`` and ``Qf`` from these numbers: the task's
-construction and the live weights of the planner
+over the features ``phi = [q; v; p; r; c]`` (``p`` the frame's position, ``r`` its
+orientation feature and ``c`` the joint-limit features, each present only where the task
+has them; ``c`` weighs ``limit_weight`` each, in ``Qf`` times ``terminal_scale``).
+:func:`weight_matrices` is the only place that builds ``Q``, ``R`` and ``Qf`` from these
+numbers: the task's construction and the live weights of the planner
 (:func:`i2c_ros.planner.weights.apply_weights`) both call it, so the two cannot drift.
 The orientation weight counts only while the task has an orientation goal
 (``orientation_active``): a position-only goal leaves the orientation cost at zero.
@@ -34,7 +35,12 @@ class WeightError(ValueError):
 
 @dataclass(frozen=True)
 class CostWeights:
-    """The six numbers of a URDF task's cost (module docstring), each finite and >= 0."""
+    """The six numbers of a URDF task's cost (module docstring), each finite and >= 0.
+
+    ``limit_weight``: the weight of the joint-limit features
+    (:mod:`i2c_ros.tasks.robots.joint_limits`), 0 for a task without them; fixed when
+    the task is built (not one of the :data:`WEIGHT_NAMES`, so not a live weight).
+    """
 
     position_weight: float = 0.0
     orientation_weight: float = 0.0
@@ -42,6 +48,7 @@ class CostWeights:
     velocity_weight: float = 1.0
     torque_weight: float = 1.0
     terminal_scale: float = 10.0
+    limit_weight: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -78,12 +85,14 @@ def weight_matrices(weights: CostWeights, n: int, u_max: Array, n_position: int,
     ``u_max``: the actuated inputs' limits; ``n_position`` and ``n_orientation``: the
     sizes of the frame's position and orientation features in ``phi`` (0 without them);
     ``orientation_active``: whether the orientation weight counts (an orientation goal).
+    A positive ``limit_weight`` weighs the ``2 n`` joint-limit features after them.
     """
     w = weights
     orientation = w.orientation_weight if orientation_active else 0.0
     state_w = np.concatenate([np.full(n, w.joint_weight), np.full(n, w.velocity_weight),
                               np.full(n_position, w.position_weight),
-                              np.full(n_orientation, orientation)])
+                              np.full(n_orientation, orientation),
+                              np.full(2 * n if w.limit_weight > 0.0 else 0, w.limit_weight)])
     hi = np.asarray(u_max, dtype=float)
     return (np.diag(state_w), np.diag(w.torque_weight / hi ** 2),
             w.terminal_scale * np.diag(state_w))

@@ -100,3 +100,106 @@ def test_ilqr_leaves_the_hanging_cartpole_saddle():
     assert res.cost_history[1] / res.cost_history[0] > 1 - 1e-6  # the tiny first step
     assert res.converged and res.cost < 0.4 * res.cost_history[0]
     assert upright_cosine(task, res.xs) > 0.99
+
+
+def _box_qp_by_enumeration(Hm, g, lower, upper):
+    """The exact box-QP minimum: every assignment of each coordinate to lower, upper or free."""
+    import itertools
+
+    n = g.shape[0]
+    best, best_x = np.inf, None
+    for kinds in itertools.product((0, 1, 2), repeat=n):
+        x = np.zeros(n)
+        fixed = np.array([k != 2 for k in kinds])
+        x[fixed] = [lower[i] if kinds[i] == 0 else upper[i] for i in range(n) if fixed[i]]
+        free = ~fixed
+        if free.any():
+            rhs = g[free] + Hm[np.ix_(free, fixed)] @ x[fixed]
+            x[free] = -np.linalg.solve(Hm[np.ix_(free, free)], rhs)
+        if np.all(x >= lower - 1e-12) and np.all(x <= upper + 1e-12):
+            value = g @ x + 0.5 * x @ Hm @ x
+            if value < best:
+                best, best_x = value, x
+    return best, best_x
+
+
+def test_box_qp_equals_the_enumerated_minimum_on_random_problems():
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        n = int(rng.integers(1, 5))
+        M = rng.standard_normal((n, n))
+        Hm = M @ M.T + 0.1 * np.eye(n)
+        g = 3.0 * rng.standard_normal(n)
+        lower, upper = -rng.uniform(0.1, 1.0, n), rng.uniform(0.1, 1.0, n)
+        best, best_x = _box_qp_by_enumeration(Hm, g, lower, upper)
+        x, status, free, _ = box_qp(Hm, g, lower, upper)
+        assert status > 0
+        assert g @ x + 0.5 * x @ Hm @ x == pytest.approx(best, abs=1e-9 * (1 + abs(best)))
+        np.testing.assert_allclose(x, best_x, atol=1e-6)
+        # the free mask is the active set: clamped coordinates sit on a bound
+        assert np.all((x[~free] == lower[~free]) | (x[~free] == upper[~free]))
+
+
+def _brute_force_inputs(task):
+    """The box-constrained optimum of a linear-quadratic task by a fine grid and a polish."""
+    from scipy.optimize import minimize
+
+    H, nu = task.horizon, task.nu
+
+    def cost(flat):
+        us = flat.reshape(H, nu)
+        return float(task.cost(rollout(task, us), us))
+
+    axes = [np.linspace(task.u_min[0], task.u_max[0], 21)] * (H * nu)
+    grid = np.stack(np.meshgrid(*axes, indexing='ij'), -1).reshape(-1, H, nu)
+    xs = np.repeat(task.x0[None], grid.shape[0], 0)
+    states = [xs]
+    for t in range(H):
+        xs = task.dynamics(xs, grid[:, t])
+        states.append(xs)
+    start = grid[int(np.argmin(task.cost(np.stack(states, 1), grid)))]
+    bounds = [(task.u_min[0], task.u_max[0])] * (H * nu)
+    res = minimize(cost, start.ravel(), method='L-BFGS-B', bounds=bounds,
+                   options={'ftol': 1e-15, 'gtol': 1e-12, 'maxiter': 10000})
+    return res.fun, res.x.reshape(H, nu)
+
+
+def _double_integrator(limit):
+    """A double integrator pushed from x0, inputs in ``[-limit, limit]``."""
+    A2 = np.array([[1.0, 0.1], [0.0, 1.0]])
+    B2 = np.array([[0.005], [0.1]])
+    return tasks.linear_quadratic(A2, B2, np.diag([10.0, 1.0]), np.array([[0.01]]),
+                                  np.diag([100.0, 10.0]), 4, np.array([2.0, 0.0]),
+                                  u_min=-limit, u_max=limit)
+
+
+@pytest.fixture(scope='module')
+def limited_task():
+    return _double_integrator(1.0)
+
+
+def test_box_ilqr_equals_the_brute_force_optimum(limited_task):
+    task = limited_task
+    free = ilqr(_double_integrator(np.inf), mu_init=0.0)
+    assert np.abs(free.us).max() > 2.0  # the unconstrained optimum leaves the box
+    best, best_us = _brute_force_inputs(task)
+    res = ilqr(task, mu_init=0.0)
+    assert res.converged
+    assert res.cost == pytest.approx(best, rel=1e-8)
+    np.testing.assert_allclose(res.us, best_us, atol=1e-5)
+    saturated = np.isclose(np.abs(res.us[:, 0]), 1.0)
+    assert saturated.any()
+    # box-DDP: a saturated input has no feedback (Tassa et al. 2014, eq. 12)
+    assert np.all(res.policy.K[saturated] == 0.0)
+
+
+def test_clamp_only_ilqr_keeps_gains_on_saturated_inputs(limited_task):
+    task = limited_task
+    box, clamp = ilqr(task, mu_init=0.0), ilqr(task, mu_init=0.0, limits='clamp')
+    assert clamp.name == 'ilqr_clamp' and clamp.info['limits'] == 'clamp'
+    assert np.all(np.abs(clamp.us) <= 1.0)
+    assert clamp.cost >= box.cost - 1e-9
+    saturated = np.isclose(np.abs(clamp.us[:, 0]), 1.0)
+    assert np.abs(clamp.policy.K[saturated]).max() > 0.0
+    with pytest.raises(ValueError, match='limits'):
+        ilqr(task, limits='squash')

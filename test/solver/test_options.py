@@ -109,7 +109,8 @@ def test_the_receding_horizon_takes_every_planner_option_to_its_solver():
                'alpha_max': 0.0, 'input_prior_cov': 3.0, 'smooth_terminal': False,
                'schedule': 'open_loop_first', 'open_loop_iterations': 3,
                'tempered_prior_scale': 2.0, 'execution_gate': 'posterior',
-               'gate_per_trajectory': False, 'predict_ahead': True}
+               'gate_per_trajectory': False, 'predict_ahead': True,
+               'input_bounds': 'squash', 'nuv_weight': 50.0, 'smooth_margin': 0.2}
     assert set(changes) == set(OPTIONS) - {'covariance_control'}
     planner = RecedingHorizon(tasks.pendulum(), {**changes, 'replan_rate': 5.0})
     assert planner.options.values() == {**changes, 'covariance_control': 'off'}
@@ -211,7 +212,8 @@ def test_the_objects_are_frozen_and_a_section_knows_only_its_own_names():
 
 
 def test_cold_options_and_their_changes():
-    assert set(COLD_OPTIONS) == {'horizon', 'alpha', 'input_prior_cov', 'model_process_noise'}
+    assert set(COLD_OPTIONS) == {'horizon', 'alpha', 'input_prior_cov', 'model_process_noise',
+                                 'input_bounds', 'nuv_weight', 'smooth_margin'}
     base = PlannerOptions()
     assert base.cold_changes(base.updated({'iterations_per_replan': 3, 'mode': 'feedback'})) \
         == ()
@@ -224,7 +226,8 @@ def test_what_zero_stands_for_is_declared_and_the_description_says_it():
     zeros = {name: o.zero for name, o in OPTIONS.items() if o.zero is not None}
     assert zeros == {'alpha': TASK_DEFAULT, 'input_prior_cov': TASK_DEFAULT,
                      'horizon': TASK_DEFAULT, 'model_process_noise': TASK_DEFAULT,
-                     'alpha_max': NONE, 'covariance_control': NONE}
+                     'alpha_max': NONE, 'covariance_control': NONE,
+                     'input_bounds': TASK_DEFAULT}
     for name, o in OPTIONS.items():
         if o.kind is str:
             assert (o.zero is not None) == ('off' in o.choices), name

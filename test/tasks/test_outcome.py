@@ -136,3 +136,12 @@ def test_reach_of_a_target_held_and_left():
     assert r.time_to_target_s == pytest.approx(1.7, abs=1e-9)
     loose = outcome.reach(ur5, t, states, tolerance=1.0)
     assert loose is not None and loose.reached and loose.time_to_target_s == 0.0
+
+
+def test_joint_limit_violations_count_states_past_a_limit_strictly():
+    lower, upper = np.array([-1.0, -np.inf]), np.array([1.0, np.inf])
+    q = np.array([[0.0, 0.0], [1.0, -50.0], [1.01, 0.0], [-1.5, 90.0], [1.2, -1e9]])
+    assert outcome.joint_limit_violations(q, lower, upper) == 3
+    assert outcome.joint_limit_violations(q[:2], lower, upper) == 0
+    with pytest.raises(ValueError, match='positions must be'):
+        outcome.joint_limit_violations(q[:, :1], lower, upper)

@@ -5,10 +5,12 @@ text of ``robot_description`` or an example-robot-data name (:mod:`.description`
 step and features are Pinocchio's articulated-body algorithm and forward kinematics as
 CasADi expressions (:mod:`.symbolic`), run as generated C code from the compiled E-step
 (:mod:`.native`), or through Pinocchio's Python API (:mod:`.pinocchio_path`). The
-shipped tasks are :func:`double_pendulum` and :func:`ur5_reach` (:mod:`.shipped`).
+shipped tasks are :func:`double_pendulum`, :func:`ur5_reach` and
+:func:`ur5_reach_limited` (:mod:`.shipped`).
 """
 from i2c_ros.tasks.robots.description import Robot, load_robot
-from i2c_ros.tasks.robots.shipped import double_pendulum, ur5_reach
+from i2c_ros.tasks.robots.shipped import double_pendulum, ur5_reach, ur5_reach_limited
 from i2c_ros.tasks.robots.urdf import urdf_task
 
-__all__ = ['Robot', 'double_pendulum', 'load_robot', 'ur5_reach', 'urdf_task']
+__all__ = ['Robot', 'double_pendulum', 'load_robot', 'ur5_reach', 'ur5_reach_limited',
+           'urdf_task']

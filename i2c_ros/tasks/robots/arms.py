@@ -29,8 +29,10 @@ class Arm:
     """One arm of :data:`ARMS`.
 
     The robot (a name, or a URDF file under example-robot-data), the tool frame, the start
-    posture over every URDF joint, the joints planned (``()``: all) and the direction of
-    the reach in the base frame.
+    posture over every URDF joint, the joints planned (``()``: all), the direction of
+    the reach in the base frame and whether the joint-limit features are on (the
+    kinova's URDF speeds do not allow its reach in the 1 s horizon: with them it stops
+    0.1 m short, docs/results/limits.md).
     """
 
     robot: str
@@ -38,6 +40,7 @@ class Arm:
     q0: tuple[float, ...]
     planned: tuple[str, ...] = ()
     direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    joint_limits: bool = True
 
 
 ARMS = {
@@ -51,7 +54,7 @@ ARMS = {
     'z1': Arm('z1', 'gripperStator', (0.0, 1.5, -1.0, -0.5, 0.0, 0.0, 0.0),
               tuple(f'joint{i}' for i in range(1, 7))),
     'kinova': Arm('kinova', 'j2s6s200_end_effector', (4.80, 2.92, 1.00, 4.20, 1.44, 1.32),
-                  direction=(0.0, 0.0, -1.0)),
+                  direction=(0.0, 0.0, -1.0), joint_limits=False),
 }
 """The example arms (their start postures bent, away from singularities and limits)."""
 
@@ -90,7 +93,7 @@ def arm_reach_args(name: str) -> dict[str, Any]:
     target = start_position(name) + REACH * direction / np.linalg.norm(direction)
     return dict(UR5_WEIGHTS, robot=_source(arm.robot), name=f'{name}_reach',
                 frame=arm.frame, q0=list(arm.q0), target_position=[float(v) for v in target],
-                planned_joints=list(arm.planned) or None)
+                planned_joints=list(arm.planned) or None, joint_limits=arm.joint_limits)
 
 
 def arm_reach(name: str, **changes: Any) -> Task:

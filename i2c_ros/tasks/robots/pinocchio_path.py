@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from i2c_ros.tasks.robots import joint_limits
 from i2c_ros.tasks.robots.description import Robot, pinocchio
 from i2c_ros.tasks.robots.native import TANGENT_TOL
 from i2c_ros.tasks.robots.symbolic import IMPLICIT, INERTIA_PARAMS, Layout
@@ -50,7 +51,8 @@ class PinocchioModel:
     """Batched ``f(x, u)`` and ``phi(x)`` of a robot at parameters ``p`` (module docstring)."""
 
     def __init__(self, robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None,
-                 params: Array, tangent: bool = True, rotation: Array | None = None) -> None:
+                 params: Array, tangent: bool = True, rotation: Array | None = None,
+                 limits: bool = False) -> None:
         pin = pinocchio()
         self.pin, self.robot = pin, robot
         self.layout = Layout(robot.nj, len(actuated))
@@ -70,7 +72,8 @@ class PinocchioModel:
             self.frame_id = model.addFrame(frame)
         self.model, self.data = model, model.createData()
         self.rotation = None if point is None or rotation is None else np.asarray(rotation, float)
-        self.nphi = 2 * robot.nj + (3 if point is not None else 0) \
+        self.limits = limits
+        self.nphi = 2 * robot.nj * (2 if limits else 1) + (3 if point is not None else 0) \
             + (9 if self.rotation is not None else 0)
 
     def _torque(self, v: Array, u: Array) -> Array:
@@ -127,11 +130,25 @@ class PinocchioModel:
         dq[:, :n] += np.eye(n)
         return np.vstack([dq, dv])
 
-    def phi_one(self, x: Array) -> Array:
-        """Features ``[q; v; p_point; r]`` of one state.
+    def _bounds(self) -> tuple[Array, Array, Array]:
+        """The limit features' bounds in ``p`` (:func:`~.symbolic.limit_features`)."""
+        L = self.layout
+        return self.p[L.limit_lower], self.p[L.limit_upper], self.p[L.limit_speed]
 
-        ``r``: :mod:`.symbolic`'s ``orientation_feature``, when a rotation is given.
+    def phi_one(self, x: Array) -> Array:
+        """Features ``[q; v; p_point; r; c]`` of one state.
+
+        ``r``: :mod:`.symbolic`'s ``orientation_feature``, when a rotation is given;
+        ``c``: the joint-limit features, when the model has them.
         """
+        base = self._base_features(x)
+        if not self.limits:
+            return base
+        return np.concatenate([base, joint_limits.features(np.asarray(x, float),
+                                                           self._bounds())])
+
+    def _base_features(self, x: Array) -> Array:
+        """``[q; v; p_point; r]`` of one state."""
         n = self.robot.nj
         if self.point is None:
             return np.array(x, dtype=float)
@@ -147,6 +164,8 @@ class PinocchioModel:
         n = self.robot.nj
         J = np.zeros((self.nphi, 2 * n))
         J[:2 * n] = np.eye(2 * n)
+        if self.limits:
+            J[-2 * n:] = joint_limits.jacobian(np.asarray(x, float), self._bounds())
         if self.point is not None:
             pin = self.pin
             frame = pin.computeFrameJacobian(self.model, self.data,
@@ -154,7 +173,7 @@ class PinocchioModel:
                                              pin.LOCAL_WORLD_ALIGNED)
             J[2 * n:2 * n + 3, :n] = frame[:3]
             if self.rotation is not None:
-                J[2 * n + 3:, :n] = self._rotation_jacobian(x, frame[3:])
+                J[2 * n + 3:2 * n + 12, :n] = self._rotation_jacobian(x, frame[3:])
         return J
 
     def _rotation_jacobian(self, x: Array, omega: Array) -> Array:
@@ -163,7 +182,7 @@ class PinocchioModel:
         Joint ``j`` turns every column ``c`` of ``R`` by ``d c / d q_j = omega_j x c``
         (``omega_j`` its angular Jacobian, base axes).
         """
-        R = self.phi_one(x)[2 * self.robot.nj + 3:].reshape(3, 3, order='F')
+        R = self._base_features(x)[2 * self.robot.nj + 3:].reshape(3, 3, order='F')
         cols = [np.cross(omega.T, R[:, c]).T for c in range(3)]
         return np.vstack(cols)
 

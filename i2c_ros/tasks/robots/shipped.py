@@ -1,4 +1,4 @@
-"""The two shipped robot tasks, from example-robot-data's URDFs (method sections 1, 7).
+"""The shipped robot tasks, from example-robot-data's URDFs (method sections 1, 7).
 
 - :func:`double_pendulum`: the double pendulum hanging at rest (``q = [pi, 0]``) swung
   up to the upright (``q = 0``, the tip at the top) and held there, with torque limits
@@ -10,7 +10,14 @@
   0.2-0.3 m away, and held there under gravity, within the URDF's effort limits.
   ``dt = 0.02`` s, ``H = 50`` (a 1 s look-ahead for replanning).
 
-Both take every :func:`~.urdf.urdf_task` argument (``urdf`` for a ``robot_description``
+- :func:`ur5_reach_limited`: the UR5 reach with the shoulder-lift joint's lower limit
+  tightened from the URDF's ``-2 pi`` to ``UR5_SHOULDER_LIFT_LOWER = -1.45`` rad: the
+  reach without limits takes it to -1.55 rad, so its plan crosses the limit; with the
+  joint-limit features (:mod:`.joint_limits`) at their stiff weight
+  (``STIFF_LIMIT_WEIGHT``) and ``limit_confidence = 0.95`` the arm reaches with the elbow
+  and wrist instead (docs/results/limits.md).
+
+All take every :func:`~.urdf.urdf_task` argument (``urdf`` for a ``robot_description``
 of the same robot, ``mass_scale`` and ``damping_scale`` for a mismatched plant).
 """
 from __future__ import annotations
@@ -19,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from i2c_ros.tasks.robots.joint_limits import STIFF_LIMIT_WEIGHT
 from i2c_ros.tasks.robots.urdf import urdf_task
 from i2c_ros.tasks.task import Task
 
@@ -31,6 +39,10 @@ UR5_WEIGHTS: dict[str, Any] = dict(
     torque_weight=1.0, terminal_scale=10.0, process_noise=1e-6, x0_cov=1e-6,
     input_prior_std=0.2, alpha0=0.1)
 """The UR5 reach's step, horizon, weights, noises and prior (reused by :mod:`.arms`)."""
+UR5_SHOULDER_LIFT_LOWER = -1.45
+"""The tightened lower limit (rad) of the UR5's shoulder-lift joint in the limited reach."""
+UR5_LIMIT_CONFIDENCE = 0.95
+"""The limited reach's ``limit_confidence``."""
 
 
 def double_pendulum(**changes: Any) -> Task:
@@ -52,3 +64,13 @@ def ur5_reach(**changes: Any) -> Task:
                                 q0=UR5_Q0, target_position=UR5_TARGET)
     args.update(changes)
     return urdf_task(**args)
+
+
+def ur5_reach_limited(**changes: Any) -> Task:
+    """UR5 reach with the shoulder-lift limit tightened (module docstring)."""
+    args: dict[str, Any] = dict(
+        name='ur5_reach_limited', limit_confidence=UR5_LIMIT_CONFIDENCE,
+        limit_weight=STIFF_LIMIT_WEIGHT,
+        position_limits={'shoulder_lift_joint': (UR5_SHOULDER_LIFT_LOWER, 2.0 * np.pi)})
+    args.update(changes)
+    return ur5_reach(**args)

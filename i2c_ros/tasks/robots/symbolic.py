@@ -30,10 +30,11 @@ speed limits: without it the explicit step diverges (velocity-squared terms) at 
 sigma points of a closed loop that spreads, as the double pendulum's does. A hard clip
 would give every sigma point beyond it the same velocity, and a singular prediction.
 
-Features ``phi(x) = [q; v; p_frame(q); r_frame(q)]`` (the frame's position in the base
-frame, when a frame is given, and its orientation feature :func:`orientation_feature`,
-when an orientation is asked); the task's weights pick the joint-space goal, the
-end-effector goal and the regularisation (method section 1).
+Features ``phi(x) = [q; v; p_frame(q); r_frame(q); c(x)]`` (the frame's position in the
+base frame, when a frame is given, its orientation feature :func:`orientation_feature`,
+when an orientation is asked, and the joint-limit features :func:`limit_features`, when
+the task has joint limits); the task's weights pick the joint-space goal, the
+end-effector goal, the regularisation and the limits (method section 1).
 """
 from __future__ import annotations
 
@@ -100,18 +101,39 @@ class Layout:
         start = HEADER + 2 * self.nu + 4 * self.nj
         return slice(start, start + INERTIA_PARAMS * self.nj)
 
+    def _limit_slice(self, k: int) -> slice:
+        start = HEADER + 2 * self.nu + (4 + INERTIA_PARAMS + k) * self.nj
+        return slice(start, start + self.nj)
+
+    @property
+    def limit_lower(self) -> slice:
+        """Lower position bounds of the limit features (``-inf``: none)."""
+        return self._limit_slice(0)
+
+    @property
+    def limit_upper(self) -> slice:
+        """Upper position bounds of the limit features (``inf``: none)."""
+        return self._limit_slice(1)
+
+    @property
+    def limit_speed(self) -> slice:
+        """Speed bounds of the limit features (``inf``: none)."""
+        return self._limit_slice(2)
+
     @property
     def size(self) -> int:
         """Length of ``p``."""
-        return HEADER + 2 * self.nu + 4 * self.nj + INERTIA_PARAMS * self.nj
+        return HEADER + 2 * self.nu + (7 + INERTIA_PARAMS) * self.nj
 
     def pack(self, dt: float, gravity: Array, friction_eps: float, u_min: Array, u_max: Array,
              damping: Array, friction: Array, inertia: Array, v_max: Array | None = None,
-             armature: Array | None = None, implicit: bool = False) -> Array:
+             armature: Array | None = None, implicit: bool = False,
+             bounds: tuple[Array, Array, Array] | None = None) -> Array:
         """The parameter vector ``p`` (``c = 1``: linearly implicit dissipation).
 
         ``p = [dt, g (3), eps, c, u_min, u_max, damping, friction, v_max, armature,
-        inertia]`` (module docstring).
+        inertia, limit_lower, limit_upper, limit_speed]`` (module docstring); ``bounds``:
+        the limit features' ``(lower, upper, speed)`` (default none: infinite).
         """
         p = np.empty(self.size)
         p[0], p[1:4], p[4], p[IMPLICIT] = dt, gravity, friction_eps, float(bool(implicit))
@@ -120,6 +142,8 @@ class Layout:
         p[self.v_max] = np.inf if v_max is None else v_max
         p[self.armature] = 0.0 if armature is None else armature
         p[self.inertia] = np.asarray(inertia, dtype=float).ravel()
+        lower, upper, speed = (-np.inf, np.inf, np.inf) if bounds is None else bounds
+        p[self.limit_lower], p[self.limit_upper], p[self.limit_speed] = lower, upper, speed
         return p
 
 
@@ -127,6 +151,28 @@ def soft_bound(v: Sym, a: Sym) -> Sym:
     """``v`` for ``|v| <= a``, else ``sign(v) (a + a tanh((|v| - a) / a))`` (C1, increasing)."""
     excess = ca.fmax(ca.fabs(v) - a, 0.0)
     return ca.if_else(ca.fabs(v) <= a, v, ca.sign(v) * (a + a * ca.tanh(excess / a)))
+
+
+def hinge(d: Sym) -> Sym:
+    """``max(d, 0)``: the violation ``d`` of a bound where it is violated, else 0."""
+    return ca.fmax(d, 0.0)
+
+
+def limit_features(q: Sym, v: Sym, p: Sym, layout: Layout) -> Sym:
+    """The joint-limit features ``[c_q; c_v]`` (:mod:`.joint_limits`), one of each per joint.
+
+    ``c_q = hinge(q - upper) - hinge(lower - q)`` and ``c_v = hinge(v - speed) -
+    hinge(-speed - v)`` on the bounds in ``p`` (:attr:`Layout.limit_lower` and the
+    others): zero, with a zero Jacobian, inside the bounds, the signed violation past
+    them; with the target 0 and weight ``w`` each adds the squared hinge ``w d^2`` to the
+    cost (method section 1). CasADi's derivative of ``fmax`` is the exact one away from
+    the bound.
+    """
+    lower, upper, speed = (p[s] for s in (layout.limit_lower, layout.limit_upper,
+                                          layout.limit_speed))
+    c_q = hinge(q - upper) - hinge(lower - q)
+    c_v = hinge(v - speed) - hinge(-speed - v)
+    return ca.vertcat(c_q, c_v)
 
 
 def _skew(a: Sym) -> Sym:
@@ -290,7 +336,8 @@ class Expressions:
 
 
 def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] | None,
-                armed: Sequence[int] = (), rotation: Array | None = None) -> Expressions:
+                armed: Sequence[int] = (), rotation: Array | None = None,
+                limits: bool = False) -> Expressions:
     """The step and features of ``robot`` (module docstring).
 
     ``actuated``: the joint index of each input; ``point``: ``(joint, position in the
@@ -299,7 +346,8 @@ def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] 
     (:func:`armed_joints`), the others' stays ``S_i' U_i``, as the same floating-point
     operations as a model without that term; ``rotation``: the frame's rotation in the
     point's joint frame, for the orientation feature (:func:`orientation_feature`) after
-    the position, or ``None`` for none.
+    the position, or ``None`` for none; ``limits``: the joint-limit features
+    (:func:`limit_features`) last.
     """
     n, nu = robot.nj, len(actuated)
     layout = Layout(n, nu)
@@ -323,4 +371,6 @@ def expressions(robot: Robot, actuated: Sequence[int], point: tuple[int, Array] 
         parts.append(frame_position(robot, q, *point))
         if rotation is not None:
             parts.append(orientation_feature(robot, q, point[0], rotation))
+    if limits:
+        parts.append(limit_features(q, v, p, layout))
     return Expressions(x, u, p, step, ca.vertcat(*parts))

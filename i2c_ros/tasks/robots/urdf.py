@@ -53,11 +53,14 @@ with ``compiled=False``, through Pinocchio's Python API (:mod:`.pinocchio_path`)
 """
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from i2c_ros.tasks.model import CompiledModel, batch_dynamics, batch_features
+from i2c_ros.tasks.robots import joint_limits as jl
 from i2c_ros.tasks.robots.description import Robot, load_robot
 from i2c_ros.tasks.robots.kinematics import (
     QUATERNION_TOLERANCE,
@@ -203,17 +206,18 @@ def _arm(robot: Robot, joints: list[int], frame: str, frame_offset: Sequence[flo
 
 
 def compiled_model(robot: Robot, actuated: list[int], point: tuple[int, Array] | None,
-                   params: Array, tangent: bool = True, rotation: Array | None = None
-                   ) -> CompiledModel:
+                   params: Array, tangent: bool = True, rotation: Array | None = None,
+                   limits: bool = False) -> CompiledModel:
     """The robot's :class:`CompiledModel` (:mod:`.native`), its library loaded once.
 
     The code has the armature term on the joints that carry one at ``params``
     (:func:`~.symbolic.armed_joints`); parameters that give another joint one need
     their own model. ``rotation``: the frame's rotation in the point's joint, for the
-    orientation feature (:func:`~.symbolic.orientation_feature`; ``None``: none).
+    orientation feature (:func:`~.symbolic.orientation_feature`; ``None``: none);
+    ``limits``: the joint-limit features (:func:`~.symbolic.limit_features`).
     """
     armed = armed_joints(Layout(robot.nj, len(actuated)), params)
-    source = c_source(expressions(robot, actuated, point, armed, rotation))
+    source = c_source(expressions(robot, actuated, point, armed, rotation, limits))
     key = (source, tangent)
     if key not in _LIBRARIES:
         _LIBRARIES[key] = contract_functions(build_library(source), tangent)
@@ -252,16 +256,46 @@ def _goal(arm: Arm, q_start: Array, target_position: Sequence[float] | None,
 
 def _weights(position_weight: float, orientation_weight: float | None, joint_weight: float,
              velocity_weight: float, torque_weight: float, terminal_scale: float,
-             target_orientation: Sequence[float] | None) -> CostWeights:
+             target_orientation: Sequence[float] | None, limit_weight: float) -> CostWeights:
     """The task's :class:`~i2c_ros.tasks.weights.CostWeights`; one :class:`TaskError` line."""
     if orientation_weight is None:
         orientation_weight = 0.0 if target_orientation is None else \
             ORIENTATION_PER_POSITION * float(position_weight)
     try:
         return CostWeights(position_weight, orientation_weight, joint_weight,
-                           velocity_weight, torque_weight, terminal_scale)
+                           velocity_weight, torque_weight, terminal_scale, limit_weight)
     except WeightError as error:
         raise TaskError(str(error)) from None
+
+
+def _limited(robot: Robot, q_start: Array, position_limits: Mapping[str, Sequence[float]] | None,
+             joint_limits: bool, margin: float, confidence: float | None, weight: float
+             ) -> Robot:
+    """The robot with the ``position_limits`` given; bad limit inputs one :class:`TaskError`."""
+    lower, upper = jl.overridden(robot.joint_names, robot.lower, robot.upper, position_limits)
+    if joint_limits:
+        jl.check_options(float(margin), confidence, float(weight))
+        jl.check_start(robot.joint_names, q_start, lower, upper, float(margin))
+    return replace(robot, lower=lower, upper=upper)
+
+
+def _rebuild(model: CompiledModel | None, plain: PinocchioModel | None, params: Array,
+             layout: Layout, nphi: int) -> jl.Rebuild:
+    """The task's model at new limit bounds (:func:`~.joint_limits.tightened`)."""
+    nx = 2 * layout.nj
+
+    def at(bounds: Array) -> tuple[CompiledModel | None, object, object]:
+        p = params.copy()
+        p[layout.limit_lower], p[layout.limit_upper], p[layout.limit_speed] = bounds
+        if model is not None:
+            new = replace(model, params=p)
+            return new, batch_dynamics(new, nx), batch_features(new, nphi)
+        assert plain is not None
+        other = copy.copy(plain)
+        other.p = p
+        return None, other.dynamics, other.phi
+
+    return at
 
 
 def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '',
@@ -281,6 +315,9 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               terminal_scale: float = 10.0, process_noise: float = 1e-6,
               x0_cov: float = 1e-6, input_prior_std: float = 0.5, alpha0: float = 1.0,
               compiled: bool = True, tangent: bool = True, upright_index: int | None = None,
+              joint_limits: bool = True, limit_margin: float = 0.0,
+              limit_confidence: float | None = None, limit_weight: float = jl.LIMIT_WEIGHT,
+              position_limits: Mapping[str, Sequence[float]] | None = None,
               seed: int = 0) -> Task:
     """A task for the robot ``robot`` (file, URDF text or name) or ``urdf`` (text).
 
@@ -295,6 +332,9 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     ``damping``, ``friction``, ``v_max`` and a list of ``armature`` values cover the
     planned joints (``q0`` may also cover every URDF joint). ``target_orientation`` and
     ``orientation_weight``: the orientation feature (module docstring).
+    ``joint_limits``, ``limit_margin``, ``limit_confidence`` and ``limit_weight``: the
+    joint-limit features (:mod:`.joint_limits`); ``position_limits``: ``(lower, upper)``
+    by joint name in place of the URDF's.
     """
     description, start = _lock(load_robot(urdf or robot), planned_joints, locked_joints, q0)
     n = description.nj
@@ -302,43 +342,53 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     nu = len(joints)
     hi = _limits(description, joints, u_max)
     q_start = _vector('q0', start, n, np.zeros(n))
+    description = _limited(description, q_start, position_limits, joint_limits, limit_margin,
+                           limit_confidence, limit_weight)
     oriented = target_orientation is not None or orientation_weight is not None
     if oriented and not frame:
         raise TaskError('target_orientation and orientation_weight need the end-effector '
                         'frame (frame=...)')
     arm = _arm(description, joints, frame, frame_offset, oriented)
     weights = _weights(position_weight, orientation_weight, joint_weight, velocity_weight,
-                       torque_weight, terminal_scale, target_orientation)
+                       torque_weight, terminal_scale, target_orientation,
+                       float(limit_weight) if joint_limits else 0.0)
     q_goal, p_goal, R_goal = _goal(arm, q_start, target_position, target_q,
                                    target_orientation)
     inertia = description.inertia * float(mass_scale)
+    v_limits = _vector('v_max', v_max, n, description.velocity, infinite=True)
+    limits = jl.JointLimits(description.lower, description.upper, v_limits,
+                            float(limit_margin), limit_confidence, 0, np.zeros(n), np.zeros(n))
     params = Layout(n, nu).pack(
         dt, description.gravity, friction_eps, -hi, hi,
         _vector('damping', damping, n, description.damping) * float(damping_scale),
         _vector('friction', friction, n, description.friction), inertia,
         _vector('v_max', v_max, n, description.velocity, infinite=True),
-        _armature(description, armature), bool(implicit_damping))
+        _armature(description, armature), bool(implicit_damping), limits.bounds())
     point = None if arm.joint < 0 else (arm.joint, arm.offset)
     rotation = arm.rotation if oriented else None
     if compiled:
         model: CompiledModel | None = compiled_model(description, joints, point, params,
-                                                     tangent, rotation)
+                                                     tangent, rotation, joint_limits)
         assert model is not None
-        nphi = 2 * n + (3 if point is not None else 0) + (9 if oriented else 0)
+        nphi = 2 * n * (2 if joint_limits else 1) + (3 if point is not None else 0) \
+            + (9 if oriented else 0)
         f, phi = batch_dynamics(model, 2 * n), batch_features(model, nphi)
+        plain = None
     else:
-        plain = PinocchioModel(description, joints, point, params, tangent, rotation)
+        plain = PinocchioModel(description, joints, point, params, tangent, rotation,
+                               joint_limits)
         model, f, phi, nphi = None, plain.dynamics, plain.phi, plain.nphi
+    limits = replace(limits, index=nphi - 2 * n, rebuild=_rebuild(model, plain, params,
+                                                                   Layout(n, nu), nphi))
     u_goal = np.clip(arm.gravity(q_goal)[joints], -hi, hi)
     u_prior = np.clip(arm.gravity(q_start)[joints], -hi, hi)
     Q, R, Qf = weight_matrices(weights, n, hi, 3 if point is not None else 0,
                                9 if oriented else 0, target_orientation is not None)
     state_target = np.concatenate([q_goal, np.zeros(n), p_goal[: 3 if point is not None else 0]]
                                   + ([] if R_goal is None else
-                                     [R_goal.ravel(order='F') / np.sqrt(2.0)]))
+                                     [R_goal.ravel(order='F') / np.sqrt(2.0)])
+                                  + ([np.zeros(2 * n)] if joint_limits else []))
     rng = np.random.default_rng(seed)
-    v_limits = np.broadcast_to(_vector('v_max', v_max, n, description.velocity, infinite=True),
-                               (n,))
     return Task(
         name=name or f'urdf:{description.source}', nx=2 * n, nu=nu, dt=dt, horizon=horizon,
         x0=np.concatenate([q_start, np.zeros(n)]), x0_cov=x0_cov * np.eye(2 * n),
@@ -365,7 +415,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
         target_orientation=None if target_orientation is None else
         tuple(float(c) for c in _quaternion(target_orientation)),  # type: ignore[arg-type]
         goal_joints=tuple((j, i, n + i) for i, j in enumerate(description.joint_names)),
-        cost_weights=weights, compiled=model, arm=arm)
+        cost_weights=weights, compiled=model, arm=arm,
+        joint_limits=limits if joint_limits else None)
 
 
 __all__ = ['INERTIA_PARAMS', 'compiled_model', 'urdf_task']
