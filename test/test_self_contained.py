@@ -19,7 +19,8 @@ OUTSIDE = re.compile(r'\.\./shared|shared/design|method page|\bissue\b|\bissues 
 def _files() -> list[Path]:
     out = []
     for path in ROOT.rglob('*'):
-        if any(part in SKIP_DIRS or part.endswith('.egg-info') for part in path.parts):
+        if any(part in SKIP_DIRS or part.startswith('.venv') or part.endswith('.egg-info')
+               for part in path.parts):
             continue
         if path.is_file() and path.suffix in TEXT and path.stat().st_size < 2_000_000:
             out.append(path)

@@ -249,7 +249,7 @@ class SolverOptions:
                                        'probability for a whole trajectory to stay inside '
                                        '(per step 1 - (1 - p) / H, the union bound) instead '
                                        'of per step.')
-    # Input bounds (issue 26): how [u_min, u_max] enter the inference.
+    # Input bounds: how [u_min, u_max] enter the inference (docs/method.md section 11).
     input_bounds: str = option('off', 'How the input bounds enter the inference (docs/method.md, '
                                '"Input bounds"): clip (saturation inside the dynamics '
                                'only), clamp (and the controller clamped at read-out, zero '

@@ -111,7 +111,7 @@ def test_an_orientation_goal_turns_its_weight_on_and_a_position_goal_off(
     np.testing.assert_array_equal(np.diag(oriented.Q)[i:i + 9], 50.0)
     np.testing.assert_array_equal(np.diag(oriented.Qf)[i:i + 9], 500.0)
     assert oriented.target_orientation == (1.0, 0.0, 0.0, 0.0)
-    np.testing.assert_allclose(oriented.zT_target[i:] * np.sqrt(2.0),
+    np.testing.assert_allclose(oriented.zT_target[i:i + 9] * np.sqrt(2.0),
                                np.diag([1.0, -1.0, -1.0]).ravel(order='F'), atol=1e-12)
     x = np.concatenate([oriented.zT_target[:6], np.zeros(6)])
     distance, angle = goal_error(oriented, pose_goal(POINT, DOWN), x)

@@ -19,7 +19,7 @@ N = 6  # the UR5's joints
 
 @pytest.fixture(scope='module')
 def ur5() -> tasks.Task:
-    return tasks.make('ur5_reach')
+    return tasks.make('ur5_reach', {'joint_limits': True})
 
 
 def _states(task: tasks.Task) -> np.ndarray:
@@ -46,7 +46,7 @@ def test_limit_features_are_last_with_target_zero_and_their_weight(ur5: tasks.Ta
 
 
 def test_features_are_the_signed_violations_on_both_model_paths(ur5: tasks.Task) -> None:
-    plain = tasks.make('ur5_reach', {'compiled': False})
+    plain = tasks.make('ur5_reach', {'compiled': False, 'joint_limits': True})
     x = _states(ur5)
     c = ur5.phi(x)[:, -2 * N:]
     assert c == pytest.approx(plain.phi(x)[:, -2 * N:], abs=1e-12)
@@ -102,7 +102,7 @@ def test_live_weights_keep_the_limit_block(ur5: tasks.Task) -> None:
     ({'limit_margin': 3.2}, 'limit_margin 3.2 closes the limits of elbow_joint')])
 def test_bad_limit_inputs_are_refused_in_one_line(args: dict[str, object], words: str) -> None:
     with pytest.raises(TaskError) as error:
-        tasks.make('ur5_reach', args)
+        tasks.make('ur5_reach', {'joint_limits': True, **args})
     assert words in str(error.value) and '\n' not in str(error.value)
 
 

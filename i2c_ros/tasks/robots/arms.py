@@ -40,7 +40,7 @@ class Arm:
     q0: tuple[float, ...]
     planned: tuple[str, ...] = ()
     direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    joint_limits: bool = True
+    joint_limits: bool = False
 
 
 ARMS = {

@@ -69,7 +69,7 @@ def ur5_reach(**changes: Any) -> Task:
 def ur5_reach_limited(**changes: Any) -> Task:
     """UR5 reach with the shoulder-lift limit tightened (module docstring)."""
     args: dict[str, Any] = dict(
-        name='ur5_reach_limited', limit_confidence=UR5_LIMIT_CONFIDENCE,
+        name='ur5_reach_limited', joint_limits=True, limit_confidence=UR5_LIMIT_CONFIDENCE,
         limit_weight=STIFF_LIMIT_WEIGHT,
         position_limits={'shoulder_lift_joint': (UR5_SHOULDER_LIFT_LOWER, 2.0 * np.pi)})
     args.update(changes)

@@ -315,7 +315,7 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               terminal_scale: float = 10.0, process_noise: float = 1e-6,
               x0_cov: float = 1e-6, input_prior_std: float = 0.5, alpha0: float = 1.0,
               compiled: bool = True, tangent: bool = True, upright_index: int | None = None,
-              joint_limits: bool = True, limit_margin: float = 0.0,
+              joint_limits: bool = False, limit_margin: float = 0.0,
               limit_confidence: float | None = None, limit_weight: float = jl.LIMIT_WEIGHT,
               position_limits: Mapping[str, Sequence[float]] | None = None,
               seed: int = 0) -> Task:
