@@ -39,6 +39,11 @@ AUTHORS_MS_PER_ITER = {'pendulum': 46.0, 'cartpole': 254.0}
 ROBOT_FIGURES = (('double_pendulum', 'cubature', 100), ('ur5_reach', 'linearize', 100),
                  ('ur5_reach', 'cubature', 100))
 ARM_FIGURES = (('panda', 'linearize', 50),)  # arms.ARMS: grippers locked
+LIMITS = {'joint_limits': True}
+"""``ur5_reach_limits_*``: the UR5 reach with its joint-limit features (position and
+velocity hinges, docs/results/limits.md) and the smooth input bounds."""
+LIMIT_BOUNDS = 'smooth'
+
 HORIZONS = (50, 100, 200, 500, 1000, 2000)
 STATE_DIMS = (2, 4, 8, 16, 32)
 QUICK_HORIZONS = (50, 100, 200)
@@ -79,16 +84,19 @@ def machine_info() -> dict[str, object]:
 
 
 def ms_per_iteration(task: Task, inference: str, runs: int, iterations: int,
-                     mode: str = 'expert', schedule: str = 'expert') -> list[float]:
+                     mode: str = 'expert', schedule: str = 'expert',
+                     input_bounds: str = 'off') -> list[float]:
     """``Solution.ms_per_iteration`` of ``runs`` cold solves of ``iterations`` iterations.
 
     ``schedule='expert'``: one EM pass per iteration, the figure comparable with the
     authors' per-iteration time; the default cold-start schedule (``best``) runs three
-    candidates and is timed separately (``cold_solve_ms``).
+    candidates and is timed separately (``cold_solve_ms``); ``input_bounds`` as the
+    solver option (``off``: the task's).
     """
     from i2c_ros.solver.i2c import I2C
 
-    solver = I2C(task, inference=inference, mode=mode, schedule=schedule)
+    solver = I2C(task, inference=inference, mode=mode, schedule=schedule,
+                 input_bounds=input_bounds)
     solver.solve(iterations=1)
     return [solver.solve(iterations=iterations).ms_per_iteration for _ in range(runs)]
 
@@ -349,6 +357,10 @@ def robots(runs: int, iterations: int, act_calls: int) -> dict[str, object]:
             ms_per_iteration(task, inference, runs, iterations))
         out[f'{name}_{inference}_best_ms_per_iter'] = median(
             ms_per_iteration(task, inference, runs, iterations, schedule='best'))
+    for inference in ('linearize', 'cubature'):
+        task = tasks.make('ur5_reach', LIMITS, horizon=100)
+        out[f'ur5_reach_limits_{inference}_ms_per_iter'] = median(
+            ms_per_iteration(task, inference, runs, iterations, input_bounds=LIMIT_BOUNDS))
     out.update(arm_figures(runs, iterations))
     for name in ('double_pendulum', 'ur5_reach'):
         cycle = replanning(name, runs, act_calls)
@@ -473,6 +485,9 @@ def format_report(r: dict) -> str:
             lines.append(f"{name:16s} {inference:10s} {H:4d} "
                          f"{rb[f'{name}_{inference}_ms_per_iter']:9.3f} "
                          f"{rb[f'{name}_{inference}_best_ms_per_iter']:14.3f}")
+        lines += [f"{'ur5_reach limits':16s} {inference:10s} {100:4d} "
+                  f"{rb.get(f'ur5_reach_limits_{inference}_ms_per_iter', float('nan')):9.3f}"
+                  for inference in ('linearize', 'cubature')]
         lines += [f"{arm + '_reach':16s} {inference:10s} {H:4d} "
                   f"{rb.get(f'{arm}_reach_{inference}_ms_per_iter', float('nan')):9.3f}"
                   for arm, inference, H in ARM_FIGURES if 'arms_skipped' not in rb]
