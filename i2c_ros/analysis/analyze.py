@@ -33,6 +33,8 @@ The summary, part by part, each part's definitions in its module:
 - the policy path (:mod:`~i2c_ros.analysis.policy_track`);
 - the goals, each reached or not, its time to reach and final errors
   (:mod:`~i2c_ros.analysis.goal_track`);
+- the joint limits: recorded states past a position limit and the planned probability of
+  a violation (:mod:`~i2c_ros.analysis.limit_track`; URDF tasks);
 - the recorded parameters (:mod:`~i2c_ros.analysis.recorded`) and the warnings.
 
 The result types are in :mod:`~i2c_ros.analysis.result`. Messages are read with
@@ -51,6 +53,7 @@ from i2c_ros.analysis.covariance_track import CovarianceTrack
 from i2c_ros.analysis.diagnostics import DiagnosticsTrack
 from i2c_ros.analysis.goal_track import GoalTrack, recorded_tolerances
 from i2c_ros.analysis.latency_track import LatencyTrack
+from i2c_ros.analysis.limit_track import LimitTrack
 from i2c_ros.analysis.plan_track import PlanTrack
 from i2c_ros.analysis.policy_track import PolicyTrack
 from i2c_ros.analysis.recorded import Metadata, planner_parameters, simulator_parameters
@@ -82,9 +85,11 @@ class Analyzer:
         self.diagnostics = DiagnosticsTrack(max_points, reservoir_size)
         self.policy = PolicyTrack(reservoir_size)
         self.goals = GoalTrack(lambda: recorded_tolerances(self.bag_pass.metadata))
+        self.limits = LimitTrack()
         self.bag_pass = BagPass(
             [self.cost, self.upright, self.states, self.commands, self.latency,
-             self.covariance, self.plans, self.diagnostics, self.policy, self.goals],
+             self.covariance, self.plans, self.diagnostics, self.policy, self.goals,
+             self.limits],
             warn=warn, task_name=task_name, task_args=task_args, dt=dt)
 
     def add(self, m: BagMessage) -> None:
@@ -125,6 +130,7 @@ class Analyzer:
             **self.diagnostics.summary(),
             **self.policy.summary(),
             **self.goals.summary(self.diagnostics.planner),
+            **self.limits.summary(task),
             'planner_parameters': planner_parameters(metadata) or None,
             'simulator_parameters': simulator_parameters(metadata) or None,
             'warnings': [*reader_warnings, *self.bag_pass.warnings],

@@ -107,6 +107,7 @@ LATENCY_LABELS = {
 def text_summary(summary: dict[str, Any]) -> str:
     """Return the human-readable summary printed without ``--json``."""
     from i2c_ros.analysis.goal_track import goal_lines
+    from i2c_ros.analysis.limit_track import limit_lines
 
     s = summary
     lines = [f"bag: {s['bag']}" + ('  (truncated)' if s['truncated'] else ''),
@@ -131,6 +132,7 @@ def text_summary(summary: dict[str, Any]) -> str:
         f"overruns: {_fmt(s['overruns'])}  rejected states: {_fmt(s['rejected_states'])}",
     ]
     lines += goal_lines(s)
+    lines += limit_lines(s)
     if s.get('policy_count'):
         sim = s.get('simulator_status') or {}
         lines.append(

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmarks and print a table (or JSON)."""
-    from i2c_ros.evaluation import benchmarks
+    from i2c_ros.evaluation import bench_report, benchmarks
 
     runs = args.runs if args.runs is not None else (3 if args.quick else MIN_RUNS)
     if runs < 1:
@@ -45,5 +45,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(benchmarks.format_report(result))
+        print(bench_report.format_report(result))
     return 0

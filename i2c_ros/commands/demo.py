@@ -43,6 +43,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from i2c_ros.analysis.limit_track import JOINT_LIMIT_VIOLATIONS, PLANNED_VIOLATION_MAX
 from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.commands.demo_config import Setup, choose_setup
@@ -221,7 +222,9 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value.
     ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle; ``reached``,
     ``final_position_error_m`` and ``time_to_target_s`` for tasks with a Cartesian target
-    (:mod:`i2c_ros.analysis.outcome`).
+    (:mod:`i2c_ros.analysis.outcome`); ``joint_limit_violations`` and
+    ``planned_violation_max`` for tasks with position limits
+    (:mod:`i2c_ros.analysis.limit_track`).
     """
     from i2c_ros import tasks
     from i2c_ros.analysis import outcome
@@ -239,9 +242,11 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     if 'upright' in goal:
         goal['time_to_upright_s'] = s.get('time_to_upright_s')
     final = series.states[-1].tolist() if series.states.size else None
+    limits = {key: s.get(key) for key in LIMIT_KEYS} \
+        if s.get(LIMIT_KEYS[0]) is not None else {}
     return {
         'task': task, 'control_source': policy.pop('control_source'),
-        'duration_s': s.get('duration_s'), **goal, 'final_state': final,
+        'duration_s': s.get('duration_s'), **goal, **limits, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
         'solve_ms_p99': s.get('solve_ms_p99'),
@@ -258,6 +263,9 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
 TARGET_KEYS = ('reached', 'final_position_error_m', 'max_position_error_last_s_m',
                'time_to_target_s')
 """The figures of the task's own target, left out of a summary with ``--goals``."""
+
+LIMIT_KEYS = (JOINT_LIMIT_VIOLATIONS, PLANNED_VIOLATION_MAX)
+"""The joint-limit figures of the analysis in the summary (tasks with position limits)."""
 
 LATENCIES = (names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99,
              names.ROUND_TRIP_MS_P50, names.ROUND_TRIP_MS_P99)
@@ -400,6 +408,8 @@ LINES = (
     ('goals', 'goals', ''),
     ('goals_refused', 'goals refused', ''),
     ('goal_latency_ms_p99', 'goal to replan p99', '{:.1f} ms'),
+    (JOINT_LIMIT_VIOLATIONS, 'states past a limit', ''),
+    (PLANNED_VIOLATION_MAX, 'planned violation max', '{:.3g}'),
     ('final_state', 'final state', ''),
     ('cost', 'closed-loop cost J', '{:,.0f}'),
     ('replan_hz', 'replan rate', '{:.1f} Hz'),

@@ -16,6 +16,8 @@ each takes effect at the next :meth:`~RecedingHorizon.replan`, warm-started from
 current plan shifted as usual: only targets and weights change, so the solver is rebuilt
 from the new task (a check of the task and a factorisation of its weights, no new code:
 the compiled model is the task's). A change arriving while another waits builds on it.
+Joint limits: each :class:`ReplanResult` gives the new plan's ``planned_violation_max``
+(:func:`violation_max`), computed when read.
 Safe start: :meth:`~RecedingHorizon.first_plan` solves cold from the first received state
 with that state's stamp as the origin (the warm-up from ``q0`` only prepares the solver);
 :mod:`i2c_ros.planner.start` gives the outputs to send until then.
@@ -25,7 +27,8 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -33,6 +36,7 @@ from i2c_ros.planner.goals import Goal, apply_goal
 from i2c_ros.planner.weights import apply_weights
 from i2c_ros.solver.constants import SolverError
 from i2c_ros.solver.i2c import I2C, Solution
+from i2c_ros.solver.limits import planned_violation
 from i2c_ros.solver.options import PlannerOptions
 from i2c_ros.solver.policy import Action, Policy
 from i2c_ros.tasks import Task
@@ -80,6 +84,30 @@ class ReplanResult:
     iterations: int
     cold: bool
     shift: int
+    solver: I2C | None = field(default=None, repr=False, compare=False)
+    """The solver of the plan (its task's joint limits), for :attr:`planned_violation_max`."""
+
+    @cached_property
+    def planned_violation_max(self) -> float:
+        """The plan's largest planned probability of a joint-limit violation (0: none).
+
+        Over the joints and the horizon (:func:`violation_max`; 0 without joint limits or a
+        solver). Computed when first read (the planner status reads it about once a
+        second), not on the replan's path.
+        """
+        return 0.0 if self.solver is None else violation_max(self.solver, self.plan.solution)
+
+
+def violation_max(solver: I2C, sol: Solution) -> float:
+    """The largest planned probability of violating a joint limit, over joints and horizon.
+
+    The maximum of :func:`~i2c_ros.solver.limits.planned_violation`'s position and velocity
+    values (the E-step's posterior state marginals of ``sol`` against the URDF limits,
+    method section 2); 0 for a task without joint limits.
+    """
+    positions, velocities = planned_violation(solver, sol)
+    both = np.concatenate([np.ravel(positions), np.ravel(velocities)])
+    return float(both.max()) if both.size else 0.0
 
 
 class RecedingHorizon:
@@ -260,7 +288,8 @@ class RecedingHorizon:
         plan = self._plan(sol, stamp_ns)
         self.plan = plan
         self._cold = False
-        return ReplanResult(plan, 1e3 * (time.perf_counter() - start), iterations, cold, shift)
+        solve_ms = 1e3 * (time.perf_counter() - start)
+        return ReplanResult(plan, solve_ms, iterations, cold, shift, self.solver)
 
     def _ahead(self, prev: Plan, x: np.ndarray, stamp_ns: int) -> tuple[np.ndarray, int]:
         """The state one step after ``x`` under ``prev``'s command, on the model, and its stamp.
@@ -284,4 +313,4 @@ class RecedingHorizon:
         return False
 
 
-__all__ = ['Plan', 'RecedingHorizon', 'ReplanResult', 'SolverError']
+__all__ = ['Plan', 'RecedingHorizon', 'ReplanResult', 'SolverError', 'violation_max']

@@ -24,6 +24,7 @@ def replan_values(task_name: str, r: ReplanResult | None,
         names.ITERATIONS: r.iterations if r else 0,
         names.ALPHA: r.plan.solution.alpha if r else NAN,
         names.EXPECTED_COST: r.plan.solution.expected_cost if r else NAN,
+        names.PLANNED_VIOLATION_MAX: r.planned_violation_max if r else NAN,
         'cold_start': bool(r.cold) if r else True,
         'shift': r.shift if r else 0,
     }

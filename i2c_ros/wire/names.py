@@ -82,6 +82,11 @@ SOLVE_MS_MAX = 'solve_ms_max'
 ITERATIONS = 'iterations'
 ALPHA = 'alpha'
 EXPECTED_COST = 'expected_cost'
+PLANNED_VIOLATION_MAX = 'planned_violation_max'
+"""Planner status value: the newest plan's largest planned probability of violating a
+joint's position or velocity limit over the horizon, the largest over the joints (0 for a
+task without joint limits; :func:`i2c_ros.solver.limits.planned_violation`). ``i2c-ros
+analyze`` reports the largest over the recorded statuses under the same name."""
 GATE_INSIDE = 'gate_inside'
 REPLANS = 'replans'
 OVERRUNS = 'overruns'
@@ -105,7 +110,8 @@ PLANNER_COUNTERS = (REPLANS, OVERRUNS, REJECTED_STATES)
 
 PLANNER_KEYS = (TASK, SOLVE_MS, ITERATIONS, ALPHA, EXPECTED_COST, GATE_INSIDE, *PLANNER_COUNTERS,
                 STATE_AGE_MS, COMMAND_LATENCY_MS_P50, COMMAND_LATENCY_MS_P99,
-                COMMAND_LATENCY_MS_MAX, SOLVE_MS_P50, SOLVE_MS_P99, SOLVE_MS_MAX)
+                COMMAND_LATENCY_MS_MAX, SOLVE_MS_P50, SOLVE_MS_P99, SOLVE_MS_MAX,
+                PLANNED_VIOLATION_MAX)
 """Every planner status key the bag tools and the demo read (the planner sends them all)."""
 
 # Keys of the simulator status.
@@ -225,6 +231,6 @@ reached within ``goal_tolerance_m`` / ``goal_tolerance_rad``."""
 GOAL_LATENCY_MS_P50 = 'goal_latency_ms_p50'
 GOAL_LATENCY_MS_P99 = 'goal_latency_ms_p99'
 """Planner status values: a goal's arrival to the end of the first replan that used it."""
-__all__ += ['GOAL_LATENCY_MS_P50', 'GOAL_LATENCY_MS_P99']
+__all__ += ['GOAL_LATENCY_MS_P50', 'GOAL_LATENCY_MS_P99', 'PLANNED_VIOLATION_MAX']
 __all__ += ['GOALS_ACCEPTED', 'GOAL', 'GOAL_ERROR_M', 'GOAL_ERROR_RAD', 'GOAL_JOINTS_TOPIC',
             'GOAL_POSE_TOPIC', 'GOAL_REACHED', 'REJECTED_GOALS', 'ROBOT_MARKERS_TOPIC']

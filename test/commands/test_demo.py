@@ -20,3 +20,29 @@ def test_the_summary_states_the_parameter_file_or_the_defaults():
         in text
     shipped = demo.format_summary({'task': 'ur5_reach', 'config': '/x/ur5_reach.yaml'})
     assert 'parameter file: /x/ur5_reach.yaml' in shipped and 'defaults' not in shipped
+
+
+def _summary_of(task, analysed: dict) -> dict:
+    from pathlib import Path
+
+    from i2c_ros.analysis.result import Analysis, Series
+
+    analysis = Analysis(summary=analysed, series=Series(), task=task)
+    return demo.summarise(task.name, 1.0, Path('run.mcap'), analysis)
+
+
+def test_the_summary_has_the_joint_limit_figures_of_a_task_with_position_limits():
+    from i2c_ros import tasks
+
+    inf = float('inf')
+    limited = tasks.cartpole().with_options(position_limits=((-0.5, 0.5), (-inf, inf)))
+    analysed = {'joint_limit_violations': 4, 'joint_limit_violations_by_joint': {'cart': 4},
+                'planned_violation_max': 0.03125}
+    result = _summary_of(limited, analysed)
+    assert result['joint_limit_violations'] == 4 and result['planned_violation_max'] == 0.03125
+    text = demo.format_summary(result)
+    assert 'states past a limit: 4\n' in text and 'planned violation max: 0.0312\n' in text
+    none = {'joint_limit_violations': None, 'planned_violation_max': None}
+    plain = _summary_of(tasks.cartpole(), none)
+    assert 'joint_limit_violations' not in plain and 'planned_violation_max' not in plain
+    assert 'states past a limit' not in demo.format_summary(plain)

@@ -1,4 +1,6 @@
 """Receding-horizon replanning: stamps to steps, warm starts, failures (ROS-free)."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -202,3 +204,37 @@ def test_a_bad_goal_or_task_changes_nothing(ur5_task):
     with pytest.raises(ValueError, match="differs from 'ur5_reach' in \\['nx', 'nu'"):
         planner.set_task(tasks.pendulum())
     assert not planner.pending and planner.next_task() is ur5_task
+
+
+def test_a_replan_without_joint_limits_reports_no_planned_violation(planner):
+    result = planner.warm_up()
+    assert result.planned_violation_max == 0.0
+
+
+def test_a_replan_reports_the_largest_planned_violation_of_positions_and_velocities():
+    pytest.importorskip('pinocchio')
+    pytest.importorskip('example_robot_data')
+    from i2c_ros.planner.receding_horizon import violation_max
+    from i2c_ros.tasks.robots import joint_limits as jl
+    from i2c_ros.tasks.robots import ur5_reach_limited
+
+    task = ur5_reach_limited()
+    planner = RecedingHorizon(task, {'horizon': 20, 'warmup_iterations': 10,
+                                     'iterations_per_replan': 2})
+    planner.warm_up()
+    planner.adopt_origin(0)
+    result = planner.replan(planner.plan.solution.state_mean[1], UR5_DT_NS)
+    sol = result.plan.solution
+    positions, velocities = jl.planned_violation(task.joint_limits, sol.state_mean,
+                                                 sol.state_cov)
+    assert result.planned_violation_max == max(positions.max(), velocities.max())
+    # the reach drives the shoulder lift towards its tightened lower limit
+    assert 0.05 < result.planned_violation_max <= 1.0
+    # a velocity planned at its limit: the value is the velocities' (one half) here
+    limits, n = task.joint_limits, task.nx // 2
+    mean = sol.state_mean.copy()
+    mean[:, :n] = 0.5 * (np.maximum(limits.lower, -3.0) + np.minimum(limits.upper, 3.0))
+    mean[:, n + 3] = limits.velocity[3]
+    tiny = np.broadcast_to(1e-6 * np.eye(task.nx), sol.state_cov.shape)
+    at_limit = replace(sol, state_mean=mean, state_cov=tiny)
+    assert violation_max(planner.solver, at_limit) == pytest.approx(0.5)

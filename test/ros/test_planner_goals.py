@@ -226,6 +226,7 @@ def test_ur5_refuses_bad_goals_takes_good_ones_and_replans_on_a_new_weight(
     values = robot.values()
     assert (values['rejected_goals'], values['goals']) == ('7', '0')
     assert values['goal'] == 'task: pose [0.450, 0.250, 0.450]'  # the task's, unchanged
+    assert 0.0 <= float(values['planned_violation_max']) <= 1.0  # the newest plan's
     assert float(values['goal_error_m']) > 0.1 and values['goal_reached'] == 'false'
     after = [u for s, u in robot.commands.items() if s > max(robot.sent) - 1_500_000_000]
     assert len(robot.commands) - commands > 15 and np.all(np.isfinite(after))
