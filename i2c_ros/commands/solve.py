@@ -27,7 +27,8 @@ SOLVER_FLAGS = {'inference': '--inference', 'mode': '--mode', 'gate': '--gate',
                 'certainty_equivalent': '--ce/--stochastic', 'alpha': '--alpha',
                 'alpha_damping': '--alpha-damping', 'alpha_max': '--alpha-max',
                 'alpha_adaptive': '--freeze-alpha', 'smooth_terminal': '--unsmoothed-terminal',
-                'schedule': '--schedule'}
+                'schedule': '--schedule', 'input_bounds': '--input-bounds',
+                'nuv_weight': '--nuv-weight', 'smooth_margin': '--smooth-margin'}
 """The solver options of :mod:`i2c_ros.solver.options` that ``solve`` sets, by their flags."""
 
 
@@ -83,6 +84,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add(parser, 'alpha_damping', metavar='C')
     _add(parser, 'alpha_max')
     _switch(parser, 'alpha_adaptive', 'keep alpha fixed')
+    _add(parser, 'input_bounds')
+    _add(parser, 'nuv_weight')
+    _add(parser, 'smooth_margin')
     parser.add_argument('--execute', choices=('linear', 'expert'), default='linear',
                         help='rollout policy: time-varying linear (the reference protocol) '
                         'or the expert controller')
@@ -135,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
         'smooth_terminal': chosen.smooth_terminal, 'alpha0': solver.alpha0,
         'alpha_adaptive': chosen.alpha_adaptive, 'alpha_damping': chosen.alpha_damping,
         'alpha_max': chosen.alpha_max, 'schedule': chosen.schedule,
+        'input_bounds': chosen.input_bounds,
         'schedule_kept': sol.extras.get('schedule', {}).get('kept', chosen.schedule),
         'rollout_cost_p10': p10, 'rollout_cost_p50': p50, 'rollout_cost_p90': p90,
         'noiseless_rollout_cost': float(noiseless.costs[0]),

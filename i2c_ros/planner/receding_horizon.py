@@ -17,7 +17,8 @@ current plan shifted as usual: only targets and weights change, so the solver is
 from the new task (a check of the task and a factorisation of its weights, no new code:
 the compiled model is the task's). A change arriving while another waits builds on it.
 Joint limits: each :class:`ReplanResult` gives the new plan's ``planned_violation_max``
-(:func:`violation_max`), computed when read.
+(:func:`violation_max`), computed when read; with a ``limit_confidence`` each replan's
+posterior sets the chance margins of the next (:mod:`i2c_ros.planner.chance`).
 Safe start: :meth:`~RecedingHorizon.first_plan` solves cold from the first received state
 with that state's stamp as the origin (the warm-up from ``q0`` only prepares the solver);
 :mod:`i2c_ros.planner.start` gives the outputs to send until then.
@@ -32,6 +33,7 @@ from functools import cached_property
 
 import numpy as np
 
+from i2c_ros.planner.chance import tightened_for
 from i2c_ros.planner.goals import Goal, apply_goal
 from i2c_ros.planner.weights import apply_weights
 from i2c_ros.solver.constants import SolverError
@@ -288,8 +290,16 @@ class RecedingHorizon:
         plan = self._plan(sol, stamp_ns)
         self.plan = plan
         self._cold = False
+        solver = self.solver
+        self._tighten(sol)
         solve_ms = 1e3 * (time.perf_counter() - start)
-        return ReplanResult(plan, solve_ms, iterations, cold, shift, self.solver)
+        return ReplanResult(plan, solve_ms, iterations, cold, shift, solver)
+
+    def _tighten(self, sol: Solution) -> None:
+        """The chance margins of ``sol`` for the next replan (:mod:`~i2c_ros.planner.chance`)."""
+        tight = tightened_for(self.task, sol)
+        if tight is not None:
+            self.task, self.solver = tight, I2C(tight, self.solver.options)
 
     def _ahead(self, prev: Plan, x: np.ndarray, stamp_ns: int) -> tuple[np.ndarray, int]:
         """The state one step after ``x`` under ``prev``'s command, on the model, and its stamp.
