@@ -4,7 +4,8 @@
 
 The planner parameters of ``config/ur5_reach_limited.yaml`` (changed by the JSON, e.g.
 ``'{"predict_ahead": true}'``), 4 s of the noisy plant (the simulator's process noise)
-under each plan for one replan period, then a replan from the state reached
+under each plan for one replan period (the first solved cold from the first state, after a
+warm-up, as the node starts), then a replan from the state reached
 (:class:`i2c_ros.evaluation.benchmarks.OfflineLoop`). Prints one JSON line: the states past
 a URDF position limit (:func:`i2c_ros.tasks.outcome.joint_limit_violations`), the lowest
 shoulder lift, the final distance to the target and whether it was reached
@@ -33,9 +34,9 @@ def main() -> None:
     params.update(changes)
     task = tasks.make('ur5_reach_limited', task_args)
     planner = RecedingHorizon(task, params)
-    warm = planner.warm_up()
+    planner.warm_up()
+    warm = planner.first_plan(np.asarray(task.x0, dtype=float), 0)  # as the node starts
     period = 1.0 / float(params['replan_rate'])
-    planner.adopt_origin(0)
     loop = OfflineLoop(task, task, planner, warm, period, max(1, round(period / task.dt)),
                        round(task.dt * 1e9), np.random.default_rng(0),
                        float(np.sqrt(sim['process_noise'])))
