@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bag_writer import write_bag
 
 from i2c_ros import tasks
 from i2c_ros.analysis.goal_track import GoalTrack, goal_lines, recorded_tolerances
@@ -109,26 +110,6 @@ def test_the_tolerances_come_from_the_recorded_planner_parameters():
     assert recorded_tolerances({}) == (0.005, 0.05)
 
 
-def _write_bag(path, events, simulator: dict) -> None:
-    """``events``: (log time s, topic, msgtype, payload dict), written by ``mcap_ros2``."""
-    from mcap.writer import CompressionType
-    from mcap_ros2.writer import Writer
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    with path.open('wb') as f:
-        writer = Writer(f, compression=CompressionType.ZSTD)
-        schemas = {}
-        for msgtype in sorted({e[2] for e in events}):
-            schemas[msgtype] = writer.register_msgdef(
-                msgtype, store.generate_msgdef(msgtype, ros_version=2)[0])
-        writer.add_metadata('i2c_ros.simulator_parameters', simulator)
-        for t, topic, msgtype, payload in events:
-            ns = int(1e9 + t * 1e9)
-            writer.write_message(topic, schemas[msgtype], payload, log_time=ns, publish_time=ns)
-        writer.finish()
-
-
 def _header(t: float, frame: str = '') -> dict:
     ns = int(1e9 + t * 1e9)
     return {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}, 'frame_id': frame}
@@ -159,7 +140,7 @@ def test_analyze_reports_each_recorded_goal_of_a_bag(tmp_path):
             'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 0.0}}}))
     events.sort(key=lambda e: e[0])
     bag = tmp_path / 'goals.mcap'
-    _write_bag(bag, events, {'task': '"cartpole"'})
+    write_bag(bag, events, {'task': '"cartpole"'})
     summary = analyze_bag(bag).summary
     (goal,) = summary['goals']
     assert goal['kind'] == 'joints' and goal['time_s'] == pytest.approx(0.3)

@@ -10,6 +10,7 @@ import json
 
 import numpy as np
 import pytest
+from bag_writer import write_bag
 
 from i2c_ros import tasks
 from i2c_ros.analysis.limit_track import LimitTrack, limit_lines
@@ -58,26 +59,6 @@ def test_a_task_without_position_limits_has_no_limit_figures():
                                             'planned_violation_max': None}
 
 
-def _write_bag(path, events, simulator: dict) -> None:
-    """``events``: (log time s, topic, msgtype, payload dict), written by ``mcap_ros2``."""
-    from mcap.writer import CompressionType
-    from mcap_ros2.writer import Writer
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    with path.open('wb') as f:
-        writer = Writer(f, compression=CompressionType.ZSTD)
-        schemas = {}
-        for msgtype in sorted({e[2] for e in events}):
-            schemas[msgtype] = writer.register_msgdef(
-                msgtype, store.generate_msgdef(msgtype, ros_version=2)[0])
-        writer.add_metadata('i2c_ros.simulator_parameters', simulator)
-        for t, topic, msgtype, payload in events:
-            ns = int(1e9 + t * 1e9)
-            writer.write_message(topic, schemas[msgtype], payload, log_time=ns, publish_time=ns)
-        writer.finish()
-
-
 def _header(t: float) -> dict:
     ns = int(1e9 + t * 1e9)
     return {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}, 'frame_id': ''}
@@ -107,7 +88,7 @@ def test_analyze_reports_the_joint_limit_figures_of_a_ur5_bag(tmp_path):
                            {'key': 'task', 'value': 'ur5_reach_limited'}]}]}))
     events.sort(key=lambda e: e[0])
     bag = tmp_path / 'limits.mcap'
-    _write_bag(bag, events, {'task': '"ur5_reach_limited"'})
+    write_bag(bag, events, {'task': '"ur5_reach_limited"'})
     analysis = analyze_bag(bag)
     summary = json.loads(analysis.to_json())
     assert summary['task'] == 'ur5_reach_limited'

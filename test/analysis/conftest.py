@@ -1,0 +1,7 @@
+"""The analysis tests' helpers (``bag_writer``) on the import path."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bag_writer
