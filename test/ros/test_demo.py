@@ -147,7 +147,9 @@ def test_demo_runs_a_users_urdf_without_a_config(tmp_path, ros_domain_id):
     assert planner['inference'] == 'linearize' and planner['horizon'] == 50
     assert 1.0 <= planner['replan_rate'] <= 20.0 and defaults['replan_ms'] > 0
     assert f"replan {planner['replan_rate']:g} Hz" in notes[0]
-    assert result['states'] >= 100 and result['commands'] >= 0.9 * result['states']
+    # the states before the first plan (a cold solve from the first received state, about
+    # half a second under load) get no command (start_output none): 0.8, not every state
+    assert result['states'] >= 100 and result['commands'] >= 0.8 * result['states']
     assert result['rejected_messages'] == 0
     recorded = analyze_bag(bag).summary['planner_parameters']
     assert recorded['inference'] == 'linearize' and recorded['horizon'] == 50
