@@ -9,6 +9,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
+    package_data={package_name: ['engines/models/*.xml']},  # the toys' MJCF (i2c_ros.engines)
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -16,7 +17,10 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
-    extras_require={'ray': ['ray>=2.9']},  # sweeps on a cluster: i2c-ros table1 --address
+    extras_require={
+        'ray': ['ray>=2.9'],  # sweeps on a cluster: i2c-ros table1 --address
+        'mujoco': ['mujoco==4.0.0'],  # MuJoCo as the plant (i2c_ros.engines)
+    },
     zip_safe=False,
     maintainer='i2c_ros developers',
     maintainer_email='dev@i2c-ros.invalid',  # a placeholder, as in package.xml: set a real one

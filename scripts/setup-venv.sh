@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Create (or update) the local virtual environment .venv with i2c_ros and its dependencies.
 #   scripts/setup-venv.sh          runtime dependencies
-#   scripts/setup-venv.sh --test   runtime and test dependencies
+#   scripts/setup-venv.sh --test   runtime and test dependencies, and the optional MuJoCo
+#                                  plant (requirements/mujoco.txt) so its tests run
 # Where a system ROS 2 Jazzy is sourced (ROS_DISTRO=jazzy, rclpy importable), the venv sees
 # it through --system-site-packages and the ROS 2 wheels from the package index are skipped.
 set -euo pipefail
@@ -18,7 +19,8 @@ if [ "${1:-}" = --test ]; then
   with_tests=1
 fi
 stamp="$venv/.i2c_ros-installed-$with_tests"
-inputs=(requirements/base.txt requirements/ros-jazzy.txt requirements/test.txt setup.py)
+inputs=(requirements/base.txt requirements/ros-jazzy.txt requirements/test.txt
+        requirements/mujoco.txt setup.py)
 if [ -f "$stamp" ] && [ -z "$(find "${inputs[@]}" -newer "$stamp" 2>/dev/null)" ]; then
   exit 0
 fi
@@ -36,7 +38,7 @@ if [ "$system_ros" = 0 ]; then
   reqs+=(-r requirements/ros-jazzy.txt)
 fi
 if [ "$with_tests" = 1 ]; then
-  reqs+=(-r requirements/test.txt)
+  reqs+=(-r requirements/test.txt -r requirements/mujoco.txt)
 fi
 # uv installs the same pinned requirements from the same indexes as pip, in a tenth of the
 # time; where it cannot be installed or fails, pip does it (I2C_ROS_PIP_ONLY=1: pip only).

@@ -16,7 +16,7 @@ ROS_MODULES = ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'std_msgs', 'trajectory
                'diagnostic_msgs', 'builtin_interfaces', 'rosgraph_msgs', 'lifecycle_msgs',
                'visualization_msgs', 'geometry_msgs')
 ROS_GLUE = ('i2c_ros.ros', 'i2c_ros.commands.replay')
-LAYERS = ('numerics', 'tasks', 'inference', 'solver', 'baselines', 'wire', 'planner',
+LAYERS = ('numerics', 'tasks', 'engines', 'inference', 'solver', 'baselines', 'wire', 'planner',
           'execution', 'bag', 'analysis', 'ros', 'evaluation', 'commands', 'reliability')
 """The folders of ``i2c_ros`` in the order they may import each other: a module imports
 from its own folder or an earlier one (docs/design.md says what each holds)."""

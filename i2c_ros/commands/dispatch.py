@@ -26,6 +26,7 @@ from i2c_ros.solver.constants import SolverError
 
 COMMANDS = {name: f'i2c_ros.commands.{name}' for name in (
     'solve', 'demo', 'bench', 'table1', 'covariance', 'analyze', 'replay')}
+COMMANDS['compare-plant'] = 'i2c_ros.commands.compare_plant'
 COMMANDS['reliability'] = 'i2c_ros.reliability.command'
 """Each sub-command's module; ``reliability`` drives the other commands, so it sits above."""
 HIDDEN = {'readme': 'i2c_ros.commands.readme'}

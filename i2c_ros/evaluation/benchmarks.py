@@ -389,6 +389,29 @@ def arm_figures(runs: int, iterations: int) -> dict[str, object]:
     return out
 
 
+def mujoco_step_us(calls: int, seed: int = 0) -> float | None:
+    """Median microseconds of one UR5 MuJoCo plant step from the reach's start.
+
+    Every substep and the noise force (:mod:`i2c_ros.engines.mujoco_plant`); None without
+    MuJoCo.
+    """
+    from i2c_ros.engines.mujoco_import import PlantError
+    from i2c_ros.engines.mujoco_plant import mujoco_plant
+    from i2c_ros.tasks import make
+
+    task = make('ur5_reach')
+    try:
+        plant = mujoco_plant(task, seed=seed)
+    except PlantError:
+        return None
+    x, u, times = task.x0.copy(), task.input_prior_mean[0], []
+    for _ in range(max(1, calls)):
+        start = time.perf_counter()
+        x = plant.step(x, u)
+        times.append(1e6 * (time.perf_counter() - start))
+    return median(times)
+
+
 def run(settings: Settings, progress: Callable[[str], None] | None = None
         ) -> dict[str, object]:
     """All benchmarks; a flat dict of the headline figures plus details."""
@@ -427,6 +450,9 @@ def run(settings: Settings, progress: Callable[[str], None] | None = None
     robot = robots(settings.runs, settings.iterations, settings.act_calls)
     result['robots'] = robot
     result.update({k: v for k, v in robot.items() if k.endswith(('_ms_per_iter', '_replan_ms'))})
+    step_us = mujoco_step_us(settings.act_calls)
+    if step_us is not None:
+        result['ur5_mujoco_step_us'] = step_us
     say('horizon curve')
     result['horizon_curve'] = horizon_curve(settings.horizons, settings.curve_runs,
                                             settings.iterations)
