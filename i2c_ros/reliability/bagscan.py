@@ -13,6 +13,17 @@ import numpy as np
 
 from i2c_ros.analysis.scan import Scan
 from i2c_ros.tasks import outcome
+from i2c_ros.wire import names
+
+
+def planner_counter(s: Scan, key: str, before_ns: float) -> int:
+    """The planner's counter ``key`` in its last status logged before ``before_ns`` (0 without)."""
+    return int(s.last_status(names.PLANNER_STATUS, before_ns).get(key, 0))
+
+
+def counter_change(s: Scan, key: str, start_ns: float, end_ns: float) -> int:
+    """How much the planner's counter ``key`` grew between its statuses before two times."""
+    return planner_counter(s, key, end_ns) - planner_counter(s, key, start_ns)
 
 
 def upright_from(s: Scan, start_ns: int) -> float | None:
@@ -92,5 +103,5 @@ def as_dict(values: dict[str, str], *keys: str) -> dict[str, Any]:
     return out
 
 
-__all__ = ['answered_gap_s', 'as_dict', 'max_angle_from_upright', 'running_cost',
-           'upright_at_end', 'upright_from']
+__all__ = ['answered_gap_s', 'as_dict', 'counter_change', 'max_angle_from_upright',
+           'planner_counter', 'running_cost', 'upright_at_end', 'upright_from']

@@ -32,10 +32,9 @@ from typing import Any
 
 from i2c_ros.analysis.scan import Scan, scan
 from i2c_ros.evaluation.machine import load_text
-from i2c_ros.reliability.bagscan import answered_gap_s, upright_from
+from i2c_ros.reliability.bagscan import answered_gap_s, counter_change, upright_from
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.mutate import mutants
-from i2c_ros.wire import names
 
 JOB_TIMEOUT_S = 60.0
 
@@ -55,16 +54,12 @@ def fuzzer(loop: Loop, args: list[str], timeout: float) -> dict[str, Any]:
     return result
 
 
-def _counter(s: Scan, key: str, before_ns: float) -> int:
-    return int(s.last_status(names.PLANNER_STATUS, before_ns).get(key, 0))
-
-
 def _state_figures(s: Scan, start_ns: int, end_ns: int) -> dict[str, Any]:
     """What the planner made of the fuzz states sent between ``start_ns`` and ``end_ns``."""
     until = end_ns + 10**9
 
     def delta(key: str) -> int:
-        return _counter(s, key, until) - _counter(s, key, start_ns)
+        return counter_change(s, key, start_ns, until)
 
     own = int(((s.state_log >= start_ns) & (s.state_log < until)).sum())
     return {'refused_by_planner': delta('rejected_states'),

@@ -32,7 +32,7 @@ from i2c_ros.analysis.goal_track import TOLERANCE_M
 from i2c_ros.analysis.scan import Scan, scan
 from i2c_ros.evaluation.machine import load_text
 from i2c_ros.planner.goals import goal_error, pose_goal
-from i2c_ros.reliability.bagscan import answered_gap_s
+from i2c_ros.reliability.bagscan import answered_gap_s, counter_change, planner_counter
 from i2c_ros.reliability.fuzz import fuzzer
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.wire import names
@@ -42,10 +42,6 @@ GOOD_GOAL = (0.45, 0.20, 0.35)
 TASK = 'ur5_reach'
 QUIET_S = 2.5
 """The hold before the fuzz whose command steps the fuzz's are set beside (s)."""
-
-
-def _counter(s: Scan, key: str, before_ns: float) -> int:
-    return int(s.last_status(names.PLANNER_STATUS, before_ns).get(key, 0))
 
 
 def _errors(s: Scan, start_ns: float, end_ns: float) -> tuple[np.ndarray, np.ndarray]:
@@ -110,10 +106,8 @@ def run_goals(work_dir: Path, domain_id: int, count: int = 500, rate: float = 50
     s = scan(bag, TASK)
     end = float(s.state_log[-1]) + 1 if s.state_log.size else math.inf
     after = marks['fuzz_end'] + 2 * 10**9
-    refused = _counter(s, names.REJECTED_GOALS, after) - \
-        _counter(s, names.REJECTED_GOALS, marks['fuzz'])
-    taken = _counter(s, names.GOALS_ACCEPTED, after) - \
-        _counter(s, names.GOALS_ACCEPTED, marks['fuzz'])
+    refused = counter_change(s, names.REJECTED_GOALS, marks['fuzz'], after)
+    taken = counter_change(s, names.GOALS_ACCEPTED, marks['fuzz'], after)
     load.append(load_text())
     return {
         'task': TASK, 'seed': seed, 'rate_hz': rate, 'load_average': load,
@@ -125,7 +119,7 @@ def run_goals(work_dir: Path, domain_id: int, count: int = 500, rate: float = 50
         'max_command_step_in_the_hold_before_nm': _max_step(s, marks['fuzz'] - QUIET_S * 1e9,
                                                     marks['fuzz']),
         'control_lost_during_fuzz_s': answered_gap_s(s, marks['fuzz'], marks['fuzz_end']),
-        'solver_failures': _counter(s, 'solver_failures', math.inf),
+        'solver_failures': planner_counter(s, 'solver_failures', math.inf),
         'non_finite_commands': s.non_finite_commands(),
         'nodes_alive_at_the_end': alive, 'exit_codes': codes,
         'tracebacks': tracebacks(loop.logs())}
