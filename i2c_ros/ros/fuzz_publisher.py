@@ -45,8 +45,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from i2c_ros import tasks
+from i2c_ros.planner.goals import pose_goal
 from i2c_ros.ros.conversions import ns_to_stamp
 from i2c_ros.ros.goal_fuzz import bad_goal, kinds_for
+from i2c_ros.ros.goal_publisher import goal_to_msg
 from i2c_ros.ros.qos import STATE_QOS, reliable
 from i2c_ros.tasks.robots.kinematics import Arm
 from i2c_ros.wire import names
@@ -285,11 +287,8 @@ def run_goal(node: Node, task_name: str, point: list[float]) -> dict[str, Any]:
     task = tasks.make(task_name)
     arm = task.arm
     pub = _goal_publishers(node)[names.GOAL_POSE_TOPIC]
-    msg = PoseStamped()
-    msg.header.stamp = node.get_clock().now().to_msg()
-    msg.header.frame_id = arm.base_frame if isinstance(arm, Arm) else ''
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = point
-    msg.pose.orientation.w = 0.0
+    goal = pose_goal(point, None, arm.base_frame if isinstance(arm, Arm) else '')
+    msg = goal_to_msg(goal, node.get_clock().now().nanoseconds)
     published_ns = time.time_ns()
     pub.publish(msg)
     delivered = pub.wait_for_all_acked(Duration(seconds=5.0))
