@@ -286,7 +286,8 @@ class SimulatorNode(Node):
         incompatible QoS must not hold the plant forever.
         """
         if not (self._state_pub.get_subscription_count() > 0
-                and self.count_publishers(self._command_topic) > 0):
+                and self.count_publishers(self._command_topic) > 0
+                and self._clock_matched()):
             self._matched_at = None
             return False
         if self._recorder is None:
@@ -298,6 +299,17 @@ class SimulatorNode(Node):
             return True
         return all(sub.get_publisher_count() >= self.count_publishers(sub.topic_name)
                    for sub in self.subscriptions)
+
+    def _clock_matched(self) -> bool:
+        """Every ``/clock`` reader the graph knows is matched (always, without ``publish_clock``).
+
+        A planner under ``use_sim_time`` refuses states until its clock is set; a state that
+        overtakes the first ``/clock`` it can hear would be refused (docs/nodes.md, "Stamp
+        trust"), so the plant is held until the planner's clock reader is matched.
+        """
+        if self._clock_pub is None:
+            return True
+        return self._clock_pub.get_subscription_count() >= self.count_subscribers(names.CLOCK_TOPIC)
 
     def _publish_clock_now(self) -> None:
         if self._clock_pub is not None:
@@ -311,6 +323,8 @@ class SimulatorNode(Node):
             self._wait_for_planner = False
             self.get_logger().info('planner matched; stepping')
             self._fetch_until = time.monotonic() + PARAMETER_FETCH_S
+            if self._clock_pub is not None:
+                return  # this tick's /clock reaches the matched readers before the first state
         self._fetch_planner_parameters()
         tick = time.monotonic_ns()
         if self._first_tick_ns is None:

@@ -72,7 +72,8 @@ SIMULATOR = (
     Option('bag_path', '', "MCAP file to record to (numbered if it exists); '' disables "
            'recording.', read_only=True),
     Option('wait_for_planner', False, 'Hold the plant at its initial state until a planner '
-           'is matched (a subscriber on state and a publisher on command), so that DDS '
+           'is matched (a subscriber on state and a publisher on command; with publish_clock, '
+           'every /clock reader), so that DDS '
            'discovery does not eat the start of a run; then record the parameters of '
            'planner_node in the same namespace.', read_only=True),
     Option('diagnostics_period', 1.0, 'Seconds of wall time between simulator statuses on '

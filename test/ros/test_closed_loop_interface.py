@@ -69,13 +69,14 @@ def _closed_loop(ros, processes, tmp_path, scale: float, seconds: float = 8.0):
     started = time.monotonic()
     assert ros.spin_until(lambda: listen.span() >= seconds, 4 * seconds / scale + 30)
     wall = time.monotonic() - started
+    refusals = [line for line in processes.log(planner).splitlines() if 'refused a state' in line]
     assert processes.stop(sim) == 0 and processes.stop(planner) == 0
-    return summarise('pendulum', seconds, bag), wall, listen
+    return summarise('pendulum', seconds, bag), wall, listen, refusals
 
 
 def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path):
-    real, real_wall, _ = _closed_loop(ros, processes, tmp_path, 1.0)
-    fast, fast_wall, heard = _closed_loop(ros, processes, tmp_path, 4.0)
+    real, real_wall, _, real_refusals = _closed_loop(ros, processes, tmp_path, 1.0)
+    fast, fast_wall, heard, fast_refusals = _closed_loop(ros, processes, tmp_path, 4.0)
     print(f"1x: upright {real['upright']} at {real['time_to_upright_s']} s, cost "
           f"{real['cost']:.1f}, {real_wall:.1f} s wall, {real['replan_hz']} Hz replans; "
           f"4x: upright {fast['upright']} at {fast['time_to_upright_s']} s, cost "
@@ -83,9 +84,9 @@ def test_sim_time_at_4x_reaches_the_result_of_real_time(ros, processes, tmp_path
     assert fast_wall < 0.5 * real_wall  # 8 s of plant time in about 2 s
     stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in heard.states]
     assert 1.0 < stamps[0] and stamps[-1] < 60.0  # the plant's own time (from 1 s), not wall
-    for run in (real, fast):
+    for run, refusals in ((real, real_refusals), (fast, fast_refusals)):
         assert run['upright'] is True and run['time_to_upright_s'] <= 5.0, (real, fast)
-        assert run['rejected_messages'] == 0
+        assert run['rejected_messages'] == 0, refusals
     assert real['replan_hz'] > 15.0
     assert fast['replan_hz'] > 8.0  # per second of plant time (sim time in the bag); CPU-bound
     assert fast['time_to_upright_s'] == pytest.approx(real['time_to_upright_s'], abs=1.5)
