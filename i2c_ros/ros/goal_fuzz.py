@@ -31,7 +31,7 @@ from sensor_msgs.msg import JointState
 
 from i2c_ros.ros.conversions import ns_to_stamp
 from i2c_ros.tasks import Task
-from i2c_ros.tasks.robots.kinematics import Arm
+from i2c_ros.tasks.robots.kinematics import arm_of
 from i2c_ros.wire import names
 
 POSE_KINDS = ('non_finite_position', 'non_finite_orientation', 'non_unit_quaternion',
@@ -42,15 +42,9 @@ KINDS = POSE_KINDS + JOINT_KINDS
 NON_FINITE = (math.nan, math.inf, -math.inf)
 
 
-def _arm(task: Task) -> Arm:
-    if not isinstance(task.arm, Arm):
-        raise ValueError(f'task {task.name!r} is no URDF task: its goals cannot be fuzzed')
-    return task.arm
-
-
 def kinds_for(task: Task) -> tuple[str, ...]:
     """The kinds that are bad for ``task`` (an orientation is fine with its feature)."""
-    has_orientation = _arm(task).orientation_index is not None
+    has_orientation = arm_of(task).orientation_index is not None
     return tuple(k for k in KINDS
                  if not (k == 'orientation_without_feature' and has_orientation))
 
@@ -61,7 +55,7 @@ def _unit_quaternion(rng: random.Random) -> list[float]:
 
 
 def _pose(task: Task, kind: str, rng: random.Random, stamp_ns: int) -> PoseStamped:
-    arm = _arm(task)
+    arm = arm_of(task)
     msg = PoseStamped()
     msg.header.stamp, msg.header.frame_id = ns_to_stamp(stamp_ns), arm.base_frame
     point = list(arm.centre + rng.uniform(0.2, 0.5) * np.array([1.0, 0.0, 0.0]))
@@ -102,7 +96,7 @@ def _limited(task: Task, names_: list[str], which: str) -> list[int]:
 
 
 def _joints(task: Task, kind: str, rng: random.Random, stamp_ns: int) -> JointState:
-    _arm(task)
+    arm_of(task)
     joint_names = [name for name, _, _ in task.goal_joints]
     n = len(joint_names)
     positions = [float(task.x0[task.joint_names.index(name)]) for name in joint_names]
