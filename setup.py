@@ -32,6 +32,7 @@ setup(
             'i2c-ros = i2c_ros.cli:main',
             'planner_node = i2c_ros.ros.planner_node:main',
             'simulator_node = i2c_ros.ros.simulator_node:main',
+            'executor_node = i2c_ros.ros.executor_node:main',
         ],
     },
 )

@@ -61,7 +61,7 @@ def test_colcon_build_and_run(tmp_path: Path, lock_domain) -> None:
 
     install = ws / 'install' / 'i2c_ros'
     scripts = install / 'lib' / 'i2c_ros'
-    for name in ('planner_node', 'simulator_node'):
+    for name in ('planner_node', 'simulator_node', 'executor_node'):
         assert (scripts / name).is_file(), sorted(p.name for p in scripts.glob('*'))
         assert os.access(scripts / name, os.X_OK)
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'i2c_ros'

@@ -64,7 +64,7 @@ def test_every_command_node_parameter_and_topic_is_in_the_reference():
     for name in dispatch.COMMANDS:
         assert f'## `i2c-ros {name}`' in commands
     nodes = (ROOT / 'docs' / 'nodes.md').read_text(encoding='utf-8')
-    for node in (names.PLANNER_NODE, names.SIMULATOR_NODE):
+    for node in (names.PLANNER_NODE, names.SIMULATOR_NODE, names.EXECUTOR_NODE):
         for e in ENTRIES[node]():
             assert f'| `{e.name}` |' in nodes
         for t in TOPICS[node]:

@@ -3,7 +3,8 @@
 A status named :data:`~i2c_ros.wire.names.PLANNER_STATUS` (or ending in it) is one planner
 report: its level is counted and its keys (:data:`~i2c_ros.wire.names.PLANNER_KEYS`) go into
 running statistics, percentiles and a decimated series; missing or malformed values are
-skipped. The last statuses of the planner and of the simulator are kept as they are.
+skipped. The last statuses of the planner, the simulator and the executor node (with
+``executor_node``) are kept as they are.
 """
 from __future__ import annotations
 
@@ -16,7 +17,13 @@ import numpy as np
 from i2c_ros.analysis.recorded import parse_float, parse_int
 from i2c_ros.analysis.result import Series
 from i2c_ros.analysis.stats import Decimator, Reservoir, RunningStats
-from i2c_ros.analysis.track import Status, Track, is_planner_status, is_simulator_status
+from i2c_ros.analysis.track import (
+    Status,
+    Track,
+    is_executor_status,
+    is_planner_status,
+    is_simulator_status,
+)
 from i2c_ros.wire import names
 
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
@@ -41,6 +48,7 @@ class DiagnosticsTrack(Track):
         self.planner_task: str | None = None
         self.simulator: dict[str, str] | None = None
         self.planner: dict[str, str] | None = None
+        self.executor: dict[str, str] | None = None
         self._series = Decimator(max_points)
         self._replans_first: tuple[float, int] | None = None
         self._replans_last: tuple[float, int] | None = None
@@ -50,6 +58,8 @@ class DiagnosticsTrack(Track):
         for status in statuses:
             if is_simulator_status(status.name):
                 self.simulator = status.values
+            if is_executor_status(status.name):
+                self.executor = status.values
             if is_planner_status(status.name):
                 self._add_planner(t, status.level, status.values)
 
@@ -122,6 +132,7 @@ class DiagnosticsTrack(Track):
             'planner_task': self.planner_task,
             'simulator_status': self.simulator,
             'planner_status': self.planner,
+            'executor_status': self.executor,
         }
 
     def command_latency(self) -> dict[str, float | None]:

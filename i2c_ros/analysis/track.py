@@ -115,10 +115,15 @@ def is_planner_status(name: str) -> bool:
     return name == names.PLANNER_STATUS or name.endswith(names.PLANNER_STATUS)
 
 
+def is_executor_status(name: str) -> bool:
+    """Whether a status name is the executor node's (``i2c_executor``, or ending in it)."""
+    return name == names.EXECUTOR_STATUS or name.endswith(names.EXECUTOR_STATUS)
+
+
 def is_simulator_status(name: str) -> bool:
     """Whether a status name is the simulator's (``simulator`` or ``<node>: simulator``)."""
     return name == names.SIMULATOR_STATUS or name.endswith(': ' + names.SIMULATOR_STATUS)
 
 
-__all__ = ['Command', 'Plan', 'State', 'Status', 'Track', 'is_planner_status',
-           'is_simulator_status']
+__all__ = ['Command', 'Plan', 'State', 'Status', 'Track', 'is_executor_status',
+           'is_planner_status', 'is_simulator_status']

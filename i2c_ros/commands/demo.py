@@ -25,8 +25,11 @@ place of the figures of the task's own target (:data:`TARGET_KEYS`).
 
 ``--control-source policy`` runs the simulator on the planner's ``policy`` topic instead
 (executed at every plant step, docs/policy.md); the summary then adds the policy path's
-figures (:mod:`i2c_ros.commands.demo_runs`). ``--runs N`` repeats the run and reports the
-median of each figure, with the load average and every run.
+figures (:mod:`i2c_ros.commands.demo_runs`). ``--control-source executor`` starts
+``executor_node`` too, which executes the policy and commands the simulator (in
+``control_source: command``); the summary adds the executor's latency and counters.
+``--runs N`` repeats the run and reports the median of each figure, with the load average
+and every run.
 """
 from __future__ import annotations
 
@@ -47,7 +50,7 @@ from i2c_ros.analysis.limit_track import JOINT_LIMIT_VIOLATIONS, PLANNED_VIOLATI
 from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.commands.demo_config import Setup, choose_setup
-from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
+from i2c_ros.commands.demo_runs import executor_figures, median_of_runs, policy_figures
 from i2c_ros.ros import bringup
 from i2c_ros.ros.processes import ChildError, ChildProcesses, DomainLock, exited
 from i2c_ros.wire import names
@@ -74,10 +77,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS_DOMAIN_ID (default: a free one from 100-230, locked while '
                              'the demo runs)')
-    parser.add_argument('--control-source', choices=names.CONTROL_SOURCES,
+    parser.add_argument('--control-source',
+                        choices=(*names.CONTROL_SOURCES, bringup.EXECUTOR_SOURCE),
                         default=names.CONTROL_SOURCE_COMMAND,
-                        help="what drives the plant: the planner's commands (default) or its "
-                        'policy, executed by the simulator at every step')
+                        help="what drives the plant: the planner's commands (default), its "
+                        'policy executed by the simulator at every step, or executor: its '
+                        'policy executed by executor_node, whose commands the simulator holds')
     parser.add_argument('--runs', type=int, default=1,
                         help='run N times (bags numbered -run1, -run2, ...) and report the '
                         'median of each figure, the load average and every run')
@@ -125,15 +130,19 @@ class Status:
 def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
                     params: list[str], log_dir: Path, config: Path | None = None,
                     task_args: str = '', status: Status | None = None,
-                    goals: list[TimedGoal] | None = None) -> dict[str, int | None]:
+                    goals: list[TimedGoal] | None = None, executor: bool = False
+                    ) -> dict[str, int | None]:
     """Run both nodes; returns their exit codes. The bag is finalised on return.
 
     The nodes are those of :func:`i2c_ros.ros.bringup.node_specs` for the task, its
     parameter file ``config`` and ``bag``; ``params`` are ``NODE:NAME:=VALUE`` overrides.
     ``goals`` are sent at their times after the loop starts (:func:`_goal_schedule`).
+    ``executor``: ``executor_node`` too, started after the planner
+    (:func:`~i2c_ros.ros.bringup.executor_specs`).
     """
     status = status or Status(False)
-    extra: dict[str, list[str]] = {names.PLANNER_NODE: [], names.SIMULATOR_NODE: []}
+    extra: dict[str, list[str]] = {names.PLANNER_NODE: [], names.SIMULATOR_NODE: [],
+                                   names.EXECUTOR_NODE: []}
     for p in params:
         node, _, rest = p.partition(':')
         if node not in extra or ':=' not in rest:
@@ -141,6 +150,10 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         extra[node].append(rest)
     planner_spec, simulator_spec = bringup.node_specs(task, config, task_args=task_args,
                                                       bag_path=str(bag))
+    executor_spec = None
+    if executor:
+        planner_spec, executor_spec, simulator_spec = bringup.executor_specs(
+            planner_spec, simulator_spec, config)
     children = ChildProcesses(log_dir, env=bringup.environment(domain_id),
                               stop_sequence=STOP_SEQUENCE)
     publisher: GoalPublisher | None = None
@@ -151,7 +164,14 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         _wait_until_ready(children, planner, planner_spec, status,
                           'planner: loading the task, compiling and solving cold')
         status.done(f'planner ready after {time.monotonic() - begun:.1f} s')
+        running = {names.PLANNER_NODE: planner}
+        if executor_spec is not None:
+            running[names.EXECUTOR_NODE] = bringup.start(children, executor_spec,
+                                                         extra[names.EXECUTOR_NODE])
+            _wait_until_ready(children, running[names.EXECUTOR_NODE], executor_spec, status,
+                              'executor: loading the task')
         simulator = bringup.start(children, simulator_spec, extra[names.SIMULATOR_NODE])
+        running[names.SIMULATOR_NODE] = simulator
         _wait_until_ready(children, simulator, simulator_spec, status,
                           'simulator: starting, waiting for the planner')
         schedule = None if publisher is None or not goals \
@@ -160,7 +180,7 @@ def run_closed_loop(task: str, duration: float, bag: Path, domain_id: int,
         start = time.monotonic()
         end = start + duration
         while time.monotonic() < end:
-            for name, proc in ((names.PLANNER_NODE, planner), (names.SIMULATOR_NODE, simulator)):
+            for name, proc in running.items():
                 if proc.poll() is not None:
                     raise CommandError(str(exited(name, proc, children.log_path(proc))))
             if schedule is not None:
@@ -231,7 +251,7 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
 
     analysis = analysis or analyse(task, bag, task_args)
     s, series = analysis.summary, analysis.series
-    policy = policy_figures(s)
+    policy = {**policy_figures(s), **executor_figures(s)}
     replan_hz = s.get('replan_hz')
     topics = {k.lstrip('/'): v for k, v in s.get('topics', {}).items()}
     simulator = s.get('simulator_status') or {}
@@ -365,11 +385,12 @@ def _run_once(args: argparse.Namespace, bag: Path, setup: Setup, task_args: str 
     with DomainLock(args.domain_id) as domain:
         status.done(f'demo: {args.task} for {args.duration:g} s on ROS_DOMAIN_ID '
                     f'{domain.domain_id} (node logs in {log_dir})')
+        executor = args.control_source == bringup.EXECUTOR_SOURCE
+        source = names.CONTROL_SOURCE_COMMAND if executor else args.control_source
         params = [*setup.params(),
-                  f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
-                  *args.param]
+                  f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={source}', *args.param]
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
-                                log_dir, setup.config, task_args, status, goals)
+                                log_dir, setup.config, task_args, status, goals, executor)
     status.update('reading the bag')
     analysis = analyse(args.task, bag, task_args)
     result = summarise(args.task, args.duration, bag, analysis, task_args)
@@ -431,6 +452,9 @@ LINES = (
     ('policy_latency_ms_p50', 'policy latency p50', '{:.2f} ms'),
     ('policy_latency_ms_p99', 'policy latency p99', '{:.2f} ms'),
     ('policy_gate_inside', 'policy gate inside', '{:.1%}'),
+    (names.EXECUTOR_LATENCY_MS_P50, 'executor latency p50', '{:.2f} ms'),
+    (names.EXECUTOR_LATENCY_MS_P99, 'executor latency p99', '{:.2f} ms'),
+    ('executor_commands', 'executor commands', ''),
     ('policies', 'policies recorded', ''),
     ('applied_inputs', 'applied inputs recorded', ''),
     (names.POLICY_STALE_STEPS, 'steps on a stale policy', ''),

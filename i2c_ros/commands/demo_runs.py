@@ -4,7 +4,8 @@
 plant-side execution cost per step (``policy_step_us_*``, measured at the plant), the
 policy's age when applied (``policy_age_ms_*``: the state's stamp minus the policy's start
 stamp) and its latency (``policy_latency_ms_*``: received at the simulator minus its start
-stamp). :func:`median_of_runs` folds ``--runs N`` summaries into one.
+stamp); :func:`executor_figures` those of ``executor_node``. :func:`median_of_runs`
+folds ``--runs N`` summaries into one.
 """
 from __future__ import annotations
 
@@ -46,6 +47,24 @@ def policy_figures(s: dict[str, Any]) -> dict[str, Any]:
             names.POLICY_STALE_STEPS: int(simulator.get(names.POLICY_STALE_STEPS, 0) or 0)}
 
 
+def executor_figures(s: dict[str, Any]) -> dict[str, Any]:
+    """The executor's figures from its last status (``{}`` without ``executor_node``).
+
+    Its latency, state received -> command published at the executor
+    (``executor_latency_ms_*``), its commands from the policy, its zero-effort and start
+    commands, the states it refused; ``control_source`` is then ``executor``.
+    """
+    status = s.get('executor_status')
+    if not status:
+        return {}
+    counts = {f'executor_{key}': int(number(status.get(key)) or 0) for key in
+              ('commands', 'zero_commands', 'start_commands', 'rejected_states')}
+    return {'control_source': 'executor',
+            names.EXECUTOR_LATENCY_MS_P50: number(status.get(names.COMMAND_LATENCY_MS_P50)),
+            names.EXECUTOR_LATENCY_MS_P99: number(status.get(names.COMMAND_LATENCY_MS_P99)),
+            **counts}
+
+
 def median_of_runs(results: list[dict[str, Any]], load: list[float]) -> dict[str, Any]:
     """One summary of several runs: the median of each number over the runs that have it.
 
@@ -69,4 +88,4 @@ def median_of_runs(results: list[dict[str, Any]], load: list[float]) -> dict[str
     return out
 
 
-__all__ = ['median_of_runs', 'number', 'policy_figures']
+__all__ = ['executor_figures', 'median_of_runs', 'number', 'policy_figures']

@@ -110,7 +110,7 @@ PAGES: dict[str, Sections] = {
     'docs/cli.md': {'commands': commands_section},
     'docs/nodes.md': {
         f'{node} {part}': make(node)
-        for node in (names.PLANNER_NODE, names.SIMULATOR_NODE)
+        for node in (names.PLANNER_NODE, names.SIMULATOR_NODE, names.EXECUTOR_NODE)
         for part, make in (('parameters', _node_parameters), ('topics', _node_topics))},
 }
 """Each generated page (its path in the repository) and its sections, in page order."""

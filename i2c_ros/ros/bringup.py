@@ -9,7 +9,9 @@ start the same pair, ``planner_node`` and ``simulator_node``, with a task's para
   type), which the launch file declares as they are;
 - :func:`node_specs`: the two nodes as :class:`NodeSpec` (executable, node name,
   namespace, parameters) from a task, its parameter file and what the caller sets;
-  :func:`launch_specs` the same from the launch arguments' texts. The parameter file is
+  :func:`launch_specs` the same from the launch arguments' texts; :func:`executor_specs`
+  the three nodes of the robot-side arrangement (the planner's policy executed by
+  ``executor_node``, whose commands drive the simulator). The parameter file is
   read here and its values handed over with the rest, so that they apply under any
   namespace (a file's ``planner_node:`` entry names the node at the root namespace only);
 - for our own runs as child processes: :func:`command_line` (``python -m
@@ -35,7 +37,8 @@ from i2c_ros.ros.processes import ChildProcesses, private_ros_env, wait_for_log
 from i2c_ros.ros.share import config_path, shipped_tasks
 from i2c_ros.wire import names
 
-READY_LOG = {names.PLANNER_NODE: 'ready', names.SIMULATOR_NODE: 'planner matched'}
+READY_LOG = {names.PLANNER_NODE: 'ready', names.SIMULATOR_NODE: 'planner matched',
+             names.EXECUTOR_NODE: 'ready'}
 """The log text that says a node is up: the planner active (warmed up), the simulator
 stepping with a matched planner (``wait_for_planner``)."""
 
@@ -106,6 +109,8 @@ class NodeSpec:
     namespace: str
     """``''`` (the root) or an absolute namespace."""
     parameters: Mapping[str, Any]
+    remaps: tuple[str, ...] = ()
+    """``FROM:=TO`` topic remaps (``-r``), e.g. the planner's ``command`` moved aside."""
 
     @property
     def module(self) -> str:
@@ -209,6 +214,33 @@ def node_specs(task: str, config: Path | None, *, task_args: str = '', namespace
             NodeSpec(names.SIMULATOR_NODE, names.SIMULATOR_NODE, ns, simulator))
 
 
+EXECUTOR_SOURCE = 'executor'
+"""``i2c-ros demo --control-source executor``: the simulator in ``control_source: command``
+driven by ``executor_node``, which executes the planner's policy (:func:`executor_specs`)."""
+
+PLANNER_COMMAND_ASIDE = f'{names.COMMAND_TOPIC}:=planner_{names.COMMAND_TOPIC}'
+"""The planner's ``command`` remapped where no one listens, when the executor commands."""
+
+
+def executor_specs(planner: NodeSpec, simulator: NodeSpec, config: Path | None
+                   ) -> tuple[NodeSpec, NodeSpec, NodeSpec]:
+    """The nodes of the executor arrangement from :func:`node_specs`' two.
+
+    The planner keeps its parameters and publishes its policy, with its ``command`` moved
+    aside (:data:`PLANNER_COMMAND_ASIDE`); ``executor_node`` takes the parameter file's
+    ``executor_node`` entry, the planner's task and ``command_format``, and commands the
+    simulator, which is in ``control_source: command``.
+    """
+    values = read_parameters(config) if config is not None else {}
+    executor = {**values.get(names.EXECUTOR_NODE, {}),
+                **{k: planner.parameters[k] for k in (names.TASK, 'task_args', 'command_format',
+                                                      'use_sim_time')
+                   if k in planner.parameters}}
+    return (dataclasses.replace(planner, remaps=(*planner.remaps, PLANNER_COMMAND_ASIDE)),
+            NodeSpec(names.EXECUTOR_NODE, names.EXECUTOR_NODE, planner.namespace, executor),
+            simulator.with_parameters(**{names.CONTROL_SOURCE: names.CONTROL_SOURCE_COMMAND}))
+
+
 def launch_specs(values: Mapping[str, str]) -> tuple[NodeSpec, NodeSpec]:
     """The two nodes from the launch arguments' texts (:func:`arguments`; absent: default).
 
@@ -258,6 +290,8 @@ def command_line(spec: NodeSpec, extra: Sequence[str] = (),
         cmd += ['-r', f'__node:={spec.name}']
     if spec.namespace:
         cmd += ['-r', f'__ns:={spec.namespace}']
+    for remap in spec.remaps:
+        cmd += ['-r', remap]
     for name, value in spec.parameters.items():
         cmd += ['-p', f'{name}:={ros_value(name, value)}']
     for text in extra:
@@ -297,6 +331,7 @@ def wait_until_ready(children: ChildProcesses, proc: subprocess.Popen[bytes], sp
     wait_for_log(proc, children.log_path(proc), spec.ready_log, timeout, progress)
 
 
-__all__ = ['READY_LOG', 'Argument', 'BringupError', 'NodeSpec', 'arguments', 'command_line',
-           'environment', 'launch_specs', 'node_specs', 'read_parameters', 'ros_value',
-           'shipped_config', 'start', 'wait_until_ready']
+__all__ = ['EXECUTOR_SOURCE', 'PLANNER_COMMAND_ASIDE', 'READY_LOG', 'Argument', 'BringupError',
+           'NodeSpec', 'arguments', 'command_line', 'environment', 'executor_specs',
+           'launch_specs', 'node_specs', 'read_parameters', 'ros_value', 'shipped_config',
+           'start', 'wait_until_ready']

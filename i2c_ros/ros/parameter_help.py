@@ -1,15 +1,17 @@
-"""``planner_node --help``, ``simulator_node --help`` and the node reference's tables.
+"""``planner_node --help``, ``simulator_node --help``, ``executor_node --help``, the node tables.
 
 The parameters are made from the nodes' one declaration:
 :data:`i2c_ros.ros.parameters.PLANNER` (the solver and planner options of
-:mod:`i2c_ros.solver.options` and the node's own) with ``joint_names``, and
-:data:`i2c_ros.ros.simulator_parameters.SIMULATOR`. Each parameter is shown with its type,
-default, range or choices, when a change applies and its description. The topics
-(:data:`TOPICS`) are shown with their message, their QoS from :mod:`i2c_ros.ros.qos` and
-whether the ``qos_overrides.*`` parameters change it (:data:`i2c_ros.ros.qos.OVERRIDABLE`);
-``test/ros/test_parameter_help.py`` checks both against the entities the nodes create.
-``i2c-ros readme`` writes the tables into ``docs/nodes.md``. Nothing here starts ROS:
-``--help`` prints and the process exits 0 before ``rclpy.init``.
+:mod:`i2c_ros.solver.options` and the node's own) with ``joint_names``,
+:data:`i2c_ros.ros.simulator_parameters.SIMULATOR`, and
+:data:`i2c_ros.ros.executor_parameters.EXECUTOR` with ``joint_names``. Each parameter is
+shown with its type, default, range or choices, when a change applies and its
+description. The topics (:data:`TOPICS`) are shown with their message, their QoS from
+:mod:`i2c_ros.ros.qos` and whether the ``qos_overrides.*`` parameters change it
+(:data:`i2c_ros.ros.qos.OVERRIDABLE`); ``test/ros/test_parameter_help.py`` checks both
+against the entities the nodes create. ``i2c-ros readme`` writes the tables into
+``docs/nodes.md``. Nothing here starts ROS: ``--help`` prints and the process exits 0
+before ``rclpy.init``.
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from dataclasses import dataclass
 
 from rclpy.qos import QoSProfile
 
-from i2c_ros.ros import parameters, qos, simulator_parameters
+from i2c_ros.ros import executor_parameters, parameters, qos, simulator_parameters
 from i2c_ros.solver.options import Option
 from i2c_ros.wire import names
 
@@ -41,6 +43,10 @@ SUMMARY = {
                           '`command`, publishes `state` (and `/clock` with publish_clock, '
                           '`robot_markers` for URDF tasks) and records an MCAP bag, the '
                           "planner's goals among its topics.",
+    names.EXECUTOR_NODE: "Executes the planner's `policy` beside a robot (a lifecycle node): "
+                         'answers every message on `state` at once with the held policy\'s '
+                         'command on `command`, zero effort when the policy is stale, and '
+                         'reports its latency on `/diagnostics`.',
 }
 
 
@@ -95,7 +101,15 @@ def simulator_entries() -> list[Entry]:
             for spec in simulator_parameters.SIMULATOR]
 
 
-ENTRIES = {names.PLANNER_NODE: planner_entries, names.SIMULATOR_NODE: simulator_entries}
+def executor_entries() -> list[Entry]:
+    """Every parameter ``executor_node`` declares, in declaration order."""
+    joints = Entry(parameters.JOINT_NAMES, 'string[]', '[]', '', '', 'read at configure',
+                   parameters.JOINT_NAMES_HELP.split(' Applies')[0])
+    return [entry(spec) for spec in executor_parameters.EXECUTOR] + [joints]
+
+
+ENTRIES = {names.PLANNER_NODE: planner_entries, names.SIMULATOR_NODE: simulator_entries,
+           names.EXECUTOR_NODE: executor_entries}
 
 
 @dataclass(frozen=True)
@@ -204,6 +218,28 @@ TOPICS: dict[str, tuple[Topic, ...]] = {
               qos.ROBOT_DESCRIPTION_QOS, _URDF, f'{names.SIMULATOR_NODE}_robot_description',
               optional=True),
     ),
+    names.EXECUTOR_NODE: (
+        Topic(names.STATE_TOPIC, _SUB, _JOINT_STATE, qos.STATE_SUBSCRIPTION_QOS,
+              'every state, read by joint name and checked as the planner checks it; '
+              'answered at once'),
+        Topic(names.COMMAND_TOPIC, _PUB, _COMMAND, qos.COMMAND_QOS,
+              "once per accepted state while active (stamped with the state's stamp): the "
+              "held policy's command, zero effort on a stale one, the `start_output` before "
+              'the first; zero effort at 20 Hz after `state_timeout` without a state; the '
+              'safe output at deactivate'),
+        Topic(names.POLICY_TOPIC, _SUB, _ARRAY, qos.POLICY_QOS,
+              "the planner's policy (docs/policy.md), held until the next accepted one"),
+        Topic(names.DIAGNOSTICS_TOPIC, _PUB, _DIAGNOSTICS, qos.DIAGNOSTICS_QOS,
+              f'status `{names.EXECUTOR_STATUS}` (hardware_id: the node\'s full name) every '
+              '`diagnostics_period` s while configured; at once on a change of level'),
+        Topic(names.ROBOT_DESCRIPTION_TOPIC, _SUB, 'std_msgs/msg/String',
+              qos.ROBOT_DESCRIPTION_QOS, _URDF, f'{names.EXECUTOR_NODE}_robot_description',
+              optional=True),
+        Topic(names.CLOCK_TOPIC, _SUB, 'rosgraph_msgs/msg/Clock', "rclpy's TimeSource",
+              'with `use_sim_time`', optional=True),
+        Topic('~/transition_event', _PUB, 'lifecycle_msgs/msg/TransitionEvent',
+              "rcl_lifecycle's", 'after every lifecycle transition', optional=True),
+    ),
 }
 """Every topic each node publishes or subscribes, besides ``/rosout`` and
 ``/parameter_events`` (every rclpy node's)."""
@@ -290,6 +326,6 @@ def print_help_if_asked(node: str, argv: Sequence[str]) -> bool:
     return True
 
 
-__all__ = ['ENTRIES', 'TOPICS', 'Entry', 'Topic', 'entry', 'help_text', 'markdown_table',
-           'overridable', 'planner_entries', 'print_help_if_asked', 'qos_topics',
+__all__ = ['ENTRIES', 'TOPICS', 'Entry', 'Topic', 'entry', 'executor_entries', 'help_text',
+           'markdown_table', 'overridable', 'planner_entries', 'print_help_if_asked', 'qos_topics',
            'simulator_entries', 'standard_parameters', 'topic_table', 'wants_help']

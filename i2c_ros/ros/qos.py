@@ -96,6 +96,8 @@ OVERRIDABLE: dict[str, tuple[tuple[str, str], ...]] = {
     names.SIMULATOR_NODE: ((names.STATE_TOPIC, PUBLISHER), (names.CLOCK_TOPIC, PUBLISHER),
                            (names.COMMAND_TOPIC, SUBSCRIPTION),
                            (names.POLICY_TOPIC, SUBSCRIPTION)),
+    names.EXECUTOR_NODE: ((names.STATE_TOPIC, SUBSCRIPTION), (names.COMMAND_TOPIC, PUBLISHER),
+                          (names.POLICY_TOPIC, SUBSCRIPTION)),
 }
 """Per node, the (topic, entity) pairs whose QoS takes ``qos_overrides.*`` parameters: those
 the nodes create with :data:`OVERRIDES` or :func:`declare_overrides`, and no other (the

@@ -234,3 +234,20 @@ GOAL_LATENCY_MS_P99 = 'goal_latency_ms_p99'
 __all__ += ['GOAL_LATENCY_MS_P50', 'GOAL_LATENCY_MS_P99', 'PLANNED_VIOLATION_MAX']
 __all__ += ['GOALS_ACCEPTED', 'GOAL', 'GOAL_ERROR_M', 'GOAL_ERROR_RAD', 'GOAL_JOINTS_TOPIC',
             'GOAL_POSE_TOPIC', 'GOAL_REACHED', 'REJECTED_GOALS', 'ROBOT_MARKERS_TOPIC']
+
+# ------------------------------------------------------------------------ the executor (appended)
+
+EXECUTOR_NODE = 'executor_node'
+"""The plant-side policy executor's node name (:mod:`i2c_ros.ros.executor_node`)."""
+
+EXECUTOR_STATUS = 'i2c_executor'
+"""``DiagnosticStatus.name`` of the executor node (a status whose name ends in it counts)."""
+
+EXECUTOR_LATENCY_MS_P50 = 'executor_latency_ms_p50'
+"""The executor's command latency, state received (DDS timestamp) -> command published (ms),
+over every command of the run, as ``i2c-ros demo`` reports it (in the executor's status it is
+``command_latency_ms_p50``, the planner's name for the same measure)."""
+EXECUTOR_LATENCY_MS_P99 = 'executor_latency_ms_p99'
+
+__all__ += ['EXECUTOR_LATENCY_MS_P50', 'EXECUTOR_LATENCY_MS_P99', 'EXECUTOR_NODE',
+            'EXECUTOR_STATUS']

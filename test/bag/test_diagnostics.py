@@ -57,3 +57,15 @@ def test_solve_time_is_the_planners_own_over_every_replan():
         _add(sampled, float(i), _status(20 * i, 6.0 + i))
     assert sampled.summary()['solve_ms_max'] == 15.0
     assert sampled.summary()['solve_ms_p50'] == pytest.approx(10.5)
+
+
+def test_the_executors_last_status_is_kept_apart_from_the_planners():
+    track = DiagnosticsTrack()
+    assert track.summary()['executor_status'] is None
+    for i, name in enumerate((names.EXECUTOR_STATUS, f'/ns/{names.EXECUTOR_STATUS}')):
+        track.on_statuses(float(i), [Status(float(i), name, 0, {'commands': str(10 * i)})])
+    track.on_statuses(2.0, [Status(2.0, names.PLANNER_STATUS, 0, {'commands': '7'})])
+    summary = track.summary()
+    assert summary['executor_status'] == {'commands': '10'}
+    assert summary['planner_status'] == {'commands': '7'}
+    assert summary['diagnostics_count'] == 1  # the executor's are not planner reports

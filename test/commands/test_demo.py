@@ -46,3 +46,20 @@ def test_the_summary_has_the_joint_limit_figures_of_a_task_with_position_limits(
     plain = _summary_of(tasks.cartpole(), none)
     assert 'joint_limit_violations' not in plain and 'planned_violation_max' not in plain
     assert 'states past a limit' not in demo.format_summary(plain)
+
+
+def test_the_executor_figures_come_from_its_status_and_name_the_control_source():
+    from i2c_ros.commands.demo_runs import executor_figures
+    from i2c_ros.wire import names
+
+    assert executor_figures({'executor_status': None}) == {}
+    status = {names.COMMAND_LATENCY_MS_P50: '0.41', names.COMMAND_LATENCY_MS_P99: '0.93',
+              'commands': '198', 'zero_commands': '2', 'start_commands': '0',
+              'rejected_states': 'x'}
+    figures = executor_figures({'executor_status': status})
+    assert figures == {'control_source': 'executor', names.EXECUTOR_LATENCY_MS_P50: 0.41,
+                       names.EXECUTOR_LATENCY_MS_P99: 0.93, 'executor_commands': 198,
+                       'executor_zero_commands': 2, 'executor_start_commands': 0,
+                       'executor_rejected_states': 0}
+    text = demo.format_summary(figures)
+    assert 'executor latency p99: 0.93 ms' in text and 'executor commands: 198' in text

@@ -48,6 +48,13 @@ def start_simulator(processes, *params: str, name: str = 'simulator', ns: str | 
                             *ros_args(params, ns, remaps, params_file)], name)
 
 
+def start_executor(processes, *params: str, name: str = 'executor', ns: str | None = None,
+                   remaps: tuple[str, ...] = (), params_file: Path | None = None):
+    """``python -m i2c_ros.ros.executor_node`` with the arguments of :func:`ros_args`."""
+    return processes.start([sys.executable, '-m', 'i2c_ros.ros.executor_node',
+                            *ros_args(params, ns, remaps, params_file)], name)
+
+
 def wait_log(ros, processes, proc, text: str, timeout: float = 120.0) -> None:
     """Spin until ``text`` is in the log of ``proc`` (fail with the log if it exits)."""
     ok = ros.spin_until(lambda: text in processes.log(proc) or proc.poll() is not None,

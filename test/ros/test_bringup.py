@@ -233,3 +233,27 @@ def test_waiting_for_a_line_that_does_not_come_times_out(tmp_path):
         with pytest.raises(ChildError, match="planner_node: no 'ready' after 0 s"):
             bringup.wait_until_ready(children, proc, planner, 0.3, progress.append)
     assert progress and progress == sorted(progress) and progress[-1] < 1.0
+
+
+def test_the_executor_arrangement_moves_the_planners_command_aside(tmp_path):
+    config = tmp_path / 'p.yaml'
+    config.write_text(yaml.safe_dump({
+        names.PLANNER_NODE: {'ros__parameters': {'replan_rate': 10.0}},
+        names.EXECUTOR_NODE: {'ros__parameters': {names.POLICY_TIMEOUT: 0.3}}}))
+    planner, simulator = bringup.node_specs('pendulum', config, task_args='{horizon: 40}',
+                                            namespace='/r1', command_format='float64_array',
+                                            control_source=names.CONTROL_SOURCE_POLICY)
+    planner, executor, simulator = bringup.executor_specs(planner, simulator, config)
+    assert planner.remaps == (bringup.PLANNER_COMMAND_ASIDE,)
+    assert planner.parameters['replan_rate'] == 10.0
+    assert executor.executable == executor.name == names.EXECUTOR_NODE
+    assert executor.namespace == '/r1'
+    assert executor.parameters == {names.POLICY_TIMEOUT: 0.3, names.TASK: 'pendulum',
+                                   'task_args': '{horizon: 40}',
+                                   'command_format': 'float64_array'}
+    assert simulator.parameters[names.CONTROL_SOURCE] == names.CONTROL_SOURCE_COMMAND
+    line = bringup.command_line(planner)
+    i = line.index('-r', line.index('__ns:=/r1'))
+    assert line[i + 1] == 'command:=planner_command'
+    assert '-r' not in bringup.command_line(executor)[5:]
+    assert executor.ready_log == 'ready'

@@ -25,7 +25,8 @@ pytestmark = pytest.mark.ros
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = str(REPO / 'examples')
 NODES = {'planner_node': 'i2c_ros.ros.planner_node',
-         'simulator_node': 'i2c_ros.ros.simulator_node'}
+         'simulator_node': 'i2c_ros.ros.simulator_node',
+         'executor_node': 'i2c_ros.ros.executor_node'}
 
 
 def _run_help(module: str, flag: str) -> subprocess.CompletedProcess[str]:
@@ -69,21 +70,25 @@ def test_help_names_exactly_what_the_nodes_declare(ros):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter as RosParameter
 
+    from i2c_ros.ros.executor_node import ExecutorNode
     from i2c_ros.ros.planner_node import PlannerNode
     from i2c_ros.ros.simulator_node import SimulatorNode
 
+    executor = ExecutorNode(context=ros.context)
     simulator = SimulatorNode(context=ros.context, parameter_overrides=[
         RosParameter('bag_path', RosParameter.Type.STRING, '')])
     control = SingleThreadedExecutor(context=ros.context)
     planner = PlannerNode(control, context=ros.context)
     try:
-        for name, node in (('simulator_node', simulator), ('planner_node', planner)):
+        for name, node in (('simulator_node', simulator), ('planner_node', planner),
+                           ('executor_node', executor)):
             declared = {p for p in node._parameters if not is_ros_parameter(p)}
             assert declared == {e.name for e in ENTRIES[name]()}, name
     finally:
         simulator.close()
         simulator.destroy_node()
         planner.destroy_node()
+        executor.destroy_node()
         control.shutdown()
 
 

@@ -1,8 +1,8 @@
 """The node reference's topic tables (docs/nodes.md) against the entities the nodes create.
 
-Both nodes are built in this process (the planner configured, the simulator with
-``publish_clock``), and their publishers, subscriptions and ``qos_overrides.*`` parameters
-are compared with :data:`i2c_ros.ros.parameter_help.TOPICS` and
+The nodes are built in this process (the planner and the executor configured, the
+simulator with ``publish_clock``), and their publishers, subscriptions and
+``qos_overrides.*`` parameters are compared with :data:`i2c_ros.ros.parameter_help.TOPICS` and
 :data:`i2c_ros.ros.qos.OVERRIDABLE`: a topic, a QoS or an override that the code and the
 reference do not share fails here.
 """
@@ -48,11 +48,13 @@ def _overrides(node) -> set[tuple[str, str]]:
 
 @pytest.fixture
 def nodes(ros, tmp_path) -> Iterator[dict[str, tuple]]:
-    """The configured planner (with its control node) and a simulator publishing /clock."""
+    """The configured planner (with its control node), a simulator publishing /clock and the
+    configured executor."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
     from rclpy.parameter import Parameter
 
+    from i2c_ros.ros.executor_node import ExecutorNode
     from i2c_ros.ros.planner_node import PlannerNode
     from i2c_ros.ros.simulator_node import SimulatorNode
 
@@ -66,8 +68,16 @@ def nodes(ros, tmp_path) -> Iterator[dict[str, tuple]]:
         assert planner.trigger_configure() == TransitionCallbackReturn.SUCCESS, \
             planner.configure_error
         assert planner.control is not None
-        yield {names.PLANNER_NODE: (planner, planner.control.node),
-               names.SIMULATOR_NODE: (simulator,)}
+        executor = ExecutorNode(context=ros.context)
+        try:
+            assert executor.trigger_configure() == TransitionCallbackReturn.SUCCESS, \
+                executor.configure_error
+            yield {names.PLANNER_NODE: (planner, planner.control.node),
+                   names.SIMULATOR_NODE: (simulator,), names.EXECUTOR_NODE: (executor,)}
+        finally:
+            executor.on_shutdown(LifecycleState('test end', 0))
+            executor.deferred.run()
+            executor.destroy_node()
     finally:
         planner.on_shutdown(LifecycleState('test end', 0))
         planner.deferred_control.run()
