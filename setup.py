@@ -9,7 +9,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={package_name: ['engines/models/*.xml']},  # the toys' MJCF (i2c_ros.engines)
+    package_data={package_name: ['engines/models/*.xml',  # the toys' MJCF (i2c_ros.engines)
+                                 'tasks/robots/models/*.xml']},  # MJCF robots
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -24,8 +24,9 @@ The plant answers the question the planner's model answers, ``x_{t+1}`` from ``x
   ``damping_scale`` every joint's damping, in the MuJoCo model (the planner keeps the
   nominal robot), as the task arguments of the same names do for the built-in plant.
 
-:func:`mujoco_plant` builds one for a URDF task (:mod:`.urdf_model`), the pendulum or the
-cart-pole (:mod:`.toys`), or from an MJCF file whose joints and motors carry the task's
+:func:`mujoco_plant` builds one for a URDF task (:mod:`.urdf_model`), a task built from
+an MJCF file from that same file (:mod:`.mjcf_model`), the pendulum or the cart-pole
+(:mod:`.toys`), or from an MJCF file given here whose joints and motors carry the task's
 joint names. Every failure is one :class:`~.mujoco_import.PlantError` line.
 """
 from __future__ import annotations
@@ -36,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from i2c_ros.engines.mjcf_model import mjcf_model, mjcf_path
 from i2c_ros.engines.mujoco_import import PlantError, first_line, mujoco
 from i2c_ros.engines.toys import TOYS, mjcf_spec, toy_spec
 from i2c_ros.engines.urdf_model import urdf_model
@@ -192,6 +194,8 @@ def _spec(task: Task, mjcf: str | Path | None) -> tuple[Any, str]:
     """The MuJoCo spec of ``task`` and its note (module docstring)."""
     if mjcf:
         return mjcf_spec(mjcf), ''
+    if mjcf_path(task):
+        return mjcf_model(task), ''
     if getattr(task.arm, 'robot', None) is not None:
         built = urdf_model(task)
         return built.spec, built.note

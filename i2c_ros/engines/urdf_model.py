@@ -122,7 +122,7 @@ def _joint(spec: Any, name: str) -> Any:
     return joint
 
 
-def _lock(mj: Any, spec: Any, name: str, position: float) -> None:
+def lock_joint(mj: Any, spec: Any, name: str, position: float) -> None:
     """Remove joint ``name``, its body welded to the parent at ``position`` (rad or m)."""
     joint = _joint(spec, name)
     body = joint.parent
@@ -148,8 +148,8 @@ def _lock(mj: Any, spec: Any, name: str, position: float) -> None:
     spec.delete(joint)
 
 
-def _set_joints(mj: Any, spec: Any, task: Task) -> None:
-    """Damping, friction, armature and no force limit on the planned joints; one motor each."""
+def set_joints(mj: Any, spec: Any, task: Task) -> None:
+    """Damping, friction, armature and no force limit on the planned joints (the task's)."""
     values = joint_parameters(task)
     for i, name in enumerate(task.joint_names):
         joint = _joint(spec, name)
@@ -159,6 +159,10 @@ def _set_joints(mj: Any, spec: Any, task: Task) -> None:
         joint.frictionloss = float(values['friction'][i])
         joint.armature = float(values['armature'][i])
         joint.actfrclimited = mj.mjtLimited.mjLIMITED_FALSE
+
+
+def _add_motors(mj: Any, spec: Any, task: Task) -> None:
+    """One torque motor per actuated joint, its control range the task's input limits."""
     for i, name in enumerate(task.actuated_joints):
         motor = spec.add_actuator()
         motor.name, motor.target = f'{name}_motor', name
@@ -183,8 +187,9 @@ def urdf_model(task: Task) -> UrdfModel:
         raise PlantError(f'MuJoCo cannot read the URDF of {task.name}: {first_line(error)}'
                          ) from None
     for name, position in zip(task.locked_joints, task.locked_positions):
-        _lock(mj, spec, name, position)
-    _set_joints(mj, spec, task)
+        lock_joint(mj, spec, name, position)
+    set_joints(mj, spec, task)
+    _add_motors(mj, spec, task)
     spec.option.gravity = np.asarray(robot.gravity, dtype=float)
     spec.option.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)
     note = '' if not dropped else (
@@ -194,4 +199,5 @@ def urdf_model(task: Task) -> UrdfModel:
     return UrdfModel(spec, note)
 
 
-__all__ = ['LOADABLE_MESHES', 'UrdfModel', 'joint_parameters', 'resolve_mesh', 'urdf_model']
+__all__ = ['LOADABLE_MESHES', 'UrdfModel', 'joint_parameters', 'lock_joint', 'resolve_mesh',
+           'set_joints', 'urdf_model']

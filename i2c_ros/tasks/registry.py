@@ -27,8 +27,8 @@ of it (:func:`check_arguments`): numbers (an int is a float; a bool is not a num
 strings, booleans, sequences and mappings of those, ``Optional`` and unions; an argument
 whose default is ``None`` may be ``None``. Other annotations (arrays, callables, a type
 the check does not know) and unannotated arguments pass unchecked, to the factory; the
-arguments of ``ur5_reach`` and ``double_pendulum`` are those of ``urdf_task``
-(:data:`FORWARDS`).
+arguments of ``ur5_reach``, ``double_pendulum`` and ``mjcf_arm_reach`` are those of
+``urdf_task`` (:data:`FORWARDS`).
 """
 from __future__ import annotations
 
@@ -49,7 +49,13 @@ import numpy as np
 from i2c_ros.tasks.cartpole import cartpole
 from i2c_ros.tasks.linear import linear_covariance
 from i2c_ros.tasks.pendulum import pendulum
-from i2c_ros.tasks.robots import double_pendulum, ur5_reach, ur5_reach_limited, urdf_task
+from i2c_ros.tasks.robots import (
+    double_pendulum,
+    mjcf_arm_reach,
+    ur5_reach,
+    ur5_reach_limited,
+    urdf_task,
+)
 from i2c_ros.tasks.task import Task
 from i2c_ros.tasks.validation import TaskError, validate_task
 
@@ -58,9 +64,9 @@ ENTRY_POINT_GROUP = 'i2c_ros.tasks'
 BUILTIN: dict[str, Factory] = {
     'pendulum': pendulum, 'cartpole': cartpole, 'linear_covariance': linear_covariance,
     'double_pendulum': double_pendulum, 'ur5_reach': ur5_reach,
-    'ur5_reach_limited': ur5_reach_limited, 'urdf': urdf_task}
+    'ur5_reach_limited': ur5_reach_limited, 'mjcf_arm_reach': mjcf_arm_reach, 'urdf': urdf_task}
 FORWARDS: dict[Factory, Factory] = {double_pendulum: urdf_task, ur5_reach: urdf_task,
-                                    ur5_reach_limited: urdf_task}
+                                    ur5_reach_limited: urdf_task, mjcf_arm_reach: urdf_task}
 """Built-ins that pass their keyword arguments (``**changes``) on to another factory, whose
 annotations :func:`check_arguments` checks them against."""
 

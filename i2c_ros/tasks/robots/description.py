@@ -23,7 +23,7 @@ import os
 import re
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -62,7 +62,9 @@ class Robot:
     (Pinocchio's ``Inertia.toDynamicParameters``). ``armature`` is each joint's reflected
     rotor inertia from the URDF (zero where it gives none); ``urdf_joints`` are all the
     URDF's moving joints, ``locked_joints`` those held at ``locked_positions``
-    (:meth:`lock`), both in Pinocchio's order of the URDF.
+    (:meth:`lock`), both in Pinocchio's order of the URDF. A robot read from an MJCF file
+    (:mod:`.mjcf`) has ``urdf`` empty, ``mjcf`` the file's absolute path and ``motors``
+    the joints its motors drive.
     """
 
     model: Any
@@ -87,6 +89,8 @@ class Robot:
     locked_joints: tuple[str, ...] = ()
     locked_positions: Array = field(default_factory=lambda: np.zeros(0))
     digest: str = field(default='')
+    mjcf: str = ''
+    motors: tuple[str, ...] = ()
 
     @property
     def nj(self) -> int:
@@ -134,8 +138,9 @@ class Robot:
         locked.update((name, q[self.joint_names.index(name)]) for name in positions)
         order = [n for n in self.urdf_joints if n in locked]
         armature = dict(zip(self.joint_names, self.armature))
-        return _describe(reduced, self.urdf, self.source, armature, self.urdf_joints,
-                         tuple(order), np.array([locked[n] for n in order]))
+        return replace(describe(reduced, self.urdf, self.source, armature, self.urdf_joints,
+                                tuple(order), np.array([locked[n] for n in order]), self.mjcf),
+                       motors=self.motors)
 
     def frame(self, name: str) -> tuple[int, Array, Array]:
         """``(joint index, R, t)`` of the frame ``name`` in its parent joint (``-1``: base).
@@ -197,7 +202,8 @@ def _example_robot(name: str) -> str:
         return f.read()
 
 
-def _first_line(error: BaseException) -> str:
+def first_line(error: BaseException) -> str:
+    """The first non-blank line of a parser's error message."""
     lines = [line.strip() for line in str(error).splitlines() if line.strip()]
     return lines[0] if lines else type(error).__name__
 
@@ -254,10 +260,10 @@ def urdf_armature(urdf: str) -> dict[str, float]:
     return found
 
 
-def _describe(model: Any, urdf: str, label: str, armature: Mapping[str, float],
-              urdf_joints: Sequence[str] = (), locked_joints: Sequence[str] = (),
-              locked_positions: Array | None = None) -> Robot:
-    """The :class:`Robot` of a Pinocchio model built from ``urdf``."""
+def describe(model: Any, urdf: str, label: str, armature: Mapping[str, float],
+             urdf_joints: Sequence[str] = (), locked_joints: Sequence[str] = (),
+             locked_positions: Array | None = None, mjcf: str = '') -> Robot:
+    """The :class:`Robot` of a Pinocchio model built from ``urdf`` (or MJCF file ``mjcf``)."""
     kinds, axes, rotations, translations, inertia = [], [], [], [], []
     names = tuple(str(n) for n in list(model.names)[1:])
     for j in range(1, model.njoints):
@@ -277,7 +283,7 @@ def _describe(model: Any, urdf: str, label: str, armature: Mapping[str, float],
     unlimited = ~(lower < upper)  # URDF limits left at their default, lower = upper = 0
     lower[unlimited], upper[unlimited] = -np.inf, np.inf
     positions = np.zeros(0) if locked_positions is None else np.asarray(locked_positions, float)
-    key = urdf + ''.join(f'|{n}={p!r}' for n, p in zip(locked_joints, positions))
+    key = urdf + mjcf + ''.join(f'|{n}={p!r}' for n, p in zip(locked_joints, positions))
     return Robot(
         model=model, urdf=urdf, source=label, joint_names=names, kinds=tuple(kinds),
         axes=np.array(axes), parents=tuple(int(model.parents[j]) - 1
@@ -290,7 +296,7 @@ def _describe(model: Any, urdf: str, label: str, armature: Mapping[str, float],
                           np.array(model.velocityLimit)[idx_v], np.inf), lower=lower, upper=upper,
         armature=np.array([float(armature.get(n, 0.0)) for n in names]),
         urdf_joints=tuple(urdf_joints) or names, locked_joints=tuple(locked_joints),
-        locked_positions=positions,
+        locked_positions=positions, mjcf=mjcf,
         digest=hashlib.sha256(key.encode()).hexdigest())
 
 
@@ -303,11 +309,11 @@ def load_robot(source: str) -> Robot:
     try:
         model = pin.buildModelFromXML(urdf)
     except Exception as error:  # noqa: BLE001 - the URDF parser raises several types
-        raise TaskError(f'{label} is not a valid URDF: {_first_line(error)}') from None
+        raise TaskError(f'{label} is not a valid URDF: {first_line(error)}') from None
     if model.njoints < 2:
         raise TaskError(f'{label}: the URDF has no moving joint')
     names = [str(n) for n in list(model.names)[1:]]
     armature = dict(zip(names, np.array(model.armature)[
         [int(model.joints[j].idx_v) for j in range(1, model.njoints)]]))
     armature.update(urdf_armature(urdf))
-    return _describe(model, urdf, label, armature)
+    return describe(model, urdf, label, armature)

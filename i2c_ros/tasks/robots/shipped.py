@@ -17,11 +17,17 @@
   (``STIFF_LIMIT_WEIGHT``) and ``limit_confidence = 0.95`` the arm reaches with the elbow
   and wrist instead (docs/results/limits.md).
 
+- :func:`mjcf_arm_reach`: the tip of the shipped MJCF arm (``models/arm3.xml``, three
+  hinges, motors of 4, 12 and 6 N m) from a bent pose to a point 0.2-0.3 m away, and held
+  there under gravity: the robot read from MJCF (:mod:`.mjcf`), the plant MuJoCo's
+  compilation of the same file. ``dt = 0.02`` s, ``H = 50``.
+
 All take every :func:`~.urdf.urdf_task` argument (``urdf`` for a ``robot_description``
 of the same robot, ``mass_scale`` and ``damping_scale`` for a mismatched plant).
 """
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,6 +49,10 @@ UR5_SHOULDER_LIFT_LOWER = -1.45
 """The tightened lower limit (rad) of the UR5's shoulder-lift joint in the limited reach."""
 UR5_LIMIT_CONFIDENCE = 0.95
 """The limited reach's ``limit_confidence``."""
+ARM3_MJCF = Path(__file__).resolve().parent / 'models' / 'arm3.xml'
+"""The shipped MJCF arm of :func:`mjcf_arm_reach`."""
+ARM3_Q0 = (0.0, 0.4, 1.2)
+ARM3_TARGET = (0.25, 0.2, 0.25)
 
 
 def double_pendulum(**changes: Any) -> Task:
@@ -74,3 +84,11 @@ def ur5_reach_limited(**changes: Any) -> Task:
         position_limits={'shoulder_lift_joint': (UR5_SHOULDER_LIFT_LOWER, 2.0 * np.pi)})
     args.update(changes)
     return ur5_reach(**args)
+
+
+def mjcf_arm_reach(**changes: Any) -> Task:
+    """The MJCF arm's reach and hold (module docstring); ``changes`` override the defaults."""
+    args: dict[str, Any] = dict(UR5_WEIGHTS, mjcf=str(ARM3_MJCF), name='mjcf_arm_reach',
+                                frame='tip', q0=ARM3_Q0, target_position=ARM3_TARGET)
+    args.update(changes)
+    return urdf_task(**args)

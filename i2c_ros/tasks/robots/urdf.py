@@ -6,6 +6,8 @@ URDF's joints in Pinocchio's order (:attr:`Task.joint_names`, the order the node
 ``JointState`` in); inputs are the torques (forces) of the actuated joints, limited to
 the URDF's effort limits or the given ones; the step is semi-implicit Euler on the
 articulated-body forward dynamics with the URDF's damping and friction (:mod:`.symbolic`).
+The same task from an MJCF file (``mjcf``, :mod:`.mjcf`): its motors are the actuated
+joints and give the effort limits.
 
 Cost (method section 1) on the features ``phi = [q; v; p; r]`` (``p`` the end-effector
 point, when a ``frame`` is given; ``r`` its orientation feature, when an orientation is
@@ -68,6 +70,7 @@ from i2c_ros.tasks.robots.kinematics import (
     inverse_kinematics,
     quaternion_matrix,
 )
+from i2c_ros.tasks.robots.mjcf import load_mjcf
 from i2c_ros.tasks.robots.native import build_library, c_source, contract_functions
 from i2c_ros.tasks.robots.pinocchio_path import PinocchioModel
 from i2c_ros.tasks.robots.symbolic import INERTIA_PARAMS, Layout, armed_joints, expressions
@@ -163,7 +166,30 @@ def _armature(robot: Robot, armature: Vector | Mapping[str, float]) -> Array:
     return out
 
 
+def _load(robot: str, urdf: str, mjcf: str) -> Robot:
+    """The robot of ``robot`` or ``urdf`` (:func:`~.description.load_robot`), or of ``mjcf``."""
+    if not mjcf:
+        return load_robot(urdf or robot)
+    if robot or urdf:
+        raise TaskError('give the robot once: mjcf, or robot/urdf, not both')
+    return load_mjcf(mjcf)
+
+
+def _motor_joints(robot: Robot, actuated: Sequence[str] | None) -> list[int]:
+    """An MJCF robot's actuated joints: its motors' (:mod:`.mjcf`); each planned joint has one."""
+    if actuated is not None:
+        raise TaskError(f'{robot.source}: the MJCF motors give the actuated joints; drop '
+                        'actuated (lock a joint to leave it out)')
+    bare = [name for name in robot.joint_names if name not in robot.motors]
+    if bare:
+        raise TaskError(f'{robot.source}: joints {bare} have no <motor>: add one, or lock them '
+                        '(locked_joints)')
+    return list(range(robot.nj))
+
+
 def _actuated(robot: Robot, actuated: Sequence[str] | None) -> list[int]:
+    if robot.mjcf:
+        return _motor_joints(robot, actuated)
     if actuated is None:
         return list(range(robot.nj))
     unknown = [a for a in actuated if a not in robot.joint_names]
@@ -177,8 +203,8 @@ def _limits(robot: Robot, joints: list[int], u_max: Vector) -> Array:
     limits = _vector('u_max', u_max, len(joints), robot.effort[joints])
     missing = [robot.joint_names[j] for j, m in zip(joints, limits) if not m > 0.0]
     if missing:
-        raise TaskError(f'{robot.source}: joints {missing} have no effort limit in the URDF; '
-                        'give u_max')
+        raise TaskError(f'{robot.source}: joints {missing} have no effort limit in the '
+                        f'{"MJCF" if robot.mjcf else "URDF"}; give u_max')
     return limits
 
 
@@ -298,7 +324,8 @@ def _rebuild(model: CompiledModel | None, plain: PinocchioModel | None, params: 
     return at
 
 
-def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '',
+def urdf_task(robot: str = '', urdf: str = '', mjcf: str = '', *, name: str = '',
+              frame: str = '',
               frame_offset: Sequence[float] = (0.0, 0.0, 0.0),
               target_position: Sequence[float] | None = None,
               target_orientation: Sequence[float] | None = None,
@@ -319,8 +346,10 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
               limit_confidence: float | None = None, limit_weight: float = jl.LIMIT_WEIGHT,
               position_limits: Mapping[str, Sequence[float]] | None = None,
               seed: int = 0) -> Task:
-    """A task for the robot ``robot`` (file, URDF text or name) or ``urdf`` (text).
+    """A task for the robot ``robot`` (file, URDF text or name), ``urdf`` (text) or ``mjcf``.
 
+    ``mjcf``: an MJCF file (:mod:`.mjcf`), whose motors give the actuated joints and their
+    effort limits; one of ``mjcf`` and ``robot``/``urdf``.
     See the module docstring for the cost. ``mass_scale`` and ``damping_scale`` scale
     every body's inertial parameters and the joint damping (model mismatch for a
     simulator: the planner keeps the nominal robot); ``input_prior_std`` is the input
@@ -336,7 +365,7 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
     joint-limit features (:mod:`.joint_limits`); ``position_limits``: ``(lower, upper)``
     by joint name in place of the URDF's.
     """
-    description, start = _lock(load_robot(urdf or robot), planned_joints, locked_joints, q0)
+    description, start = _lock(_load(robot, urdf, mjcf), planned_joints, locked_joints, q0)
     n = description.nj
     joints = _actuated(description, actuated)
     nu = len(joints)
@@ -390,7 +419,8 @@ def urdf_task(robot: str = '', urdf: str = '', *, name: str = '', frame: str = '
                                   + ([np.zeros(2 * n)] if joint_limits else []))
     rng = np.random.default_rng(seed)
     return Task(
-        name=name or f'urdf:{description.source}', nx=2 * n, nu=nu, dt=dt, horizon=horizon,
+        name=name or f'{"mjcf" if mjcf else "urdf"}:{description.source}', nx=2 * n, nu=nu,
+        dt=dt, horizon=horizon,
         x0=np.concatenate([q_start, np.zeros(n)]), x0_cov=x0_cov * np.eye(2 * n),
         process_noise=process_noise * np.eye(2 * n), u_min=-hi, u_max=hi,
         dynamics=f, phi=phi, phi_T=phi,
