@@ -58,8 +58,8 @@ def task_arguments(task_args: str | Mapping[str, Any], description: str,
 
 
 def needs_topic(task: str, args: Mapping[str, Any]) -> bool:
-    """Whether ``task`` gets its robot from the topic: ``urdf`` without ``urdf``/``robot``."""
-    return task == 'urdf' and not args.get(URDF_ARGUMENT) and not args.get('robot')
+    """Whether ``task`` gets its robot from the topic: ``urdf`` without a robot argument."""
+    return task == 'urdf' and not any(args.get(name) for name in (URDF_ARGUMENT, 'robot', 'mjcf'))
 
 
 def wait_for_description(owner: Node, timeout_s: float) -> str:

@@ -111,3 +111,15 @@ def test_the_robot_given_twice_is_refused(processes, renamed_urdf, tmp_path):
     assert proc.wait(timeout=60) == 1
     log = processes.log(proc)
     assert 'the robot is given twice' in log and 'Traceback' not in log, log
+
+
+@pytest.mark.parametrize(('task', 'args', 'expected'), [
+    ('urdf', {}, True),
+    ('urdf', {'urdf': '<robot/>'}, False),
+    ('urdf', {'robot': 'ur5'}, False),
+    ('urdf', {'mjcf': 'arm3.xml'}, False),
+    ('ur5_reach', {}, False),
+])
+def test_only_a_urdf_task_without_a_robot_waits_for_the_topic(task, args, expected):
+    from i2c_ros.ros.robot_description import needs_topic
+    assert needs_topic(task, args) is expected
