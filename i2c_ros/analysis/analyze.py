@@ -35,7 +35,9 @@ The summary, part by part, each part's definitions in its module:
   (:mod:`~i2c_ros.analysis.goal_track`);
 - the joint limits: recorded states past a position limit and the planned probability of
   a violation (:mod:`~i2c_ros.analysis.limit_track`; URDF tasks);
-- the recorded parameters (:mod:`~i2c_ros.analysis.recorded`) and the warnings.
+- the plant's engine (``engine``, and ``plant``: its version, timestep, substeps,
+  integrator and model hash; ``builtin`` for a bag that does not say) and the recorded
+  parameters (:mod:`~i2c_ros.analysis.recorded`), and the warnings.
 
 The result types are in :mod:`~i2c_ros.analysis.result`. Messages are read with
 :mod:`i2c_ros.wire.decode` from ``mcap_ros2``'s decoding: no ROS package needed.
@@ -56,7 +58,7 @@ from i2c_ros.analysis.latency_track import LatencyTrack
 from i2c_ros.analysis.limit_track import LimitTrack
 from i2c_ros.analysis.plan_track import PlanTrack
 from i2c_ros.analysis.policy_track import PolicyTrack
-from i2c_ros.analysis.recorded import Metadata, planner_parameters, simulator_parameters
+from i2c_ros.analysis.recorded import Metadata, planner_parameters, plant_info, simulator_parameters
 from i2c_ros.analysis.result import Analysis, Series
 from i2c_ros.analysis.state_track import StateTrack
 from i2c_ros.analysis.upright_track import UprightTrack
@@ -113,6 +115,7 @@ class Analyzer:
         base = self.bag_pass.run.timebase()
         dt, period = base if base is not None else (None, None)
         metadata = self.bag_pass.metadata
+        plant = plant_info(metadata)
         summary: dict[str, Any] = {
             'bag': bag,
             'task': task.name if task is not None else None,
@@ -131,6 +134,8 @@ class Analyzer:
             **self.policy.summary(),
             **self.goals.summary(self.diagnostics.planner),
             **self.limits.summary(task),
+            'engine': plant['engine'],
+            'plant': plant,
             'planner_parameters': planner_parameters(metadata) or None,
             'simulator_parameters': simulator_parameters(metadata) or None,
             'warnings': [*reader_warnings, *self.bag_pass.warnings],

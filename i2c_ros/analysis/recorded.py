@@ -14,7 +14,7 @@ from typing import Any
 
 from i2c_ros import tasks
 from i2c_ros.tasks import Task
-from i2c_ros.wire.names import PLANNER_PARAMETERS, SIMULATOR_PARAMETERS
+from i2c_ros.wire.names import PLANNER_PARAMETERS, PLANT, SIMULATOR_PARAMETERS
 
 Metadata = Mapping[str, Mapping[str, str]]
 """A bag's metadata records: record name -> (key -> text)."""
@@ -48,6 +48,21 @@ def planner_parameters(metadata: Metadata) -> dict[str, Any]:
 def simulator_parameters(metadata: Metadata) -> dict[str, Any]:
     """Return the recorded simulator parameters (name -> parsed value) of a bag's metadata."""
     return {k: parse_value(v) for k, v in metadata.get(SIMULATOR_PARAMETERS, {}).items()}
+
+
+BUILTIN_PLANT = {'engine': 'builtin'}
+"""The plant of a bag that does not say: the simulator's own dynamics."""
+
+
+def plant_info(metadata: Metadata) -> dict[str, Any]:
+    """The recorded plant (engine, version, timestep, substeps, integrator, model hash).
+
+    From the simulator's parameter record (its ``plant``); a bag without one ran the
+    built-in engine (:data:`BUILTIN_PLANT`).
+    """
+    plant = simulator_parameters(metadata).get(PLANT)
+    return dict(plant) if isinstance(plant, dict) and plant.get('engine') else \
+        dict(BUILTIN_PLANT)
 
 
 def parse_float(text: Any) -> float | None:
@@ -128,5 +143,6 @@ def task_for_joints(names: Iterable[str], actuated: bool) -> Task | None:
     return _FINDER.by_joints(names, actuated)
 
 
-__all__ = ['Metadata', 'TaskFinder', 'named_safely', 'parse_float', 'parse_int', 'parse_positive',
-           'parse_value', 'planner_parameters', 'simulator_parameters', 'task_for_joints']
+__all__ = ['BUILTIN_PLANT', 'Metadata', 'TaskFinder', 'named_safely', 'parse_float', 'parse_int',
+           'parse_positive', 'parse_value', 'planner_parameters', 'plant_info',
+           'simulator_parameters', 'task_for_joints']

@@ -166,6 +166,9 @@ def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
     rows = [(label, _format(s.get(key), unit), effort if unit == 'effort' else unit)
             for key, label, unit in ROWS]
     rows += [(label, _format(sim[key]), '') for key, label in PLANT_ROWS if key in sim]
+    plant = s.get('plant') or {}
+    rows += [('Plant engine', ' '.join(str(plant[k]) for k in ('engine', 'version', 'integrator')
+                                       if plant.get(k)), '')] if plant else []
     for label, value, unit in rows:
         parts.append(f'<tr><td>{esc(label)}</td><td class="num">{esc(value)}'
                      f'</td><td>{esc(unit)}</td></tr>')

@@ -104,6 +104,16 @@ LATENCY_LABELS = {
 """The two latencies by key prefix, as demo, analyze and the report name them."""
 
 
+def plant_text(plant: dict[str, Any]) -> str:
+    """The text summary's plant: ``builtin ...`` or ``mujoco 4.0.0, 5 x 0.002 s steps, ...``."""
+    if plant.get('engine', 'builtin') == 'builtin':
+        return 'builtin (the task\'s own dynamics)'
+    digest = str(plant.get('model_sha256') or '')
+    return (f"{plant['engine']} {plant.get('version', '?')}, {plant.get('substeps', '?')} x "
+            f"{_fmt(plant.get('timestep'), 's')} steps, {plant.get('integrator', '?')}"
+            + (f', model sha256 {digest[:12]}...' if digest else ''))
+
+
 def text_summary(summary: dict[str, Any]) -> str:
     """Return the human-readable summary printed without ``--json``."""
     from i2c_ros.analysis.goal_track import goal_lines
@@ -113,6 +123,7 @@ def text_summary(summary: dict[str, Any]) -> str:
     lines = [f"bag: {s['bag']}" + ('  (truncated)' if s['truncated'] else ''),
              f"task: {_fmt(s['task'])}  dt: {_fmt(s['dt_s'], 's')}  "
              f"duration: {_fmt(s['duration_s'], 's')}  messages: {s['message_count']}",
+             f"plant: {plant_text(s.get('plant') or {})}",
              'topics:']
     for name, t in s['topics'].items():
         lines.append(f"  {name:<24} {t['count']:>8}  {_fmt(t['rate_hz'], 'Hz')}  {t['type']}")

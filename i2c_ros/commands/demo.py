@@ -26,7 +26,9 @@ place of the figures of the task's own target (:data:`TARGET_KEYS`).
 ``--control-source policy`` runs the simulator on the planner's ``policy`` topic instead
 (executed at every plant step, docs/policy.md); the summary then adds the policy path's
 figures (:mod:`i2c_ros.commands.demo_runs`). ``--runs N`` repeats the run and reports the
-median of each figure, with the load average and every run.
+median of each figure, with the load average and every run. ``--engine mujoco`` runs the
+simulator on MuJoCo (the simulator's ``engine``, :mod:`i2c_ros.engines.plant`); the
+summary's ``engine`` and ``plant`` say which plant the bag recorded.
 """
 from __future__ import annotations
 
@@ -48,6 +50,8 @@ from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.commands.demo_config import Setup, choose_setup
 from i2c_ros.commands.demo_runs import median_of_runs, policy_figures
+from i2c_ros.engines.mujoco_import import mujoco
+from i2c_ros.engines.plant import BUILTIN, ENGINES, MUJOCO
 from i2c_ros.ros import bringup
 from i2c_ros.ros.processes import ChildError, ChildProcesses, DomainLock, exited
 from i2c_ros.wire import names
@@ -78,6 +82,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=names.CONTROL_SOURCE_COMMAND,
                         help="what drives the plant: the planner's commands (default) or its "
                         'policy, executed by the simulator at every step')
+    parser.add_argument('--engine', choices=ENGINES, default=BUILTIN,
+                        help="the simulator's physics: builtin (the task's own dynamics) or "
+                        'mujoco (the same robot in MuJoCo; needs the mujoco extra)')
     parser.add_argument('--runs', type=int, default=1,
                         help='run N times (bags numbered -run1, -run2, ...) and report the '
                         'median of each figure, the load average and every run')
@@ -219,7 +226,8 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
               task_args: str = '') -> dict[str, object]:
     """The demo's summary from the recorded bag (:mod:`i2c_ros.analysis.analyze`).
 
-    Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value.
+    Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value
+    (``engine`` and ``plant``: the plant the bag records, ``builtin`` if none).
     ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle; ``reached``,
     ``final_position_error_m`` and ``time_to_target_s`` for tasks with a Cartesian target
     (:mod:`i2c_ros.analysis.outcome`); ``joint_limit_violations`` and
@@ -245,7 +253,8 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     limits = {key: s.get(key) for key in LIMIT_KEYS} \
         if s.get(LIMIT_KEYS[0]) is not None else {}
     return {
-        'task': task, 'control_source': policy.pop('control_source'),
+        'task': task, 'engine': s.get('engine', BUILTIN), 'plant': s.get('plant'),
+        'control_source': policy.pop('control_source'),
         'duration_s': s.get('duration_s'), **goal, **limits, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
@@ -300,6 +309,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError('--duration must be positive')
     if args.runs < 1:
         raise ValueError('--runs must be at least 1')
+    if args.engine == MUJOCO:
+        mujoco()  # not installed: one line before a node starts
     from i2c_ros import tasks
 
     task = tasks.make(args.task, args.task_args or None)
@@ -367,6 +378,7 @@ def _run_once(args: argparse.Namespace, bag: Path, setup: Setup, task_args: str 
                     f'{domain.domain_id} (node logs in {log_dir})')
         params = [*setup.params(),
                   f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={args.control_source}',
+                  f'{names.SIMULATOR_NODE}:engine:={args.engine}',
                   *args.param]
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
                                 log_dir, setup.config, task_args, status, goals)
@@ -397,6 +409,7 @@ LINES = (
     ('config', 'parameter file', ''),
     ('config_defaults', 'defaults', ''),
     ('runs', 'runs (medians below)', ''),
+    ('engine', 'plant engine', ''),
     ('control_source', 'control source', ''),
     ('duration_s', 'duration', '{:.0f} s'),
     ('upright', 'upright', ''),

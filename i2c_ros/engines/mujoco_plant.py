@@ -91,12 +91,17 @@ class MujocoPlant:
         self.motors = self._motor_index(task.actuated_joints)
         self.lower = model.actuator_ctrlrange[self.motors, 0].copy()
         self.upper = model.actuator_ctrlrange[self.motors, 1].copy()
-        n = len(task.joint_names)
-        cov = np.asarray(task.process_noise, dtype=float)[n:, n:]
-        self.noise_factor = np.linalg.cholesky(cov + 1e-300 * np.eye(n)) \
-            if noise and np.any(cov) else None
+        self.noise = noise
+        self.set_process_noise(task.process_noise)
         self.rng = np.random.default_rng(seed)
         self._dv, self._force = np.zeros(model.nv), np.zeros(model.nv)
+
+    def set_process_noise(self, cov: Array) -> None:
+        """The noise force from the velocity block of the state covariance ``cov`` from now on."""
+        n = self.qvel.size
+        block = np.asarray(cov, dtype=float)[n:, n:]
+        self.noise_factor = np.linalg.cholesky(block + 1e-300 * np.eye(n)) \
+            if self.noise and np.any(block) else None
 
     @property
     def version(self) -> str:

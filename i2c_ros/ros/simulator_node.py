@@ -5,15 +5,17 @@ node advances the plant of the task with the held input and the plant noise::
 
     x <- f(x, u_held) + eta,   eta ~ N(0, process_noise * I)
 
-(``f`` clips ``u``, method section 7) and publishes ``state`` (``sensor_msgs/JointState``
-stamped with the node clock, :mod:`i2c_ros.wire.decode`); with ``publish_clock``, ``/clock``
-first, in the plant's time (:mod:`i2c_ros.ros.simulator_parameters`). A late timer tick
-makes up the steps it missed (at most ``MAX_CATCH_UP``, counted in ``catch_up_steps``), so
-a loaded machine slows the state rate, not the plant (the first step waits for an
-on-time tick, so the first two states are a period apart); on its own ``/clock`` a late tick is
-one step, and the plant time (everyone's ROS time) runs slower instead. With
-``control_source: policy`` each step's input comes from the latest ``policy`` message
-instead (:mod:`i2c_ros.ros.policy_source`), recorded as ``applied_input``.
+(``f`` clips ``u``, method section 7; with ``engine: mujoco``, ``f`` is MuJoCo's and the
+noise a generalised force, :mod:`i2c_ros.engines.plant`) and publishes ``state``
+(``sensor_msgs/JointState`` stamped with the node clock, :mod:`i2c_ros.wire.decode`); with
+``publish_clock``, ``/clock`` first, in the plant's time
+(:mod:`i2c_ros.ros.simulator_parameters`). A late timer tick makes up the steps it missed
+(at most ``MAX_CATCH_UP``, counted in ``catch_up_steps``), so a loaded machine slows the
+state rate, not the plant (the first step waits for an on-time tick, so the first two
+states are a period apart); on its own ``/clock`` a late tick is one step, and the plant
+time (everyone's ROS time) runs slower instead. With ``control_source: policy`` each
+step's input comes from the latest ``policy`` message instead
+(:mod:`i2c_ros.ros.policy_source`), recorded as ``applied_input``.
 
 A task that plans a subset of the robot's joints (``planned_joints`` / ``locked_joints``
 of the URDF tasks) is simulated as a position-controlled robot holds the others: the plant
@@ -74,6 +76,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from i2c_ros import tasks
+from i2c_ros.engines.plant import engine_line, make_plant
 from i2c_ros.ros import node_main, robot_description, simulator_parameters
 from i2c_ros.ros.command_source import CommandSource
 from i2c_ros.ros.conversions import COMMAND_TYPES, diagnostics_to_msg, ns_to_stamp, state_to_msg
@@ -163,8 +166,11 @@ class SimulatorNode(Node):
                                              self._publish_diagnostics, clock=steady)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        if self._plant.note:
+            self.get_logger().info(self._plant.note)
         self.get_logger().info(
-            f'simulating {self._task.name} (dt {self._task.dt} s, step every '
+            f'simulating {self._task.name} on {engine_line(self._plant)} (dt '
+            f'{self._task.dt} s, step every '
             f'{self._period:.4g} s, process noise {self._process_noise:g}'
             f"{', publishing /clock' if self._publish_clock else ''}; "
             f'{robot_description.joints_line(self._task)}); recording to '
@@ -182,6 +188,9 @@ class SimulatorNode(Node):
         self._diagnostics_period = p.diagnostics_period
         self._publish_clock = p.publish_clock
         self._command_format = p.command_format
+        self._plant = make_plant(p.task, p.engine, seed=p.seed,
+                                 timestep=p.mujoco_timestep or None,
+                                 integrator_name=p.mujoco_integrator, **p.mismatch)
         self._set_process_noise(p.process_noise)
         self._control_source = p.control_source
         self._markers_rate = p.robot_markers_rate
@@ -191,7 +200,6 @@ class SimulatorNode(Node):
         self._x_stamp: int | None = None
         self._period: float = p.task.dt / p.time_scale
         self._dt_ns = int(round(p.task.dt * 1e9))
-        self._rng = np.random.default_rng(self._seed)
         self._x = p.x0
         self._zero = np.zeros(p.task.nu)
         self._u_applied = self._zero
@@ -215,12 +223,7 @@ class SimulatorNode(Node):
         if value == float(self._task_noise[0, 0]):
             cov = self._task_noise
         self._task = self._task.with_options(process_noise=cov)
-        if np.array_equal(cov, cov[0, 0] * np.eye(self._task.nx)):
-            scale = float(cov[0, 0])
-            self._noise_chol = np.sqrt(scale) * np.eye(self._task.nx) if scale > 0 else None
-        else:
-            lam, vectors = np.linalg.eigh(cov)
-            self._noise_chol = vectors * np.sqrt(np.clip(lam, 0.0, None))
+        self._plant.set_process_noise(cov)
 
     def _validate_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         reason = validate({p.name: p.value for p in parameters}, simulator_parameters.BY_NAME)
@@ -251,7 +254,7 @@ class SimulatorNode(Node):
         if self._recorder is not None:
             self._recorder.add_metadata(names.SIMULATOR_PARAMETERS, parameter_record(
                 self, self._task, self._task.dt if self._publish_clock else self._period,
-                self._command_format, self.now_ns()))
+                self._command_format, self.now_ns(), self._plant.info()))
 
     # ------------------------------------------------------------------ commands
 
@@ -349,9 +352,7 @@ class SimulatorNode(Node):
                     u, _ = self._policy.command(x, state_ns)
                     applied.append((state_ns, u))
                 self._u_applied = u
-                x = self._task.dynamics(x[None, :], u[None, :])[0]
-                if self._noise_chol is not None:
-                    x = x + self._noise_chol @ self._rng.standard_normal(self._task.nx)
+                x = self._plant.step(x, u)
                 self._steps += 1
             if due > MAX_CATCH_UP:
                 self._first_tick_ns += int((due - MAX_CATCH_UP) * self._period * 1e9)

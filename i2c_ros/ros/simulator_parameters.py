@@ -11,16 +11,21 @@ times faster than real time). With ``publish_clock`` the simulator publishes ``/
 (``rosgraph_msgs/Clock``) with the plant time, ``1 s + steps * dt``, before each state,
 and stamps everything it sends and records (states, its statuses, the bag's log times,
 the command timeout) in that time: nodes with ``use_sim_time`` follow it.
+
+Engine (:mod:`i2c_ros.engines.plant`): with ``engine: mujoco`` the task is built without
+the mismatch scales, which go to the MuJoCo model instead (:attr:`Settings.mismatch`).
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from i2c_ros import tasks
+from i2c_ros.engines.mujoco_plant import INTEGRATORS
+from i2c_ros.engines.plant import BUILTIN, ENGINES, MUJOCO
 from i2c_ros.ros import parameters, robot_description
 from i2c_ros.solver.options import Option
 from i2c_ros.wire import names
@@ -38,17 +43,30 @@ def default_bag_path(task: str, now: float | None = None) -> str:
 
 
 AT_ONCE = 'at once'
+ENGINE = 'engine'
 ROBOT_MARKERS_RATE = 'robot_markers_rate'
 
 SIMULATOR = (
     Option('task', 'pendulum', 'Task whose plant is simulated: ' + parameters.TASK_HELP + '.',
            read_only=True),
     *parameters.TASK_SOURCE,
-    Option('mass_scale', 1.0, "Model mismatch of the plant (URDF tasks): every body's mass "
+    Option('mass_scale', 1.0, "Model mismatch of the plant (URDF tasks, every task on "
+           "engine mujoco): every body's mass "
            'and inertia x this factor; the planner keeps the nominal robot. 1: none.', 0.01,
            100.0, read_only=True),
-    Option('damping_scale', 1.0, 'Model mismatch of the plant (URDF tasks): the joint '
+    Option('damping_scale', 1.0, 'Model mismatch of the plant (URDF tasks, every task on '
+           'engine mujoco): the joint '
            'damping x this factor. 1: none.', 0.01, 100.0, read_only=True),
+    Option(ENGINE, BUILTIN, "The plant's physics: builtin (the task's own dynamics, the "
+           "planner's model) or mujoco (the same robot in MuJoCo, an optional extra: a URDF "
+           "task from the planner's URDF, the pendulum and cart-pole from shipped MJCF "
+           'files; process noise as generalised forces; mass_scale and damping_scale '
+           'scale its model, for every task).', choices=ENGINES, read_only=True),
+    Option('mujoco_timestep', 0.0, 'engine mujoco: seconds per MuJoCo step, dividing the '
+           "task's dt (dt / mujoco_timestep substeps per plant step); 0: the longest step of "
+           'at most 2 ms that divides dt.', 0.0, 1.0, read_only=True),
+    Option('mujoco_integrator', 'implicitfast', "engine mujoco: MuJoCo's integrator.",
+           choices=INTEGRATORS, read_only=True),
     Option('process_noise', 0.0, 'Variance scale of the plant noise eta ~ N(0, '
            "process_noise I). The task's default is the evaluation protocol's for the "
            "built-ins (method section 8); a task's non-isotropic noise is kept while this "
@@ -101,8 +119,9 @@ SIMULATOR = (
 """Every parameter of ``simulator_node`` (besides ``use_sim_time`` and the QoS overrides)."""
 
 BY_NAME = {o.name: o for o in SIMULATOR}
-ROBOT_END = 6
-"""``SIMULATOR[:ROBOT_END]``: what the task is built from (declared before the rest)."""
+ROBOT_END = 9
+"""``SIMULATOR[:ROBOT_END]``: what the task and its plant are built from (declared first)."""
+MISMATCH = ('mass_scale', 'damping_scale')
 
 TASK_DEFAULTS = {
     'process_noise': ("the task's", lambda task: float(task.process_noise[0, 0])),
@@ -135,16 +154,23 @@ class Settings:
     policy_timeout: float
     policy_future_tolerance: float
     robot_markers_rate: float
+    engine: str = BUILTIN
+    mujoco_timestep: float = 0.0
+    mujoco_integrator: str = 'implicitfast'
+    mismatch: dict[str, float] = field(default_factory=dict)
+    """``mass_scale`` and ``damping_scale`` for the plant (engine mujoco; the built-in
+    plant has them in its task)."""
 
 
 def declare(node: Any) -> Settings:
     """Declare :data:`SIMULATOR` on ``node``; raises ``ValueError`` (one line) for bad ones."""
     first = parameters.declare(node, SIMULATOR[:ROBOT_END])
     name, task_args = str(first['task']), str(first['task_args'])
+    mismatch = {k: float(first[k]) for k in MISMATCH}
+    engine = str(first[ENGINE])
     task = robot_description.make_task(
         node, name, task_args, str(first['robot_description']),
-        float(first['robot_description_timeout']),
-        {k: float(first[k]) for k in ('mass_scale', 'damping_scale')})
+        float(first['robot_description_timeout']), {} if engine == MUJOCO else mismatch)
     values = dict(first)
     for spec in SIMULATOR[ROBOT_END:]:
         default = TASK_DEFAULTS[spec.name][1](task) if spec.name in TASK_DEFAULTS \
@@ -171,8 +197,11 @@ def declare(node: Any) -> Settings:
                     control_source=str(values[names.CONTROL_SOURCE]),
                     policy_timeout=float(values[names.POLICY_TIMEOUT]),
                     policy_future_tolerance=float(values[names.POLICY_FUTURE_TOLERANCE]),
-                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]))
+                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]), engine=engine,
+                    mujoco_timestep=float(values['mujoco_timestep']),
+                    mujoco_integrator=str(values['mujoco_integrator']),
+                    mismatch=mismatch if engine == MUJOCO else {})
 
 
-__all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'ROBOT_MARKERS_RATE', 'SIMULATOR', 'Settings',
-           'TASK_DEFAULTS', 'declare', 'default_bag_path']
+__all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'ENGINE', 'MISMATCH', 'ROBOT_MARKERS_RATE',
+           'SIMULATOR', 'Settings', 'TASK_DEFAULTS', 'declare', 'default_bag_path']

@@ -3,8 +3,9 @@
 :func:`parameter_record` (``i2c_ros.simulator_parameters`` in the bag, for replay): every
 declared parameter (JSON-encoded values) and the run's constants
 (:data:`i2c_ros.wire.names.RUN_CONSTANTS`): the node's name, the task's ``dt``, the step
-period, the command format, each topic's resolved name, the joints and input limits, and
-the time of the record.
+period, the command format, each topic's resolved name, the joints and input limits, the
+time of the record and the plant's engine (``plant``: engine, version, timestep, substeps,
+integrator, model hash).
 
 :class:`RobotMarkers` (URDF tasks): ``robot_markers``, the robot's links and joints at the
 plant's state (:func:`i2c_ros.ros.markers.arm_markers`, in the URDF's root frame), at most
@@ -15,6 +16,7 @@ moving from the bag as well as live.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -36,8 +38,11 @@ RECORDED_TOPICS = (names.STATE_TOPIC, names.COMMAND_TOPIC, names.COVARIANCE_TOPI
 
 
 def parameter_record(node: Node, task: Task, step_period: float, command_format: str,
-                     time_ns: int) -> dict[str, str]:
-    """Every parameter of ``node`` and the run's constants, JSON-encoded (module docstring)."""
+                     time_ns: int, plant: Mapping[str, object] | None = None) -> dict[str, str]:
+    """Every parameter of ``node`` and the run's constants, JSON-encoded (module docstring).
+
+    ``plant``: the plant's :meth:`~i2c_ros.engines.plant.Plant.info`, under ``plant``.
+    """
     declared: dict[str, Any] = node.get_parameters_by_prefix('')  # Parameter objects
     record = {name: json.dumps(json_value(p.value)) for name, p in sorted(declared.items())}
     record.update({
@@ -52,6 +57,8 @@ def parameter_record(node: Node, task: Task, step_period: float, command_format:
         'u_max': json.dumps(task.u_max.tolist()),
         'time_ns': json.dumps(time_ns),
     })
+    if plant is not None:
+        record[names.PLANT] = json.dumps(dict(plant))
     return record
 
 

@@ -173,12 +173,16 @@ TOPIC_NAMES = 'topic_names'
 """Simulator parameter record: each topic's role (``state``, ``command``, ...) -> the
 resolved name it was recorded under (namespaces and remaps applied)."""
 
-__all__ += ['ROS_PARAMETERS', 'RUN_CONSTANTS', 'is_ros_parameter']
+__all__ += ['PLANT', 'ROS_PARAMETERS', 'RUN_CONSTANTS', 'is_ros_parameter']
 ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 """Parameters rclpy declares on every node (besides the ``qos_overrides.*``): not ours."""
 
+PLANT = 'plant'
+"""Key of :data:`SIMULATOR_PARAMETERS`: the plant's engine, its version, timestep, substeps,
+integrator and model hash (:meth:`i2c_ros.engines.plant.Plant.info`)."""
+
 RUN_CONSTANTS = ('node', TASK_DT, STEP_PERIOD, TOPIC_NAMES, 'joint_names', 'actuated_joints',
-                 'u_min', 'u_max', 'time_ns')
+                 'u_min', 'u_max', 'time_ns', PLANT)
 """Keys of :data:`SIMULATOR_PARAMETERS` that are the run's constants, not parameters
 (:func:`i2c_ros.ros.simulator_record.parameter_record`)."""
 

@@ -1,4 +1,6 @@
 """``i2c-ros demo`` before any node starts, and its summary's lines."""
+import sys
+
 from i2c_ros.commands import demo, dispatch
 
 
@@ -11,6 +13,31 @@ def test_the_demo_refuses_a_task_without_a_config_before_starting_a_node(tmp_pat
     assert err.startswith("i2c-ros demo: error: no shipped config for task "
                           "'linear_covariance'") and 'pass --config' in err
     assert not bag.exists()
+
+
+def test_the_demo_on_mujoco_without_mujoco_is_one_line_before_a_node_starts(tmp_path, capsys,
+                                                                             monkeypatch):
+    monkeypatch.setitem(sys.modules, 'mujoco', None)  # import mujoco raises ImportError
+    bag = tmp_path / 'x.mcap'
+    code = dispatch.main(['demo', '--engine', 'mujoco', '--duration', '1', '--bag', str(bag)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count('\n') == 1 and 'Traceback' not in err
+    assert err.startswith('i2c-ros demo: error: the MuJoCo plant needs MuJoCo (pip install')
+    assert not bag.exists()
+
+
+def test_the_demo_passes_the_engine_to_the_simulator(monkeypatch, tmp_path):
+    seen: list[list[str]] = []
+    monkeypatch.setattr(demo, 'run_closed_loop',
+                        lambda task, duration, bag, domain, params, *rest: seen.append(params)
+                        or {})
+    monkeypatch.setattr(demo, 'analyse', lambda *a: None)
+    monkeypatch.setattr(demo, 'summarise', lambda *a: {})
+    args = dispatch.build_parser().parse_args(['demo', '--engine', 'mujoco', '--no-report',
+                                               '--domain-id', '201'])
+    setup = demo.choose_setup('pendulum', None, None, '')
+    demo._run_once(args, tmp_path / 'x.mcap', setup)
+    assert 'simulator_node:engine:=mujoco' in seen[0]
 
 
 def test_the_summary_states_the_parameter_file_or_the_defaults():
