@@ -29,7 +29,9 @@ figures (:mod:`i2c_ros.commands.demo_runs`). ``--control-source executor`` start
 ``executor_node`` too, which executes the policy and commands the simulator (in
 ``control_source: command``); the summary adds the executor's latency and counters.
 ``--runs N`` repeats the run and reports the median of each figure, with the load average
-and every run.
+and every run. ``--engine mujoco`` runs the simulator on MuJoCo (the simulator's ``engine``,
+:mod:`i2c_ros.engines.plant`); the summary's ``engine`` and ``plant`` say which plant the bag
+recorded.
 """
 from __future__ import annotations
 
@@ -51,6 +53,9 @@ from i2c_ros.analysis.result import Analysis
 from i2c_ros.commands import CommandError, add_task_arguments
 from i2c_ros.commands.demo_config import Setup, choose_setup
 from i2c_ros.commands.demo_runs import executor_figures, median_of_runs, policy_figures
+from i2c_ros.commands.demo_text import format_summary
+from i2c_ros.engines.mujoco_import import mujoco
+from i2c_ros.engines.plant import BUILTIN, ENGINES, MUJOCO
 from i2c_ros.ros import bringup
 from i2c_ros.ros.processes import ChildError, ChildProcesses, DomainLock, exited
 from i2c_ros.wire import names
@@ -83,6 +88,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="what drives the plant: the planner's commands (default), its "
                         'policy executed by the simulator at every step, or executor: its '
                         'policy executed by executor_node, whose commands the simulator holds')
+    parser.add_argument('--engine', choices=ENGINES, default=BUILTIN,
+                        help="the simulator's physics: builtin (the task's own dynamics) or "
+                        'mujoco (the same robot in MuJoCo; needs the mujoco extra)')
     parser.add_argument('--runs', type=int, default=1,
                         help='run N times (bags numbered -run1, -run2, ...) and report the '
                         'median of each figure, the load average and every run')
@@ -239,7 +247,8 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
               task_args: str = '') -> dict[str, object]:
     """The demo's summary from the recorded bag (:mod:`i2c_ros.analysis.analyze`).
 
-    Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value.
+    Every figure it shares with ``i2c-ros analyze`` has the analysis's name and value
+    (``engine`` and ``plant``: the plant the bag records, ``builtin`` if none).
     ``upright`` and ``time_to_upright_s`` only for tasks with an upright angle; ``reached``,
     ``final_position_error_m`` and ``time_to_target_s`` for tasks with a Cartesian target
     (:mod:`i2c_ros.analysis.outcome`); ``joint_limit_violations`` and
@@ -265,7 +274,8 @@ def summarise(task: str, duration: float, bag: Path, analysis: Analysis | None =
     limits = {key: s.get(key) for key in LIMIT_KEYS} \
         if s.get(LIMIT_KEYS[0]) is not None else {}
     return {
-        'task': task, 'control_source': policy.pop('control_source'),
+        'task': task, 'engine': s.get('engine', BUILTIN), 'plant': s.get('plant'),
+        'control_source': policy.pop('control_source'),
         'duration_s': s.get('duration_s'), **goal, **limits, 'final_state': final,
         'cost': s.get('cost'),
         'replan_hz': replan_hz, 'solve_ms_p50': s.get('solve_ms_p50'),
@@ -320,6 +330,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError('--duration must be positive')
     if args.runs < 1:
         raise ValueError('--runs must be at least 1')
+    if args.engine == MUJOCO:
+        mujoco()  # not installed: one line before a node starts
     from i2c_ros import tasks
 
     task = tasks.make(args.task, args.task_args or None)
@@ -388,7 +400,9 @@ def _run_once(args: argparse.Namespace, bag: Path, setup: Setup, task_args: str 
         executor = args.control_source == bringup.EXECUTOR_SOURCE
         source = names.CONTROL_SOURCE_COMMAND if executor else args.control_source
         params = [*setup.params(),
-                  f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={source}', *args.param]
+                  f'{names.SIMULATOR_NODE}:{names.CONTROL_SOURCE}:={source}',
+                  f'{names.SIMULATOR_NODE}:engine:={args.engine}',
+                  *args.param]
         codes = run_closed_loop(args.task, args.duration, bag, domain.domain_id, params,
                                 log_dir, setup.config, task_args, status, goals, executor)
     status.update('reading the bag')
@@ -411,87 +425,3 @@ def _run_once(args: argparse.Namespace, bag: Path, setup: Setup, task_args: str 
     if all(c == 0 for c in codes.values()):
         shutil.rmtree(log_dir, ignore_errors=True)
     return result
-
-
-LINES = (
-    ('task', 'task', ''),
-    ('config', 'parameter file', ''),
-    ('config_defaults', 'defaults', ''),
-    ('runs', 'runs (medians below)', ''),
-    ('control_source', 'control source', ''),
-    ('duration_s', 'duration', '{:.0f} s'),
-    ('upright', 'upright', ''),
-    ('time_to_upright_s', 'time to upright', '{:.2f} s'),
-    ('reached', 'target reached', ''),
-    ('final_position_error_m', 'final position error', '{:.4f} m'),
-    ('max_position_error_last_s_m', 'max error, last second', '{:.4f} m'),
-    ('time_to_target_s', 'time to target', '{:.2f} s'),
-    ('goals', 'goals', ''),
-    ('goals_refused', 'goals refused', ''),
-    ('goal_latency_ms_p99', 'goal to replan p99', '{:.1f} ms'),
-    (JOINT_LIMIT_VIOLATIONS, 'states past a limit', ''),
-    (PLANNED_VIOLATION_MAX, 'planned violation max', '{:.3g}'),
-    ('final_state', 'final state', ''),
-    ('cost', 'closed-loop cost J', '{:,.0f}'),
-    ('replan_hz', 'replan rate', '{:.1f} Hz'),
-    ('solve_ms_p50', 'solve time p50', '{:.2f} ms'),
-    ('solve_ms_p99', 'solve time p99', '{:.2f} ms'),
-    ('command_latency_ms_p50', 'command latency p50', '{:.2f} ms'),
-    ('command_latency_ms_p99', 'command latency p99', '{:.2f} ms'),
-    ('round_trip_ms_p50', 'round trip p50', '{:.2f} ms'),
-    ('round_trip_ms_p99', 'round trip p99', '{:.2f} ms'),
-    ('states', 'states recorded', ''),
-    ('commands', 'commands recorded', ''),
-    ('rejected_messages', 'rejected messages', ''),
-    ('overruns', 'replan overruns', ''),
-    ('policy_step_us_p50', 'policy step at the plant p50', '{:.1f} us'),
-    ('policy_step_us_p99', 'policy step at the plant p99', '{:.1f} us'),
-    ('policy_step_cpu_us_p50', 'policy step CPU time p50', '{:.1f} us'),
-    ('policy_age_ms_p50', 'policy age when applied p50', '{:.1f} ms'),
-    ('policy_age_ms_p99', 'policy age when applied p99', '{:.1f} ms'),
-    ('policy_latency_ms_p50', 'policy latency p50', '{:.2f} ms'),
-    ('policy_latency_ms_p99', 'policy latency p99', '{:.2f} ms'),
-    ('policy_gate_inside', 'policy gate inside', '{:.1%}'),
-    (names.EXECUTOR_LATENCY_MS_P50, 'executor latency p50', '{:.2f} ms'),
-    (names.EXECUTOR_LATENCY_MS_P99, 'executor latency p99', '{:.2f} ms'),
-    ('executor_commands', 'executor commands', ''),
-    ('policies', 'policies recorded', ''),
-    ('applied_inputs', 'applied inputs recorded', ''),
-    (names.POLICY_STALE_STEPS, 'steps on a stale policy', ''),
-    ('load_average_1min', 'load average (1 min)', ''),
-    ('bag', 'bag', ''),
-    ('report', 'report', ''),
-    ('plots', 'plots', ''),
-    ('exit_codes', 'exit codes', ''),
-)
-"""The summary's lines: key, label, format of a number (with its unit)."""
-
-NOTES = ('command latency: planner, state received -> command published; round trip: '
-         'simulator, state published -> command received (both over the whole run)')
-
-
-def _text(value: Any, fmt: str) -> str:
-    if value is None:
-        return 'n/a'
-    if isinstance(value, bool):
-        return 'yes' if value else 'no'
-    if isinstance(value, (int, float)) and fmt:
-        return fmt.format(value)
-    if isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
-        from i2c_ros.commands.demo_goals import goals_text
-
-        return goals_text(value)
-    if isinstance(value, list) and all(isinstance(v, float) for v in value):
-        return ', '.join(f'{v:.3f}' for v in value)
-    if isinstance(value, dict) and 'text' in value:
-        return str(value['text'])
-    if isinstance(value, dict):
-        return ', '.join(f'{k} {v}' for k, v in value.items())
-    return str(value)
-
-
-def format_summary(result: dict[str, Any]) -> str:
-    """The summary as aligned lines with units and sensible rounding."""
-    lines = [f'{label:>20}: {_text(result[key], fmt)}' for key, label, fmt in LINES
-             if key in result]
-    return '\n'.join([*lines, f'({NOTES})'])

@@ -20,7 +20,7 @@ from i2c_ros import cli
 from i2c_ros.analysis.analyze import analyze_bag
 from i2c_ros.analysis.report import ROWS, render_html
 from i2c_ros.commands import analyze as analyze_command
-from i2c_ros.commands import demo
+from i2c_ros.commands import demo, demo_text
 from i2c_ros.wire import names
 
 KEYS = (names.COMMAND_LATENCY_MS_P50, names.COMMAND_LATENCY_MS_P99, names.ROUND_TRIP_MS_P50,
@@ -47,8 +47,8 @@ def test_each_latency_has_one_name_and_one_value(run: Run, mcap_bag: Path, capsy
     assert set(KEYS) <= shared
     for key in shared - {'task'}:
         assert summary[key] == s[key], key
-    text = demo.format_summary(summary)
-    for key, label, fmt in demo.LINES:
+    text = demo_text.format_summary(summary)
+    for key, label, fmt in demo_text.LINES:
         if key in KEYS:
             assert f'{label}: {fmt.format(s[key])}' in text
 
