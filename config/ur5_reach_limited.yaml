@@ -13,6 +13,7 @@ planner_node:
     iterations_per_replan: 3
     warmup_iterations: 100
     predict_ahead: false
+    start_output: hold       # until the first plan (~0.3 s cold) the arm is held, not let fall
 
 simulator_node:
   ros__parameters:
