@@ -1,7 +1,9 @@
 """One self-contained HTML page of an analysis: a summary table and the figures inline.
 
-The page loads nothing from elsewhere: the style sheet is inline and every figure is an
-``<img>`` with a ``data:image/png;base64,...`` source.
+The page loads nothing from elsewhere: the style sheet is inline, every figure is an
+``<img>`` with a ``data:image/png;base64,...`` source, and the animation of the run
+(:mod:`~i2c_ros.analysis.animation`), when given, one with a ``data:image/gif;base64,...``
+source.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ TITLES = {
     'diagnostics': 'Solve time, alpha and gate over time',
     'cost_per_second': 'Closed-loop cost per second',
 }
+ANIMATION_TITLE = 'The run (drawn from the recorded states)'
 
 ROWS = (
     ('task', 'Task', ''),
@@ -145,8 +148,21 @@ def _goal_table(goals: list[dict[str, Any]]) -> list[str]:
     return rows
 
 
-def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
-    """Return the page as a string (``pngs``: figure name -> PNG bytes)."""
+def _animation(gif: bytes | None) -> list[str]:
+    """The animation's section (nothing without one)."""
+    if not gif:
+        return []
+    b64 = base64.b64encode(gif).decode('ascii')
+    title = html.escape(ANIMATION_TITLE)
+    return [f'<h2>{title}</h2><img id="animation" alt="{title}" '
+            f'src="data:image/gif;base64,{b64}">']
+
+
+def render_html(analysis: Analysis, pngs: dict[str, bytes], gif: bytes | None = None) -> str:
+    """Return the page as a string.
+
+    ``pngs``: figure name -> PNG bytes; ``gif``: the animation, shown before the figures.
+    """
     s = analysis.summary
     esc = html.escape
     parts = ['<!DOCTYPE html>', '<html lang="en"><head><meta charset="utf-8">',
@@ -188,6 +204,7 @@ def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
                          + '</tr>')
             parts += _parameter_rows(params, defaults)
             parts.append('</table>')
+    parts += _animation(gif)
     for name, data in pngs.items():
         b64 = base64.b64encode(data).decode('ascii')
         title = TITLES.get(name, name)
@@ -199,8 +216,11 @@ def render_html(analysis: Analysis, pngs: dict[str, bytes]) -> str:
 
 
 def write_report(analysis: Analysis, path: str | os.PathLike[str],
-                 pngs: dict[str, bytes] | None = None) -> Path:
-    """Write the page to ``path`` (rendering the figures unless given); returns the path."""
+                 pngs: dict[str, bytes] | None = None, gif: bytes | None = None) -> Path:
+    """Write the page to ``path`` (rendering the figures unless given); returns the path.
+
+    ``gif``: the animation to show (none when ``None``).
+    """
     if pngs is None:
         from i2c_ros.analysis.plots import render
 
@@ -209,7 +229,7 @@ def write_report(analysis: Analysis, path: str | os.PathLike[str],
     try:
         if out.parent and not out.parent.exists():
             out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(render_html(analysis, pngs), encoding='utf-8')
+        out.write_text(render_html(analysis, pngs, gif), encoding='utf-8')
     except OSError as err:
         raise ValueError(f'cannot write the report {out}: {err.strerror or err}') from None
     return out

@@ -32,6 +32,8 @@ class Series:
     u_max: np.ndarray | None = None
     state_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     states: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    state_t_plant: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """The plant time (s, :mod:`~i2c_ros.analysis.run_task`) of each of :attr:`states`."""
     command_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     commands: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     sigma_t: np.ndarray = field(default_factory=lambda: np.zeros(0))

@@ -3,7 +3,8 @@
 Summary keys: ``state_count`` (states read), ``state_period_ms_p50`` (the median stamp
 spacing of consecutive states, in ms), ``states_before_first_command`` and
 ``repeated_state_stamps`` (states whose stamp does not follow the previous one's: a
-repeated or out-of-order stamp). The decimated series (log seconds) is for the plots.
+repeated or out-of-order stamp). The decimated series (log seconds, with each state's
+plant time) is for the plots and the animation.
 """
 from __future__ import annotations
 
@@ -45,7 +46,7 @@ class StateTrack(Track):
             self._before_command += 1
         self.count += 1
         if self._series.offer():
-            self._series.keep((s.t, s.x))
+            self._series.keep((s.t, s.x, s.t_plant))
 
     def summary(self) -> dict[str, Any]:
         """The summary's state keys (module docstring)."""
@@ -57,8 +58,9 @@ class StateTrack(Track):
     def fill(self, series: Series) -> None:
         """Put the decimated states into ``series``."""
         if self._series.items:
-            series.state_t = np.array([t for t, _ in self._series.items])
-            series.states = np.stack([x for _, x in self._series.items])
+            series.state_t = np.array([t for t, _, _ in self._series.items])
+            series.states = np.stack([x for _, x, _ in self._series.items])
+            series.state_t_plant = np.array([t for _, _, t in self._series.items])
 
 
 __all__ = ['StateTrack']

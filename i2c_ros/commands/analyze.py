@@ -10,6 +10,8 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import IO, Any
 
 from i2c_ros.commands import CommandError, add_task_arguments
@@ -26,6 +28,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--plots', metavar='DIR', help='write the figures as PNG files in DIR')
     parser.add_argument('--report', metavar='PATH',
                         help='write a self-contained HTML report to PATH')
+    parser.add_argument('--animation', action=argparse.BooleanOptionalAction, default=True,
+                        help='with --report: write an animation of the run (a GIF named '
+                             'after the bag) next to the report and show it in the report '
+                             '(default: on)')
+    parser.add_argument('--render', action='store_true',
+                        help="draw the animation's frames with MuJoCo's offscreen renderer "
+                             '(MUJOCO_GL=egl or osmesa); where it cannot render, one line '
+                             'says why and the frames are drawn as without it')
     add_task_arguments(parser, None, "the bag's recorded task, else from the states' joints")
     parser.add_argument('--dt', type=float, metavar='SECONDS',
                         help="the task's step for the cost (default: recorded planner "
@@ -144,6 +154,14 @@ def text_summary(summary: dict[str, Any]) -> str:
     return '\n'.join(lines)
 
 
+def _animation(analysis: Any, report: str, render: bool,
+               warn: Callable[[str], None]) -> tuple[Path | None, bytes | None]:
+    """The run's animation next to the report (:func:`~i2c_ros.analysis.animation.write_beside`)."""
+    from i2c_ros.analysis.animation import write_beside
+
+    return write_beside(analysis, Path(report).parent, render, warn)
+
+
 def run(args: argparse.Namespace) -> int:
     """Analyse the bag and print, plot and report as asked."""
     from i2c_ros.analysis.analyze import analyze_bag
@@ -171,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    pngs = None
+    pngs, gif_path = None, None
     if args.plots or args.report:
         from i2c_ros.analysis.plots import render, write_plots
 
@@ -181,10 +199,13 @@ def run(args: argparse.Namespace) -> int:
         if args.report:
             from i2c_ros.analysis.report import write_report
 
-            write_report(analysis, args.report, pngs)
+            gif_path, gif = (_animation(analysis, args.report, args.render, warn)
+                             if args.animation else (None, None))
+            write_report(analysis, args.report, pngs, gif)
     lines = [analysis.to_json()] if args.json else [text_summary(analysis.summary)]
     if not args.json:
         lines += [f'plots: {args.plots}'] if args.plots else []
         lines += [f'report: {args.report}'] if args.report else []
+        lines += [f'animation: {gif_path}'] if gif_path else []
     emit('\n'.join(lines))
     return 0

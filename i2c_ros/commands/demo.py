@@ -283,15 +283,24 @@ def analyse(task: str, bag: Path, task_args: str = '') -> Analysis:
 
 
 def write_outputs(analysis: Analysis, bag: Path) -> dict[str, str]:
-    """The HTML report ``<bag stem>.html`` and the plots ``<bag stem>-plots/`` next to it."""
+    """The HTML report ``<bag stem>.html`` and the plots ``<bag stem>-plots/`` next to it.
+
+    And the animation ``<bag stem>.gif`` (:mod:`i2c_ros.analysis.animation`, shown in the
+    report); a run it cannot animate is one line on stderr.
+    """
+    from i2c_ros.analysis.animation import write_beside
     from i2c_ros.analysis.plots import render, write_plots
     from i2c_ros.analysis.report import write_report
 
     pngs = render(analysis)
     plots = bag.with_name(bag.stem + '-plots')
     write_plots(analysis, plots, pngs)
-    report = write_report(analysis, bag.with_suffix('.html'), pngs)
-    return {'report': str(report), 'plots': str(plots)}
+    gif_path, gif = write_beside(analysis, bag.parent,
+                                 warn=lambda line: print(f'i2c-ros demo: {line}',
+                                                         file=sys.stderr))
+    report = write_report(analysis, bag.with_suffix('.html'), pngs, gif)
+    return {'report': str(report), 'plots': str(plots),
+            **({'animation': str(gif_path)} if gif_path else {})}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -438,6 +447,7 @@ LINES = (
     ('bag', 'bag', ''),
     ('report', 'report', ''),
     ('plots', 'plots', ''),
+    ('animation', 'animation', ''),
     ('exit_codes', 'exit codes', ''),
 )
 """The summary's lines: key, label, format of a number (with its unit)."""

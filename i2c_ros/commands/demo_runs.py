@@ -62,7 +62,7 @@ def median_of_runs(results: list[dict[str, Any]], load: list[float]) -> dict[str
             numbers = [float(v) for v in values if isinstance(v, (int, float))
                        and not isinstance(v, bool)]
             out[key] = float(np.median(numbers)) if numbers else None
-        elif key not in ('bag', 'exit_codes', 'final_state', 'report', 'plots'):
+        elif key not in ('bag', 'exit_codes', 'final_state', 'report', 'plots', 'animation'):
             out[key] = value
     out['load_average_1min'] = [round(v, 2) for v in load]
     out['per_run'] = results

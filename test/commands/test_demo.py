@@ -46,3 +46,28 @@ def test_the_summary_has_the_joint_limit_figures_of_a_task_with_position_limits(
     plain = _summary_of(tasks.cartpole(), none)
     assert 'joint_limit_violations' not in plain and 'planned_violation_max' not in plain
     assert 'states past a limit' not in demo.format_summary(plain)
+
+
+def test_the_demo_writes_the_animation_beside_the_bag_and_shows_it_in_the_report(tmp_path,
+                                                                                capsys):
+    import numpy as np
+
+    from i2c_ros import tasks
+    from i2c_ros.analysis.result import Analysis, Series
+
+    t = np.arange(40) * 0.05
+    states = np.stack([np.linspace(np.pi, 0.0, 40), np.zeros(40)], axis=1)
+    bag = tmp_path / 'pendulum-1.mcap'
+    swing = Analysis(summary={'bag': str(bag)}, task=tasks.make('pendulum'),
+                     series=Series(state_t=t, states=states, state_t_plant=t))
+    out = demo.write_outputs(swing, bag)
+    assert out['animation'] == str(tmp_path / 'pendulum-1.gif')
+    assert (tmp_path / 'pendulum-1.gif').read_bytes()[:6] == b'GIF89a'
+    assert 'id="animation"' in (tmp_path / 'pendulum-1.html').read_text()
+    still = Analysis(summary={'bag': str(bag)}, task=tasks.make('pendulum'),
+                     series=Series(state_t=t[:1], states=states[:1], state_t_plant=t[:1]))
+    (tmp_path / 'pendulum-1.gif').unlink()
+    assert 'animation' not in demo.write_outputs(still, bag)
+    assert not (tmp_path / 'pendulum-1.gif').exists()
+    assert capsys.readouterr().err == ('i2c-ros demo: no animation: too few finite recorded '
+                                       'states (1; an animation needs 2)\n')
