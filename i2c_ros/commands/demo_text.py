@@ -56,6 +56,7 @@ LINES = (
     ('bag', 'bag', ''),
     ('report', 'report', ''),
     ('plots', 'plots', ''),
+    ('animation', 'animation', ''),
     ('exit_codes', 'exit codes', ''),
 )
 """The summary's lines: key, label, format of a number (with its unit)."""
