@@ -21,6 +21,15 @@ least every ``flush_interval`` seconds, so a recorder killed with ``SIGKILL`` lo
 that much; the file is then a valid MCAP prefix without summary, which a streaming reader
 (``mcap.reader.NonSeekingReader``) reads up to the cut. :meth:`McapRecorder.close` writes
 the summary, statistics and indexes. Every public method is thread safe.
+
+Memory: until the summary is written, the ``mcap`` library's writer keeps one chunk index
+per chunk (a dataclass with a dict of per-channel message-index offsets, about 0.9 kB with
+nine channels); nothing grows per message (the message indexes are per chunk and the
+statistics are counters). With a chunk every ``flush_interval`` at least, that is a steady
+growth of a long recording: 6.8 MB/h at two chunks a second, 50 MB/h at the 15 a second
+of a bag of whole-horizon policies. :class:`_PackedChunkIndexes` keeps each chunk index
+as the bytes of its summary record instead (about 200 bytes with nine channels, 1.4 MB/h
+at two chunks a second), which the summary then copies as they are.
 """
 from __future__ import annotations
 
@@ -28,11 +37,13 @@ import os
 import struct
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mcap.data_stream import RecordBuilder
+from mcap.records import ChunkIndex
 from mcap.writer import CompressionType, Writer
 
 from i2c_ros.bag.rosbag2 import (
@@ -58,6 +69,59 @@ def header_stamp_ns(data: bytes | bytearray | memoryview) -> int:
     order = '<' if data[1] & 1 else '>'
     sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
     return int(sec) * 1_000_000_000 + int(nanosec)
+
+
+class _RecordBytes:
+    """Records already serialised, written into the summary as they are."""
+
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+
+    def write(self, stream: RecordBuilder) -> None:
+        stream.write(self._data)
+
+
+class _PackedChunkIndexes:
+    """The writer's list of chunk indexes, kept as the bytes of their summary records.
+
+    The writer appends a ``ChunkIndex`` after each chunk and, at ``finish``, iterates over
+    the list to write each one into the summary: here each is serialised at once (the
+    record the summary gets) and the iteration yields them all as one block of records.
+    """
+
+    def __init__(self) -> None:
+        self._records = bytearray()
+        self.count = 0
+
+    def append(self, index: ChunkIndex) -> None:
+        builder = RecordBuilder()
+        index.write(builder)
+        self._records += builder.end()
+        self.count += 1
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self) -> Iterator[_RecordBytes]:
+        if self._records:
+            yield _RecordBytes(bytes(self._records))
+
+
+_CHUNK_INDEXES = '_Writer__chunk_indices'
+"""The attribute of ``mcap.writer.Writer`` (1.x) holding its chunk indexes."""
+
+
+def pack_chunk_indexes(writer: Writer) -> bool:
+    """Keep ``writer``'s chunk indexes as bytes (:class:`_PackedChunkIndexes`).
+
+    Returns whether it could: a writer without that (private) list, or with indexes in it
+    already, is left as it is and keeps its objects.
+    """
+    held = getattr(writer, _CHUNK_INDEXES, None)
+    if not isinstance(held, list) or held:
+        return False
+    setattr(writer, _CHUNK_INDEXES, _PackedChunkIndexes())
+    return True
 
 
 @dataclass
@@ -93,6 +157,7 @@ class McapRecorder:
         self._lock = threading.Lock()
         self._file = open(self.path, 'wb')  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=kinds[compression])
+        self.packed_indexes = pack_chunk_indexes(self._writer)
         self._writer.start(profile='ros2', library=library)
         self._writer.flush()
         self._channels: dict[str, _Channel] = {}
@@ -243,4 +308,4 @@ class McapRecorder:
             self._last_flush = now
 
 
-__all__ = ['LIBRARY', 'McapRecorder', 'header_stamp_ns']
+__all__ = ['LIBRARY', 'McapRecorder', 'header_stamp_ns', 'pack_chunk_indexes']

@@ -25,6 +25,7 @@ with that state's stamp as the origin (the warm-up from ``q0`` only prepares the
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Mapping
@@ -35,6 +36,7 @@ import numpy as np
 
 from i2c_ros.planner.chance import tightened_for
 from i2c_ros.planner.goals import Goal, apply_goal
+from i2c_ros.planner.policy_steps import steps_to_send
 from i2c_ros.planner.weights import apply_weights
 from i2c_ros.solver.constants import SolverError
 from i2c_ros.solver.i2c import I2C, Solution
@@ -66,15 +68,25 @@ class Plan:
         """The command for state ``x`` stamped ``stamp_ns``."""
         return self.policy.act(self.index(stamp_ns), x)
 
-    def message(self, steps: int = 0) -> PolicyMessage:
-        """The policy message of this plan's first ``steps`` steps (0: all).
+    def message(self, steps: int = 0, dtype: str = 'float64', period_s: float | None = None
+                ) -> PolicyMessage:
+        """The policy message of this plan's first ``steps`` steps, rows as ``dtype``.
 
-        Raises ``ValueError`` for a plan without a time origin (a warm-up plan before the
-        first state) or a negative ``steps``.
+        ``steps`` as the planner's ``policy_steps`` takes it: 0 all,
+        :data:`~i2c_ros.planner.policy_steps.AUTO` (-1) the steps a plant executes until
+        the next replan's message arrives, for replans ``period_s`` apart
+        (:func:`~i2c_ros.planner.policy_steps.needed_steps`). Raises ``ValueError`` for a
+        plan without a time origin (a warm-up plan before the first state), other negative
+        ``steps``, ``AUTO`` without a positive period or a ``dtype`` the format does not
+        have (:meth:`PolicyMessage.of_policy
+        <i2c_ros.wire.policy_message.PolicyMessage.of_policy>`).
         """
         if self.origin_ns is None:
             raise ValueError('the plan has no time origin yet (a warm-up plan)')
-        return PolicyMessage.of_policy(self.policy, self.origin_ns, self.dt_ns, steps)
+        if steps < 0:
+            steps = steps_to_send(steps, math.nan if period_s is None else period_s,
+                                  self.dt_ns * 1e-9)
+        return PolicyMessage.of_policy(self.policy, self.origin_ns, self.dt_ns, steps, dtype)
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,8 @@ def _f(value: Any, digits: int = 2) -> str:
 def checks(part: str, r: dict[str, Any]) -> list[tuple[str, bool]]:
     """The pass/fail lines of one part's figures (module docstring)."""
     if part == 'soak':
-        return [('bag counts equal what was published', bool(r['counts_equal'])),
+        return [('bag holds what was published (plans: one in record_plans_every)',
+                 bool(r['counts_equal'])),
                 ('clean exits, no traceback', all(c == 0 for c in r['exit_codes'].values())
                  and r['tracebacks'] == 0),
                 ('no non-finite command', r['non_finite_commands_in_bag'] == 0)]

@@ -9,6 +9,10 @@ status of the minute); the planner's overruns, solver failures, timeouts and rej
 states and the simulator's rejected commands; and the bag's message counts against what
 the nodes say they published (``published_commands`` and ``replans`` of the planner's last
 status, ``state_published`` of the simulator's summary): nothing lost on a clean stop.
+The simulator records one plan in ``record_plans_every`` (the count expected is the
+replans divided by it, rounded up) and the commands it receives: its best-effort, keep
+last 1 ``command`` subscription drops a command that a newer one overtakes in the queue,
+counted in ``commands_overtaken`` (published minus received), not as a loss of the bag.
 
 The clean stop is the planner first (SIGINT: it sends its safe output and a last status,
 which the running simulator records), then the simulator (SIGINT: it drains and
@@ -16,6 +20,7 @@ finalises the bag).
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -121,6 +126,7 @@ def soak_figures(s: Scan, samples: dict[str, list[tuple[float, float]]], duratio
                  'command': planner.get('published_commands'),
                  'command_covariance': planner.get('published_commands'),
                  'plan': planner.get('replans')}
+    expected = expected_counts(published, summary, plans_every(s))
     recorded = {k: s.counts.get(k, 0) for k in published}
     return {
         'task': task, 'duration_s': duration_s, 'load_average': loads,
@@ -134,14 +140,43 @@ def soak_figures(s: Scan, samples: dict[str, list[tuple[float, float]]], duratio
         'simulator': {k: summary.get(k) for k in (
             'steps', 'state_published', names.REJECTED_COMMANDS, 'untrusted_command_stamps',
             'catch_up_steps', 'command_timeouts', 'nonfinite_steps')},
-        'published': published, 'recorded': recorded,
-        'counts_equal': all(published[k] == recorded[k] for k in published),
+        'published': published, 'expected': expected, 'recorded': recorded,
+        'commands_overtaken': _difference(published['command'], expected['command']),
+        'counts_equal': expected == recorded,
         'non_finite_commands_in_bag': s.non_finite_commands(),
         'bag_truncated': s.truncated, 'exit_codes': codes, 'tracebacks': traces,
         'ok': (all(c == 0 for c in codes.values()) and traces == 0 and not s.truncated
-               and all(published[k] == recorded[k] for k in published)
+               and expected == recorded
                and not math.isnan(float(planner.get('replans') or math.nan))),
     }
 
 
-__all__ = ['run_soak', 'slope_mb_per_h', 'soak_figures']
+def plans_every(s: Scan) -> int:
+    """The simulator's ``record_plans_every`` from the bag's parameter record (1 without)."""
+    record = s.metadata.get(names.SIMULATOR_PARAMETERS, {})
+    try:
+        return max(1, int(json.loads(record.get(names.RECORD_PLANS_EVERY, '1'))))
+    except (TypeError, ValueError):
+        return 1
+
+
+def expected_counts(published: dict[str, Any], summary: dict[str, Any], every: int
+                    ) -> dict[str, Any]:
+    """What a complete bag holds (``None`` where a count is unknown).
+
+    Every state and covariance published, every command the simulator received (accepted
+    or rejected), one plan in ``every`` of the replans.
+    """
+    accepted = summary.get(names.ACCEPTED_COMMANDS)
+    rejected = summary.get(names.REJECTED_COMMANDS)
+    plans = published['plan']
+    commands = None if accepted is None or rejected is None else int(accepted) + int(rejected)
+    return {**published, 'command': commands,
+            'plan': None if plans is None else math.ceil(int(plans) / every)}
+
+
+def _difference(a: Any, b: Any) -> int | None:
+    return None if a is None or b is None else int(a) - int(b)
+
+
+__all__ = ['expected_counts', 'plans_every', 'run_soak', 'slope_mb_per_h', 'soak_figures']

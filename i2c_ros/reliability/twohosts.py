@@ -27,14 +27,16 @@ from i2c_ros.reliability.bagscan import answered_gap_s, running_cost, upright_at
 from i2c_ros.reliability.loop import Loop, Progress, tracebacks
 from i2c_ros.reliability.netns import NetError, TwoHosts, ensure_nft, missing_requirement, run
 
-BEST_EFFORT_COMMAND = ('qos_overrides./command.subscription.reliability:=best_effort',)
-"""The simulator's ``command`` subscription best effort: a lost command is not repaired, so
-no later command waits behind it (reliable delivery is in order)."""
+RELIABLE_COMMAND = ('qos_overrides./command.subscription.reliability:=reliable',
+                    'qos_overrides./command.subscription.depth:=10')
+"""The simulator's ``command`` subscription reliable (its default is best effort, keep last
+1), for comparison: a lost command is repaired, and the later ones wait behind it
+(reliable delivery is in order)."""
 Condition = tuple[str, int, 'str | None', tuple[str, ...]]
 CONDITIONS: tuple[Condition, ...] = (
     ('no loss', 0, None, ()), ('1 % loss', 1, None, ()), ('5 % loss', 5, None, ()),
-    ('20 % loss', 20, None, ()), ('5 % loss, best-effort command', 5, None, BEST_EFFORT_COMMAND),
-    ('20 % loss, best-effort command', 20, None, BEST_EFFORT_COMMAND),
+    ('20 % loss', 20, None, ()), ('5 % loss, reliable command', 5, None, RELIABLE_COMMAND),
+    ('20 % loss, reliable command', 20, None, RELIABLE_COMMAND),
     ('tbf 1 Mbit/s', 0, '1mbit', ()))
 """(label, loss % each way, tbf rate, simulator parameters) of each link condition."""
 DISCOVERY_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}

@@ -109,7 +109,7 @@ class CommandSource:
         with self._lock:
             age = None if self._last_ns is None else (now_ns - self._last_ns) / 1e9
             return {
-                'accepted_commands': self.accepted,
+                names.ACCEPTED_COMMANDS: self.accepted,
                 names.REJECTED_COMMANDS: self.rejected,
                 'untrusted_command_stamps': self.untrusted,
                 'saturated_commands': self.saturated,

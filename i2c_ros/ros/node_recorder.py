@@ -5,8 +5,10 @@ it opens a new file (never overwriting one: ``run.mcap`` exists, ``run-1.mcap`` 
 registers each topic with the QoS its publishers offer, records raw subscriptions (the CDR
 bytes, nothing decoded; log time from the node clock or a given time source, publish time
 from the message's header or the publisher's source time) and fetches another node's
-parameters through its parameter services into a metadata record. The simulator records
-its run with it (:mod:`i2c_ros.ros.simulator_node`).
+parameters through its parameter services into a metadata record. Topics set with
+:meth:`NodeRecorder.decimate` are recorded one message in ``every``
+(:class:`~i2c_ros.bag.decimation.Decimation`). The simulator records its run with it
+(:mod:`i2c_ros.ros.simulator_node`).
 """
 from __future__ import annotations
 
@@ -25,7 +27,9 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
 
+from i2c_ros.bag.decimation import Decimation
 from i2c_ros.bag.writer import McapRecorder
+from i2c_ros.ros.qos import RECORDER_QOS
 
 
 def json_value(value: Any) -> Any:
@@ -57,6 +61,7 @@ class NodeRecorder:
         self._node = node
         self._now = now or (lambda: node.get_clock().now().nanoseconds)
         self._parameter_clients: dict[str, tuple[Any, Any]] = {}
+        self.decimation = Decimation()
         self.bag = McapRecorder(unused_path(path_text))
 
     @property
@@ -76,16 +81,23 @@ class NodeRecorder:
             offered = [i.qos_profile for i in self._node.get_publishers_info_by_topic(topic)]
             self.bag.add_topic(topic, msg_type, offered or list(fallback_qos))
 
+    def decimate(self, topics: Sequence[str], every: int) -> None:
+        """Record one message in ``every`` of ``topics`` (resolved in the node's namespace)."""
+        self.decimation.set([self._node.resolve_topic_name(t) for t in topics], every)
+
     def record(self, topic: str, msg_type: type, data: bytes, info: Mapping[str, Any]) -> None:
-        """Record one message of a raw subscription (``info``: rclpy's message info)."""
-        if self.bag.closed:
+        """Record one message of a raw subscription (``info``: rclpy's message info).
+
+        A message that :meth:`decimate` leaves out is not recorded.
+        """
+        if self.bag.closed or not self.decimation.keep(topic):
             return
         self.add_topic(topic, msg_type)
         self.bag.write(topic, data, self._now(),
                        info.get('source_timestamp') or None,
                        info.get('publication_sequence_number') or 0)
 
-    def subscribe(self, topics: Mapping[str, type], qos: QoSProfile) -> None:
+    def subscribe(self, topics: Mapping[str, type], qos: QoSProfile = RECORDER_QOS) -> None:
         """Record each of ``topics`` (name -> message class) as received, raw."""
         for topic, msg_type in topics.items():
             resolved = self._node.resolve_topic_name(topic)
@@ -172,8 +184,14 @@ class NodeRecorder:
         self.bag.flush_if_due()
 
     def close(self, summary_record: str, summary: Mapping[str, Any]) -> None:
-        """Write ``summary`` (JSON texts) as the record ``summary_record`` and finalise."""
+        """Write ``summary`` (JSON texts) as the record ``summary_record`` and finalise.
+
+        With decimated topics the record also holds ``received``: the messages of each
+        decimated topic received, recorded or not.
+        """
         if not self.bag.closed:
+            if self.decimation.received:
+                summary = {**summary, 'received': dict(self.decimation.received)}
             self.bag.add_metadata(summary_record, {k: json.dumps(v) for k, v in summary.items()})
             self.bag.close()
 

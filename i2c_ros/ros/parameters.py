@@ -78,11 +78,16 @@ NODE = (
            'controller keeps).', choices=('zero', 'hold'), applies='at once'),
     Option('frame_id', 'world', 'Frame of the plan_markers (the task\'s visual points).',
            applies='at the next replan'),
-    Option('policy_steps', 0, 'Steps of the plan in each message on the policy topic '
+    Option('policy_steps', -1, 'Steps of the plan in each message on the policy topic '
            '(std_msgs/Float64MultiArray after every replan: feed-forward, gains, nominal '
            'state, covariances, gate; docs/policy.md), from the step of the state it was '
-           'solved from; 0 sends the whole horizon. Fewer steps make smaller messages, which '
-           'a plant-side executor holds for those steps only.', 0, 100000),
+           'solved from; -1: what the plant executes between two replans, '
+           '2 ceil(1 / (replan_rate dt)) + 4 steps; 0 sends the whole horizon. A plant-side '
+           'executor holds a message for its steps only.', -1, 100000),
+    Option('policy_dtype', 'float32', 'How the per-step values of the policy messages '
+           'travel: float32 (format version 2, two values per float64 of the message, half '
+           'the bytes) or float64 (version 1, exact); the header is float64 either way.',
+           choices=('float32', 'float64')),
     Option('realtime_priority', 50, 'SCHED_FIFO priority (1-99) that the state-to-command '
            'thread asks for at start-up, as ros2_control\'s controller_manager does for its '
            'loop; 0: normal scheduling. Where the OS refuses it (no CAP_SYS_NICE nor an '

@@ -407,8 +407,9 @@ class PlannerNode(LifecycleNode):
     def _publish_policy(self, plan: Plan) -> None:
         """``policy``: the plan's policy message (docs/policy.md), ``policy_steps`` long."""
         try:
-            steps = int(self._values['policy_steps'])
-            self.pub_policy.publish(policy_to_msg(encode(plan.message(steps))))
+            v = self._values
+            message = plan.message(v['policy_steps'], v['policy_dtype'], 1 / v['replan_rate'])
+            self.pub_policy.publish(policy_to_msg(encode(message)))
         except ValueError as err:
             self._warn('policy', f'policy not sent: {err}')
 

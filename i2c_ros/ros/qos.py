@@ -4,7 +4,10 @@ Publishers are reliable and volatile, so that every subscriber matches them (a
 best-effort subscriber also matches a reliable publisher; the reverse does not hold). The
 planner's state subscription is best effort (:data:`STATE_SUBSCRIPTION_QOS`, the
 sensor-data profile's reliability): it answers a robot's best-effort ``/joint_states`` as
-well as the simulator's reliable ``state``, and a late state is worth nothing anyway. The
+well as the simulator's reliable ``state``, and a late state is worth nothing anyway. So is
+the simulator's ``command`` subscription (:data:`PLANT_COMMAND_QOS`, keep last 1):
+the plant holds the newest command, and on a lossy link a reliable reader would wait for
+the retransmission of a lost, older one before handing over the newer ones behind it. The
 recorder keeps a deeper queue than control subscribers so that bursts are not dropped while
 a chunk is being compressed.
 
@@ -53,7 +56,14 @@ CLOCK_QOS = best_effort(1)
 """``/clock`` (``rosgraph_msgs/Clock``), as rclpy's ``TimeSource`` subscribes to it."""
 
 COMMAND_QOS = reliable(10)
-"""``command`` (``JointState`` effort) and ``command_covariance`` from the planner."""
+"""``command`` (``JointState`` effort) and ``command_covariance`` from the planner: reliable,
+so that a ``ros2_control`` controller's reliable subscription matches."""
+
+PLANT_COMMAND_QOS = best_effort(1)
+"""The simulator's ``command`` subscription: best effort, keep last 1. The plant holds the
+newest command; a lost one is not worth a retransmission that delays the ones after it
+(a reliable reader hands samples over in order), and a command overtaken in the queue
+would be replaced at once anyway. Matches the planner's reliable publisher."""
 
 PLAN_QOS = reliable(5)
 """``plan`` (``trajectory_msgs/JointTrajectory``): large, published once per re-plan."""
@@ -146,7 +156,8 @@ def declare_overrides(node: Any, entity: str, topic: str, qos: QoSProfile) -> Qo
     return result
 
 
-__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'DIAGNOSTICS_QOS', 'GOAL_QOS', 'MARKERS_QOS',
-           'OVERRIDABLE', 'OVERRIDES', 'PLAN_QOS', 'POLICY_QOS', 'PUBLISHER', 'RECORDER_QOS',
-           'ROBOT_DESCRIPTION_QOS', 'STATE_QOS', 'STATE_SUBSCRIPTION_QOS', 'SUBSCRIPTION',
-           'best_effort', 'declare_overrides', 'describe', 'reliable']
+__all__ = ['CLOCK_QOS', 'COMMAND_QOS', 'PLANT_COMMAND_QOS', 'DIAGNOSTICS_QOS',
+           'GOAL_QOS', 'MARKERS_QOS', 'OVERRIDABLE', 'OVERRIDES', 'PLAN_QOS', 'POLICY_QOS',
+           'PUBLISHER', 'RECORDER_QOS', 'ROBOT_DESCRIPTION_QOS', 'STATE_QOS',
+           'STATE_SUBSCRIPTION_QOS', 'SUBSCRIPTION', 'best_effort', 'declare_overrides',
+           'describe', 'reliable']

@@ -41,7 +41,7 @@ with the metadata records ``i2c_ros.simulator_parameters`` (at start and after e
 ``i2c_ros.simulator_summary`` (counters, at close). The status ``simulator`` goes to
 ``/diagnostics`` every ``diagnostics_period`` seconds of wall time (ROS convention: about
 1 Hz), and at once after a step that changes its level (a command or policy timed out,
-or back), and so into the bag.
+or back), and so into the bag (plans and policies: one in ``record_plans_every``).
 
 Topics are relative (``/diagnostics``, ``/clock`` aside); the QoS of ``state``, ``/clock``,
 ``command`` and ``policy`` can be overridden with the parameters
@@ -82,7 +82,7 @@ from i2c_ros.ros.node_main import Spin, StartError
 from i2c_ros.ros.node_recorder import NodeRecorder
 from i2c_ros.ros.parameters import accept_integers_for_doubles, validate
 from i2c_ros.ros.policy_source import PolicySource
-from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, RECORDER_QOS, STATE_QOS
+from i2c_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, OVERRIDES, PLANT_COMMAND_QOS, STATE_QOS
 from i2c_ros.ros.serialization import serialize
 from i2c_ros.ros.simulator_record import RobotMarkers, has_robot, parameter_record
 from i2c_ros.wire import names
@@ -137,6 +137,7 @@ class SimulatorNode(Node):
         if self._bag_path:
             self._recorder = NodeRecorder(self, self._bag_path, now=self.now_ns)
             self._bag_path = str(self._recorder.path)
+            self._recorder.decimate((names.PLAN_TOPIC, names.POLICY_TOPIC), self._plans_every)
             self._recorder.add_topic(self._state_topic, JointState, [STATE_QOS])
             self._record_parameters()
 
@@ -144,10 +145,10 @@ class SimulatorNode(Node):
         on_command: Any = self._on_command  # rclpy calls it with (message, info)
         self._command_type = self._commands.command_type
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
-                                 RECORDER_QOS, raw=True, qos_overriding_options=OVERRIDES)
+                                 PLANT_COMMAND_QOS, raw=True, qos_overriding_options=OVERRIDES)
         self._policy.attach(self, self._recorder, self.now_ns)
         if self._recorder is not None:
-            self._recorder.subscribe(RECORDED_TOPICS, RECORDER_QOS)
+            self._recorder.subscribe(RECORDED_TOPICS)
         self._robot_markers = RobotMarkers(self, self._task, self._markers_rate,
                                            self._recorder) if has_robot(self._task) else None
 
@@ -178,6 +179,7 @@ class SimulatorNode(Node):
         self._task_noise = p.task_noise
         self._seed = p.seed
         self._bag_path = p.bag_path
+        self._plans_every = p.record_plans_every
         self._wait_for_planner = p.wait_for_planner
         self._diagnostics_period = p.diagnostics_period
         self._publish_clock = p.publish_clock

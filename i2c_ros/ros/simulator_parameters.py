@@ -71,6 +71,11 @@ SIMULATOR = (
            applies=AT_ONCE),
     Option('bag_path', '', "MCAP file to record to (numbered if it exists); '' disables "
            'recording.', read_only=True),
+    Option(names.RECORD_PLANS_EVERY, 10, 'Record one plan and one policy message in this many '
+           '(the first of each included), so that a bag of hours stays small; 1 records '
+           "every one. Every state, command, command covariance, goal and status is "
+           "recorded; the planner's /diagnostics count every replan.", 1, 1_000_000,
+           read_only=True),
     Option('wait_for_planner', False, 'Hold the plant at its initial state until a planner '
            'is matched (a subscriber on state and a publisher on command; with publish_clock, '
            'every /clock reader), so that DDS '
@@ -135,6 +140,7 @@ class Settings:
     policy_timeout: float
     policy_future_tolerance: float
     robot_markers_rate: float
+    record_plans_every: int
 
 
 def declare(node: Any) -> Settings:
@@ -171,7 +177,8 @@ def declare(node: Any) -> Settings:
                     control_source=str(values[names.CONTROL_SOURCE]),
                     policy_timeout=float(values[names.POLICY_TIMEOUT]),
                     policy_future_tolerance=float(values[names.POLICY_FUTURE_TOLERANCE]),
-                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]))
+                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]),
+                    record_plans_every=int(values[names.RECORD_PLANS_EVERY]))
 
 
 __all__ = ['ARRAYS', 'BY_NAME', 'CLOCK_START_NS', 'ROBOT_MARKERS_RATE', 'SIMULATOR', 'Settings',

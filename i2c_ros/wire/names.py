@@ -155,6 +155,12 @@ POLICY_FUTURE_TOLERANCE = 'policy_future_tolerance'
 POLICY_STEPS = 'policy_steps'
 """Planner parameter: steps of the plan sent in each ``policy`` message (0: the horizon)."""
 
+RECORD_PLANS_EVERY = 'record_plans_every'
+"""Simulator parameter: one ``plan`` and one ``policy`` message in this many is recorded."""
+
+ACCEPTED_COMMANDS = 'accepted_commands'
+"""Simulator counter: commands held (the others received are ``rejected_commands``)."""
+
 # Keys of the simulator status in ``control_source: policy``: policies refused, plant steps
 # at zero effort for want of a valid policy, the fraction inside the gate, the execution
 # cost per step.
@@ -167,6 +173,7 @@ __all__ += ['CONTROL_SOURCE', 'CONTROL_SOURCES', 'CONTROL_SOURCE_COMMAND',
             'CONTROL_SOURCE_POLICY', 'POLICY_FUTURE_TOLERANCE', 'POLICY_GATE_INSIDE',
             'POLICY_STALE_STEPS', 'POLICY_STEPS', 'POLICY_STEP_US', 'POLICY_TIMEOUT',
             'POLICY_TOPIC', 'REJECTED_POLICIES']
+__all__ += ['ACCEPTED_COMMANDS', 'RECORD_PLANS_EVERY']
 
 __all__ += ['TOPIC_NAMES']
 TOPIC_NAMES = 'topic_names'

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from i2c_ros import tasks
-from i2c_ros.planner.receding_horizon import RecedingHorizon, SolverError
+from i2c_ros.planner.policy_steps import AUTO
+from i2c_ros.planner.receding_horizon import Plan, RecedingHorizon, SolverError
 from i2c_ros.solver.options import OptionsError, PlannerOptions, SolverOptions
 
 DT_NS = 50_000_000
@@ -238,3 +239,17 @@ def test_a_replan_reports_the_largest_planned_violation_of_positions_and_velocit
     tiny = np.broadcast_to(1e-6 * np.eye(task.nx), sol.state_cov.shape)
     at_limit = replace(sol, state_mean=mean, state_cov=tiny)
     assert violation_max(planner.solver, at_limit) == pytest.approx(0.5)
+
+
+def test_a_plan_message_takes_the_policy_steps_setting(solutions):
+    """-1: two replan periods of steps and the margin (24 for the cartpole at 25 Hz)."""
+    task, sol = solutions['cartpole']
+    plan = Plan(sol, sol.policy, 1_700_000_000 * 10 ** 9, 4_000_000)
+    auto = plan.message(AUTO, 'float32', 1 / 25.0)
+    assert auto.steps == 24 and auto.dtype == 'float32' and auto.span_ns == 96_000_000
+    assert plan.message(AUTO, period_s=0.5).steps == 100  # 254 wanted: cut to the horizon
+    assert plan.message(0).steps == 100 and plan.message(7).steps == 7
+    with pytest.raises(ValueError, match='must be positive'):
+        plan.message(AUTO)  # no replan period
+    with pytest.raises(ValueError, match='>= -1'):
+        plan.message(-2, period_s=0.04)

@@ -1,12 +1,23 @@
 """Arrays to messages (i2c_ros.ros.conversions) and back (i2c_ros.wire.decode)."""
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
 
 from i2c_ros import tasks
+from i2c_ros.planner.policy_steps import steps_to_send
+from i2c_ros.planner.receding_horizon import Plan
 from i2c_ros.ros import conversions as c
+from i2c_ros.ros.parameters import BY_NAME
+from i2c_ros.ros.serialization import serialize
 from i2c_ros.wire import decode as layout
+from i2c_ros.wire.policy_message import decode_msg, encode
 
 CARTPOLE = tasks.cartpole()
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_state_round_trip_in_any_joint_order():
@@ -165,3 +176,25 @@ def test_a_command_naming_a_locked_joint_is_refused_with_the_joints_to_send():
                                     "their positions; send efforts for ['cart'] only")
     with pytest.raises(layout.MessageError, match='2 efforts'):
         layout.command_from_msg(GRIPPED, c.command_to_array(np.ones(2)))
+
+
+def _planner_default(name):
+    return BY_NAME[name].default
+
+
+def test_the_default_cartpole_policy_message_is_at_most_16_kib(solutions):
+    """The planner's defaults (``policy_steps``, ``policy_dtype``) at the cartpole's 25 Hz."""
+    config = yaml.safe_load((ROOT / 'config' / 'cartpole.yaml').read_text())
+    rate = config['planner_node']['ros__parameters']['replan_rate']
+    task, sol = solutions['cartpole']
+    plan = Plan(sol, sol.policy.gated(True, 0.95), 1_700_000_000 * 10 ** 9, 4_000_000)
+    steps = steps_to_send(_planner_default('policy_steps'), 1.0 / rate, task.dt)
+    dtype = _planner_default('policy_dtype')
+    assert (steps, dtype) == (24, 'float32')
+    message = plan.message(steps, dtype)
+    data = serialize(c.policy_to_msg(encode(message)))
+    assert len(data) <= 16 * 1024, len(data)
+    back = decode_msg(deserialize_message(data, Float64MultiArray))
+    assert back.equals(message) and back.expert and back.steps == steps
+    whole = serialize(c.policy_to_msg(encode(plan.message(0, 'float64'))))
+    assert len(whole) > 16 * 1024  # the whole horizon (100 steps here, 500 shipped) is not

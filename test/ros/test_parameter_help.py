@@ -123,3 +123,16 @@ def test_the_check_finds_a_topic_the_reference_lacks(nodes, monkeypatch):
     monkeypatch.setitem(parameter_help.TOPICS, names.PLANNER_NODE, without)
     with pytest.raises(AssertionError):
         _check(names.PLANNER_NODE, planner)
+
+
+def test_the_simulator_takes_the_newest_command_best_effort(nodes):
+    """Best effort, keep last 1 (a reliable reader waits for retransmitted old commands);
+    the planner still publishes reliable, which that reader matches."""
+    simulator, = nodes[names.SIMULATOR_NODE]
+    planner = nodes[names.PLANNER_NODE]
+    command = simulator.resolve_topic_name(names.COMMAND_TOPIC)
+    found = _entities(simulator)[(command, qos.SUBSCRIPTION)][1]
+    assert (found.reliability.name, found.history.name, found.depth) == \
+        ('BEST_EFFORT', 'KEEP_LAST', 1)
+    published = _entities(*planner)[(command, qos.PUBLISHER)][1]
+    assert published.reliability.name == 'RELIABLE'

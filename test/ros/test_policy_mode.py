@@ -65,7 +65,7 @@ def test_the_simulator_executes_the_planners_own_controller(ros, processes, tmp_
     bag = tmp_path / 'policy.mcap'
     sim = start_simulator(processes, 'wait_for_planner:=true', f'bag_path:={bag}',
                           'control_source:=policy', 'policy_timeout:=1.0',
-                          params_file=PENDULUM_CONFIG)
+                          'record_plans_every:=1', params_file=PENDULUM_CONFIG)
     wait_log(ros, processes, sim, 'planner matched')
     ros.spin_for(3.0)
     assert processes.stop(sim) == 0
@@ -81,7 +81,8 @@ def test_the_simulator_executes_the_planners_own_controller(ros, processes, tmp_
     states = {stamp_to_ns(d.header.stamp): state_from_msg(PENDULUM, d)
               for t, _, d in messages if t == '/state'}
     for p in recorded:
-        assert (p.nx, p.nu, p.steps, p.dt_ns) == (2, 1, 100, 50_000_000)
+        # the default policy_steps: 2 ceil(0.5 s / 0.05 s) + 4; float32 rows by default
+        assert (p.nx, p.nu, p.steps, p.dt_ns, p.dtype) == (2, 1, 24, 50_000_000, 'float32')
         assert p.expert and p.gate_mean is not None
         assert p.origin_ns in states  # solved from a state the simulator published
     commands = {stamp_to_ns(d.header.stamp): command_from_msg(PENDULUM, d)
@@ -106,7 +107,8 @@ def test_the_simulator_executes_the_planners_own_controller(ros, processes, tmp_
             np.testing.assert_allclose(u, want.u, rtol=0, atol=1e-9)
             if want.status == OK and stamp in commands:
                 with_policy += 1
-                same_as_planner += bool(np.max(np.abs(commands[stamp] - u)) <= 1e-9)
+                # the planner's float64 policy against its float32 message: to that rounding
+                same_as_planner += bool(np.max(np.abs(commands[stamp] - u)) <= 1e-5)
     assert applied == summary['steps'] >= 50 and caught_up == summary['catch_up_steps']
     assert with_policy >= 40
     assert same_as_planner >= 0.8 * with_policy, (same_as_planner, with_policy)
@@ -132,7 +134,7 @@ def _set(ros, client, *params: Parameter) -> list[tuple[bool, str]]:
 def test_control_source_validation_stale_and_refused_policies(ros, processes, tmp_path):
     bag = tmp_path / 'stale.mcap'
     sim = start_simulator(processes, f'bag_path:={bag}', 'process_noise:=0.0',
-                          'policy_timeout:=0.3')
+                          'policy_timeout:=0.3', 'record_plans_every:=2')
     pub = ros.node.create_publisher(Float64MultiArray, 'policy', POLICY_QOS)
     client = AsyncParameterClient(ros.node, 'simulator_node')
     assert client.wait_for_services(30.0) and ros.spin_until(
@@ -166,7 +168,8 @@ def test_control_source_validation_stale_and_refused_policies(ros, processes, tm
     assert summary['policy_timeouts'] == 1
     assert summary['policy_stale_steps'] >= len(stale) + len(before)
     assert 'refused a policy (1 so far): data_offset' in processes.log(sim)
-    assert len([t for t, *_ in messages if t == '/policy']) == 3  # recorded as received
+    assert len([t for t, *_ in messages if t == '/policy']) == 2  # the 1st and 3rd received
+    assert summary['received'] == {'/plan': 0, '/policy': 3}
 
 
 @pytest.mark.startup
@@ -187,6 +190,6 @@ def test_demo_runs_the_cartpole_upright_in_policy_mode(tmp_path, ros_domain_id):
     assert out.returncode == 0, out.stderr[-3000:]
     result = json.loads(out.stdout)
     assert result['control_source'] == 'policy' and result['upright'] is True
-    assert result['policies'] > 50 and result['applied_inputs'] > 500
+    assert result['policies'] > 5 and result['applied_inputs'] > 500  # one policy in 10
     assert result['rejected_messages'] == 0 and result['policy_stale_steps'] < 20
     assert 0 < result['policy_step_us_p50'] < 5000 and result['policy_latency_ms_p50'] > 0

@@ -141,9 +141,14 @@ def _inferred_inputs(states: list) -> np.ndarray:
 
 def test_pendulum_holds_times_out_saturates_and_rejects(ros, processes, tmp_path: Path) -> None:
     bag = tmp_path / 'pendulum.mcap'
+    # Commands come in bursts (a bad one right after a good one): a reliable, deeper
+    # command queue than the default's best effort, keep last 1, so that the counts below
+    # are exact (the override applies to that subscription).
     proc = processes.simulator('task:=pendulum', 'process_noise:=1.0e-10', 'seed:=3',
                                'command_timeout:=0.5', 'diagnostics_period:=0.2',
-                               f'bag_path:={bag}')
+                               f'bag_path:={bag}',
+                               'qos_overrides./command.subscription.reliability:=reliable',
+                               'qos_overrides./command.subscription.depth:=10')
     peer = Peer(ros)
     peer.wait_ready(proc, processes)
 
@@ -194,7 +199,9 @@ def test_pendulum_holds_times_out_saturates_and_rejects(ros, processes, tmp_path
     assert summary.statistics.channel_message_counts
     assert len(by_topic['/command']) == peer.sent['/command'] == 11
     assert len(by_topic['/command_covariance']) == peer.sent['/command_covariance']
-    assert len(by_topic['/plan']) == peer.sent['/plan']
+    assert peer.sent['/plan'] >= 2 and counters['received'] == {'/plan': peer.sent['/plan'],
+                                                                '/policy': 0}
+    assert len(by_topic['/plan']) == math.ceil(peer.sent['/plan'] / 10)  # one in 10, the first
     sim_diags = [d for d in by_topic['/diagnostics'] if d[3].status[0].name == 'simulator']
     assert len(sim_diags) == counters['diagnostics_published']
     assert len(by_topic['/diagnostics']) - len(sim_diags) == peer.sent['/diagnostics']
@@ -255,8 +262,10 @@ def test_cartpole_bag_after_sigterm(ros, processes, tmp_path: Path) -> None:
 
     by_topic, metadata, summary = _read_bag(bag)
     counters = _summary(metadata)
-    assert {t: len(v) for t, v in by_topic.items() if t != '/diagnostics' and t != '/state'} \
-        == {t: n for t, n in peer.sent.items() if t != '/diagnostics'}
+    sent = {t: n for t, n in peer.sent.items() if t != '/diagnostics'}
+    sent['/plan'] = math.ceil(sent['/plan'] / 10)  # record_plans_every: one in 10, the first
+    assert {t: len(v) for t, v in by_topic.items() if t not in ('/diagnostics', '/state')} \
+        == sent
     assert len(by_topic['/state']) == counters['state_published'] > 0
     assert len(peer.states) <= counters['state_published']
     assert len(by_topic['/diagnostics']) == counters['diagnostics_published'] + \
@@ -347,9 +356,10 @@ def test_the_panda_with_locked_fingers_reports_them_held_and_refuses_efforts_for
         in processes.log(proc)
 
     peer.send_command(PENDULUM, np.zeros(9), names=PANDA_ARM + PANDA_FINGERS)
+    ros.spin_for(0.2)  # taken before the next one (keep last 1: it would replace it)
     peer.send_command(PENDULUM, np.zeros(7), names=PANDA_ARM[::-1])
-    peer.wait_status('rejected_commands', '1')
-    assert peer.status['accepted_commands'] == '1'
+    peer.wait_status('accepted_commands', '1')
+    assert peer.status['rejected_commands'] == '1'
     assert processes.stop(proc, signal.SIGINT) == 0
     log = processes.log(proc)
     assert ("command names locked joints ['panda_finger_joint1', 'panda_finger_joint2'], "

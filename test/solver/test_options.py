@@ -34,8 +34,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 NODE_OWN = {'task', 'task_args', 'robot_description', 'robot_description_timeout',
             'replan_rate', 'replan_trigger', 'plan_points', 'state_timeout',
             'max_state_age', 'autostart', 'command_format', 'command_points', 'inactive_output',
-            'frame_id', 'policy_steps', 'realtime_priority', 'diagnostics_period',
-            'goal_tolerance_m', 'goal_tolerance_rad', 'start_output', 'effort_offset',
+            'frame_id', 'policy_steps', 'policy_dtype', 'realtime_priority',
+            'diagnostics_period', 'goal_tolerance_m', 'goal_tolerance_rad', 'start_output',
+            'effort_offset',
             'position_weight', 'orientation_weight', 'joint_weight', 'velocity_weight',
             'torque_weight', 'terminal_scale'}
 SOLVE_OWN = {'help', 'task', 'task_args', 'iterations', 'execute', 'rollouts', 'seed', 'prior_seed',

@@ -10,6 +10,7 @@ import pytest
 from i2c_ros.planner.receding_horizon import Plan
 from i2c_ros.wire.policy_message import (
     HEADER,
+    VERSION_FLOAT32,
     Dimension,
     PolicyMessage,
     PolicyMessageError,
@@ -143,8 +144,8 @@ def _garble(enc, what):
         data[offset] = np.inf
     elif what == 'NaN threshold':
         data[9] = np.nan
-    elif what == 'version 2':
-        data[0] = 2.0
+    elif what == 'version 3':
+        data[0] = 3.0
     elif what == 'fractional nx':
         data[5] = 2.5
     elif what == 'nanosec out of range':
@@ -175,7 +176,7 @@ def _garble(enc, what):
 
 
 GARBLES = ['truncated', 'one value too many', 'header only', 'empty', 'NaN gain',
-           'inf feed-forward', 'NaN threshold', 'version 2', 'fractional nx',
+           'inf feed-forward', 'NaN threshold', 'version 3', 'fractional nx',
            'nanosec out of range', 'inverted limits', 'expert flag 0.5', 'negative variance',
            'wrong label', 'wrong stride', 'wrong data_offset', 'one dimension',
            'garbled dimension', 'dimension without fields', 'text data', 'no data']
@@ -193,7 +194,7 @@ def test_a_bad_message_is_refused_with_one_reason(solutions, what):
 
 @pytest.mark.parametrize('what,words', [('NaN gain', 'step 3 holds non-finite'),
                                         ('truncated', 'values; its layout needs'),
-                                        ('version 2', 'version 2.0'),
+                                        ('version 3', 'version 3.0; this decoder reads 1 and 2'),
                                         ('wrong label', r'layout dim\[1\] is'),
                                         ('inverted limits', 'input limits'),
                                         ('negative variance', 'Su has a negative')])
@@ -206,3 +207,94 @@ def test_the_reason_names_the_fault(solutions, what, words):
 def test_decode_msg_refuses_an_object_that_is_no_multiarray():
     with pytest.raises(PolicyMessageError, match='not a Float64MultiArray'):
         decode_msg(SimpleNamespace(data=[1.0]))
+
+
+@pytest.mark.parametrize('name,gate', CASES)
+def test_float32_rows_round_trip_within_float32_rounding(solutions, name, gate):
+    plan = _plan(solutions, name, gate)
+    exact = plan.message()
+    compact = plan.message(dtype='float32')
+    enc = encode(compact)
+    assert enc.data[0] == VERSION_FLOAT32 and enc.data.dtype == np.float64
+    slots = enc.data[enc.data_offset:]  # each a finite float64: copies keep its bits
+    assert np.isfinite(slots).all()
+    back = decode_msg(_as_ros(enc))
+    assert back.dtype == 'float32' and back.equals(compact) and not back.equals(exact)
+    for field, value in exact.arrays().items():
+        rounded = getattr(back, field)
+        assert rounded.dtype == np.float64 and not rounded.flags.writeable
+        assert np.array_equal(rounded, value.astype(np.float32)), field
+        np.testing.assert_allclose(rounded, value, rtol=2 ** -24, atol=1e-37, err_msg=field)
+    for field in ('u_min', 'u_max'):  # the header stays float64
+        assert np.array_equal(getattr(back, field), getattr(exact, field))
+    assert back.threshold == exact.threshold and back.origin_ns == ORIGIN
+    rows = exact.steps * enc.dim[1].size
+    assert enc.data.size == enc.data_offset + (rows + 1) // 2
+    assert encode(exact).data.size == enc.data_offset + rows
+
+
+def test_float32_rows_are_the_slots_bytes_read_as_float32(solutions):
+    """Read a version-2 message by the rule of docs/policy.md alone, without the decoder."""
+    plan = _plan(solutions, 'cartpole', 'induced')
+    enc = encode(plan.message(7, dtype='float32'))  # 7 x 32 values: an even count
+    R = enc.dim[1].size
+    values = enc.data[enc.data_offset:].astype('<f8').tobytes()
+    rows = np.frombuffer(values, dtype='<f4').reshape(7, R)
+    pol = plan.policy
+    assert rows[3, 0] == np.float32(pol.k[3, 0])
+    assert list(rows[3, 1:5]) == list(pol.K[3, 0].astype(np.float32))
+    assert list(rows[6, 16:32]) == list(pol.gate_inv[6].ravel().astype(np.float32))
+
+
+def test_an_odd_number_of_float32_values_is_padded_with_a_zero():
+    def message(steps):  # nx = 1, nu = 2: R = 2 nu + nu nx + nx + 2 nu^2 = 15
+        return PolicyMessage(origin_ns=ORIGIN, dt_ns=1, k=np.ones((steps, 2)),
+                             K=np.ones((steps, 2, 1)), mx=np.ones((steps, 1)),
+                             Sigma=np.ones((steps, 2, 2)), mu=np.ones((steps, 2)),
+                             Su=-np.ones((steps, 2, 2)) + 2 * np.eye(2),
+                             u_min=np.array([-1.0, -1.0]), u_max=np.array([1.0, 1.0]),
+                             dtype='float32')
+    odd, even = message(3), message(2)  # 45 and 30 values
+    enc = encode(odd)
+    assert enc.dim[1].size == 15 and enc.data.size == enc.data_offset + 23
+    assert np.frombuffer(enc.data[-1:].astype('<f8').tobytes(), '<f4').tolist() == [1.0, 0.0]
+    assert decode(*enc).equals(odd)
+    assert encode(even).data.size == encode(even).data_offset + 15
+    padded = enc.data.copy()
+    padded[-1] = np.frombuffer(np.array([1.0, 0.5], '<f4').tobytes(), '<f8')[0]
+    assert decode(enc.dim, enc.data_offset, padded).equals(odd)  # the pad is not read
+
+
+def test_a_float64_message_of_the_first_format_still_decodes(solutions):
+    """A version-1 message written by hand, as an older planner sends it."""
+    plan = _plan(solutions, 'pendulum', 'induced')
+    pol, H = plan.policy, 5
+    R = 1 + 2 + 2 + 1 + 1 + 1 + 2 + 4
+    header = [1, ORIGIN // 10 ** 9, ORIGIN % 10 ** 9, plan.dt_ns, H, 2, 1, 1, 1,
+              pol.threshold, -2.0, 2.0]
+    rows = np.hstack([pol.k[:H], pol.K[:H].reshape(H, 2), pol.mx[:H], pol.Sigma[:H, 0],
+                      pol.mu[:H], pol.Su[:H, 0], pol.gate_mean[:H],
+                      pol.gate_inv[:H].reshape(H, 4)])
+    dim = [Dimension('step', H, H * R),
+           Dimension('k:1,K:1x2,mx:2,Sigma:1x1,mu:1,Su:1x1,gate_mean:2,gate_inv:2x2', R, R)]
+    back = decode(dim, 12, header + rows.ravel().tolist())
+    assert back.dtype == 'float64' and back.equals(plan.message(H))
+    assert np.array_equal(back.K, pol.K[:H]) and np.array_equal(back.gate_inv, pol.gate_inv[:H])
+
+
+def test_a_float32_message_with_float64_sizes_is_refused(solutions):
+    enc = encode(_plan(solutions, 'pendulum', 'none').message())
+    data = enc.data.copy()
+    data[0] = VERSION_FLOAT32  # float64 rows labelled float32: twice the values it needs
+    with pytest.raises(PolicyMessageError, match='float32 rows'):
+        decode(enc.dim, enc.data_offset, data)
+
+
+def test_values_beyond_the_float32_range_and_unknown_dtypes_are_refused(solutions):
+    plan = _plan(solutions, 'pendulum', 'none')
+    huge = replace(plan.message(), mu=np.full_like(plan.message().mu, 1e39))
+    with pytest.raises(ValueError, match='float32 range'):
+        encode(replace(huge, dtype='float32'))
+    assert decode(*encode(huge)).equals(huge)  # float64 carries it
+    with pytest.raises(ValueError, match='policy dtype'):
+        plan.message(dtype='float16')
