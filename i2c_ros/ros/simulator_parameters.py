@@ -89,6 +89,11 @@ SIMULATOR = (
            applies=AT_ONCE),
     Option('bag_path', '', "MCAP file to record to (numbered if it exists); '' disables "
            'recording.', read_only=True),
+    Option(names.RECORD_PLANS_EVERY, 10, 'Record one plan and one policy message in this many '
+           '(the first of each included), so that a bag of hours stays small; 1 records '
+           "every one. Every state, command, command covariance, goal and status is "
+           "recorded; the planner's /diagnostics count every replan.", 1, 1_000_000,
+           read_only=True),
     Option('wait_for_planner', False, 'Hold the plant at its initial state until a planner '
            'is matched (a subscriber on state and a publisher on command; with publish_clock, '
            'every /clock reader), so that DDS '
@@ -154,6 +159,7 @@ class Settings:
     policy_timeout: float
     policy_future_tolerance: float
     robot_markers_rate: float
+    record_plans_every: int
     engine: str = BUILTIN
     mujoco_timestep: float = 0.0
     mujoco_integrator: str = 'implicitfast'
@@ -197,7 +203,8 @@ def declare(node: Any) -> Settings:
                     control_source=str(values[names.CONTROL_SOURCE]),
                     policy_timeout=float(values[names.POLICY_TIMEOUT]),
                     policy_future_tolerance=float(values[names.POLICY_FUTURE_TOLERANCE]),
-                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]), engine=engine,
+                    robot_markers_rate=float(values[ROBOT_MARKERS_RATE]),
+                    record_plans_every=int(values[names.RECORD_PLANS_EVERY]), engine=engine,
                     mujoco_timestep=float(values['mujoco_timestep']),
                     mujoco_integrator=str(values['mujoco_integrator']),
                     mismatch=mismatch if engine == MUJOCO else {})
