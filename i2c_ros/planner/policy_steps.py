@@ -4,8 +4,9 @@ A plant-side executor applies a policy message until the next one replaces it, a
 zero effort past its last step (method section 2's controller holds for the steps it
 covers only). The next message starts one replan period after the current one's start
 stamp and arrives after its solve and its transport, a solve of up to one period being on
-time; so the plant needs two replan periods of steps, and :data:`MARGIN_STEPS` more for
-the transport and the timer's jitter. Steps beyond that only make the message larger
+time; so the plant needs two replan periods of steps, :data:`PERIODS` cover a solve that
+overruns by up to two more (a loaded machine), and :data:`MARGIN_STEPS` more steps the
+transport and the timer's jitter. Steps beyond that only make the message larger
 (the whole horizon of the cartpole is 500 steps, some 60 times the 25 Hz replan period):
 :func:`needed_steps` is the default of the planner's ``policy_steps`` (:data:`AUTO`).
 """
@@ -19,19 +20,22 @@ AUTO = -1
 WHOLE_HORIZON = 0
 """``policy_steps``: every step of the plan."""
 
+PERIODS = 4
+"""Replan periods of steps: the next policy's period and its solve, and two periods of overrun."""
+
 MARGIN_STEPS = 4
-"""Steps beyond two replan periods: the transport and the replan timer's jitter."""
+"""Steps beyond :data:`PERIODS`: the transport and the replan timer's jitter."""
 
 
 def needed_steps(period_s: float, dt_s: float) -> int:
-    """``2 ceil(period / dt) + MARGIN_STEPS``: the steps a plant executes between two replans.
+    """``PERIODS ceil(period / dt) + MARGIN_STEPS``: the steps a plant may execute of a policy.
 
     Raises ``ValueError`` unless both are positive and finite.
     """
     if not (0.0 < period_s < math.inf and 0.0 < dt_s < math.inf):
         raise ValueError(f'replan period {period_s} s and dt {dt_s} s must be positive')
     per_period = math.ceil(period_s / dt_s - 1e-6)  # a rate written to 8 digits: whole steps
-    return 2 * per_period + MARGIN_STEPS
+    return PERIODS * per_period + MARGIN_STEPS
 
 
 def steps_to_send(setting: int, period_s: float, dt_s: float) -> int:
@@ -48,4 +52,4 @@ def steps_to_send(setting: int, period_s: float, dt_s: float) -> int:
     return setting
 
 
-__all__ = ['AUTO', 'MARGIN_STEPS', 'WHOLE_HORIZON', 'needed_steps', 'steps_to_send']
+__all__ = ['AUTO', 'MARGIN_STEPS', 'PERIODS', 'WHOLE_HORIZON', 'needed_steps', 'steps_to_send']

@@ -10,9 +10,9 @@ states and the simulator's rejected commands; and the bag's message counts again
 the nodes say they published (``published_commands`` and ``replans`` of the planner's last
 status, ``state_published`` of the simulator's summary): nothing lost on a clean stop.
 The simulator records one plan in ``record_plans_every`` (the count expected is the
-replans divided by it, rounded up) and the commands it receives: its best-effort, keep
-last 1 ``command`` subscription drops a command that a newer one overtakes in the queue,
-counted in ``commands_overtaken`` (published minus received), not as a loss of the bag.
+replans divided by it, rounded up) and every command (its recorder's own reliable reader);
+the plant's best-effort, keep-last-1 ``command`` reader drops a command that a newer one
+overtakes in the queue, counted in ``commands_overtaken`` (published minus received).
 
 The clean stop is the planner first (SIGINT: it sends its safe output and a last status,
 which the running simulator records), then the simulator (SIGINT: it drains and
@@ -141,7 +141,7 @@ def soak_figures(s: Scan, samples: dict[str, list[tuple[float, float]]], duratio
             'steps', 'state_published', names.REJECTED_COMMANDS, 'untrusted_command_stamps',
             'catch_up_steps', 'command_timeouts', 'nonfinite_steps')},
         'published': published, 'expected': expected, 'recorded': recorded,
-        'commands_overtaken': _difference(published['command'], expected['command']),
+        'commands_overtaken': _difference(published['command'], received_commands(summary)),
         'counts_equal': expected == recorded,
         'non_finite_commands_in_bag': s.non_finite_commands(),
         'bag_truncated': s.truncated, 'exit_codes': codes, 'tracebacks': traces,
@@ -164,19 +164,22 @@ def expected_counts(published: dict[str, Any], summary: dict[str, Any], every: i
                     ) -> dict[str, Any]:
     """What a complete bag holds (``None`` where a count is unknown).
 
-    Every state and covariance published, every command the simulator received (accepted
-    or rejected), one plan in ``every`` of the replans.
+    Every state, command and covariance published, one plan in ``every`` of the replans.
     """
+    plans = published['plan']
+    return {**published, 'plan': None if plans is None else math.ceil(int(plans) / every)}
+
+
+def received_commands(summary: dict[str, Any]) -> int | None:
+    """The commands the plant's reader took (accepted or rejected; ``None``: unknown)."""
     accepted = summary.get(names.ACCEPTED_COMMANDS)
     rejected = summary.get(names.REJECTED_COMMANDS)
-    plans = published['plan']
-    commands = None if accepted is None or rejected is None else int(accepted) + int(rejected)
-    return {**published, 'command': commands,
-            'plan': None if plans is None else math.ceil(int(plans) / every)}
+    return None if accepted is None or rejected is None else int(accepted) + int(rejected)
 
 
 def _difference(a: Any, b: Any) -> int | None:
     return None if a is None or b is None else int(a) - int(b)
 
 
-__all__ = ['expected_counts', 'plans_every', 'run_soak', 'slope_mb_per_h', 'soak_figures']
+__all__ = ['expected_counts', 'plans_every', 'received_commands', 'run_soak', 'slope_mb_per_h',
+           'soak_figures']

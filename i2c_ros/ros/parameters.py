@@ -81,9 +81,9 @@ NODE = (
     Option('policy_steps', -1, 'Steps of the plan in each message on the policy topic '
            '(std_msgs/Float64MultiArray after every replan: feed-forward, gains, nominal '
            'state, covariances, gate; docs/policy.md), from the step of the state it was '
-           'solved from; -1: what the plant executes between two replans, '
-           '2 ceil(1 / (replan_rate dt)) + 4 steps; 0 sends the whole horizon. A plant-side '
-           'executor holds a message for its steps only.', -1, 100000),
+           'solved from; -1: what the plant may execute before the next policy (a late one '
+           'included), 4 ceil(1 / (replan_rate dt)) + 4 steps; 0 sends the whole horizon. '
+           'A plant-side executor holds a message for its steps only.', -1, 100000),
     Option('policy_dtype', 'float32', 'How the per-step values of the policy messages '
            'travel: float32 (format version 2, two values per float64 of the message, half '
            'the bytes) or float64 (version 1, exact); the header is float64 either way.',

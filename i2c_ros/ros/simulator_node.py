@@ -105,8 +105,9 @@ RECORDED_TOPICS: dict[str, type] = {
     names.GOAL_POSE_TOPIC: PoseStamped,
     names.GOAL_JOINTS_TOPIC: JointState,
 }
-"""Topics recorded as received, besides ``state`` and ``robot_markers`` (as published) and
-``command``."""
+"""Topics recorded as received (reliable, by the recorder's own readers), besides ``state``
+and ``robot_markers`` (as published) and ``command`` (also a reader of its own: the plant's
+best-effort, keep-last-1 reader applies the newest command and drops one overtaken)."""
 
 
 class SimulatorNode(Node):
@@ -150,8 +151,8 @@ class SimulatorNode(Node):
         self.create_subscription(self._command_type, names.COMMAND_TOPIC, on_command,
                                  PLANT_COMMAND_QOS, raw=True, qos_overriding_options=OVERRIDES)
         self._policy.attach(self, self._recorder, self.now_ns)
-        if self._recorder is not None:
-            self._recorder.subscribe(RECORDED_TOPICS)
+        if self._recorder is not None:  # every command, also one the plant's reader drops
+            self._recorder.subscribe({**RECORDED_TOPICS, names.COMMAND_TOPIC: self._command_type})
         self._robot_markers = RobotMarkers(self, self._task, self._markers_rate,
                                            self._recorder) if has_robot(self._task) else None
 
@@ -261,8 +262,6 @@ class SimulatorNode(Node):
     # ------------------------------------------------------------------ commands
 
     def _on_command(self, data: bytes, info: dict[str, Any]) -> None:
-        if self._recorder is not None:
-            self._recorder.record(self._command_topic, self._command_type, data, info)
         self._commands.receive(data, self.now_ns())
 
     # ------------------------------------------------------------------ stepping

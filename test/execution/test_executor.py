@@ -171,23 +171,23 @@ def test_step_cost_is_measured(solutions):
 
 
 def test_a_compact_default_policy_holds_for_its_steps_only(solutions):
-    """The planner's default message (24 float32 steps of the cartpole at 25 Hz): the
+    """The planner's default message (44 float32 steps of the cartpole at 25 Hz): the
     planner's command to float32 rounding within its span, zero effort past its end, and
     refused once stale on arrival, although the plan and ``policy_timeout`` go on."""
     plan = _plan(solutions, 'cartpole', True)
     message = decode(*encode(plan.message(-1, 'float32', 1 / 25.0)))
-    assert message.steps == 24 and message.dtype == 'float32'
+    assert message.steps == 44 and message.dtype == 'float32'
     ex = Executor(4, 1, policy_timeout=0.5)
     assert ex.update(message, ORIGIN) is None
     states = solutions['cartpole'][1].state_mean
-    for t in (0, 10, 23):
+    for t in (0, 10, 43):
         stamp = ORIGIN + t * plan.dt_ns
         got, want = ex.command(states[t], stamp), plan.act(states[t], stamp)
         assert got.status == OK and got.step == t and got.inside == want.inside
         np.testing.assert_allclose(got.u, want.u, rtol=1e-5, atol=1e-5)
-    assert ex.command(states[23], ORIGIN + 24 * plan.dt_ns).status == OK  # rounds to 23
-    past = ex.command(states[24], ORIGIN + 24 * plan.dt_ns + 1)
+    assert ex.command(states[43], ORIGIN + 44 * plan.dt_ns).status == OK  # rounds to 43
+    past = ex.command(states[44], ORIGIN + 44 * plan.dt_ns + 1)
     assert past.status == STALE and not past.u.any()
-    assert plan.index(ORIGIN + 30 * plan.dt_ns) == 30  # the planner itself goes on
+    assert plan.index(ORIGIN + 50 * plan.dt_ns) == 50  # the planner itself goes on
     late = Executor(4, 1, policy_timeout=0.5)
-    assert 'stale on arrival' in late.update(message, ORIGIN + 24 * plan.dt_ns + 1)
+    assert 'stale on arrival' in late.update(message, ORIGIN + 44 * plan.dt_ns + 1)

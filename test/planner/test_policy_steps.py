@@ -1,4 +1,4 @@
-"""How many steps a policy message carries: two replan periods and a margin, by default."""
+"""How many steps a policy message carries: four replan periods and a margin, by default."""
 import math
 
 import pytest
@@ -13,21 +13,21 @@ from i2c_ros.planner.policy_steps import (
 
 
 @pytest.mark.parametrize('rate,dt,steps', [
-    (25.0, 0.004, 24),   # the cartpole's config: 10 steps a period
-    (50.0, 0.004, 14),   # the cartpole at 50 Hz: 5 steps a period
-    (20.0, 0.05, 6),     # the pendulum, replanning every state
-    (33.333333, 0.03, 6),  # the double pendulum: a period of one step (to rounding)
-    (20.0, 0.002, 54),   # a 500 Hz arm replanned at 20 Hz
-    (30.0, 0.004, 22),   # 8.33 steps a period: rounded up to 9
+    (25.0, 0.004, 44),   # the cartpole's config: 10 steps a period
+    (50.0, 0.004, 24),   # the cartpole at 50 Hz: 5 steps a period
+    (20.0, 0.05, 8),     # the pendulum, replanning every state
+    (33.333333, 0.03, 8),  # the double pendulum: a period of one step (to rounding)
+    (20.0, 0.002, 104),  # a 500 Hz arm replanned at 20 Hz
+    (30.0, 0.004, 40),   # 8.33 steps a period: rounded up to 9
 ])
-def test_two_replan_periods_of_steps_and_a_margin(rate, dt, steps):
+def test_four_replan_periods_of_steps_and_a_margin(rate, dt, steps):
     assert needed_steps(1.0 / rate, dt) == steps
-    assert steps == 2 * math.ceil(1.0 / rate / dt - 1e-6) + MARGIN_STEPS
+    assert steps == 4 * math.ceil(1.0 / rate / dt - 1e-6) + MARGIN_STEPS
     assert steps_to_send(AUTO, 1.0 / rate, dt) == steps
 
 
-def test_a_period_shorter_than_dt_still_covers_two_steps():
-    assert needed_steps(0.001, 0.05) == 2 + MARGIN_STEPS
+def test_a_period_shorter_than_dt_still_covers_four_steps():
+    assert needed_steps(0.001, 0.05) == 4 + MARGIN_STEPS
 
 
 def test_zero_and_a_count_are_sent_as_they_are():

@@ -242,12 +242,12 @@ def test_a_replan_reports_the_largest_planned_violation_of_positions_and_velocit
 
 
 def test_a_plan_message_takes_the_policy_steps_setting(solutions):
-    """-1: two replan periods of steps and the margin (24 for the cartpole at 25 Hz)."""
+    """-1: four replan periods of steps and the margin (44 for the cartpole at 25 Hz)."""
     task, sol = solutions['cartpole']
     plan = Plan(sol, sol.policy, 1_700_000_000 * 10 ** 9, 4_000_000)
     auto = plan.message(AUTO, 'float32', 1 / 25.0)
-    assert auto.steps == 24 and auto.dtype == 'float32' and auto.span_ns == 96_000_000
-    assert plan.message(AUTO, period_s=0.5).steps == 100  # 254 wanted: cut to the horizon
+    assert auto.steps == 44 and auto.dtype == 'float32' and auto.span_ns == 176_000_000
+    assert plan.message(AUTO, period_s=0.5).steps == 100  # 504 wanted: cut to the horizon
     assert plan.message(0).steps == 100 and plan.message(7).steps == 7
     with pytest.raises(ValueError, match='must be positive'):
         plan.message(AUTO)  # no replan period

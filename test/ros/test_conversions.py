@@ -190,7 +190,7 @@ def test_the_default_cartpole_policy_message_is_at_most_16_kib(solutions):
     plan = Plan(sol, sol.policy.gated(True, 0.95), 1_700_000_000 * 10 ** 9, 4_000_000)
     steps = steps_to_send(_planner_default('policy_steps'), 1.0 / rate, task.dt)
     dtype = _planner_default('policy_dtype')
-    assert (steps, dtype) == (24, 'float32')
+    assert (steps, dtype) == (44, 'float32')
     message = plan.message(steps, dtype)
     data = serialize(c.policy_to_msg(encode(message)))
     assert len(data) <= 16 * 1024, len(data)

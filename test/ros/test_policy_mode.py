@@ -81,8 +81,8 @@ def test_the_simulator_executes_the_planners_own_controller(ros, processes, tmp_
     states = {stamp_to_ns(d.header.stamp): state_from_msg(PENDULUM, d)
               for t, _, d in messages if t == '/state'}
     for p in recorded:
-        # the default policy_steps: 2 ceil(0.5 s / 0.05 s) + 4; float32 rows by default
-        assert (p.nx, p.nu, p.steps, p.dt_ns, p.dtype) == (2, 1, 24, 50_000_000, 'float32')
+        # the default policy_steps: 4 ceil(0.5 s / 0.05 s) + 4; float32 rows by default
+        assert (p.nx, p.nu, p.steps, p.dt_ns, p.dtype) == (2, 1, 44, 50_000_000, 'float32')
         assert p.expert and p.gate_mean is not None
         assert p.origin_ns in states  # solved from a state the simulator published
     commands = {stamp_to_ns(d.header.stamp): command_from_msg(PENDULUM, d)
