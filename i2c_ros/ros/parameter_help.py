@@ -193,8 +193,9 @@ TOPICS: dict[str, tuple[Topic, ...]] = {
               f'status `{names.SIMULATOR_STATUS}` (hardware_id `i2c_ros/<task>`) every '
               '`diagnostics_period` s; at once after a step that changes its level'),
         Topic(names.COMMAND_TOPIC, _SUB, _COMMAND, qos.PLANT_COMMAND_QOS,
-              'held until the next one (zero after `command_timeout`); recorded raw; best '
-              'effort, keep last 1: the newest command, never a retransmitted older one'),
+              'held until the next one (zero after `command_timeout`); best effort, keep '
+              'last 1: the newest command, never a retransmitted older one; every command '
+              'is recorded by a reader of its own (reliable, keep last 200)'),
         Topic(names.POLICY_TOPIC, _SUB, _ARRAY, qos.POLICY_QOS,
               'recorded as received; executed with `control_source: policy`'),
         Topic(names.COVARIANCE_TOPIC, _SUB, _ARRAY, qos.RECORDER_QOS,

@@ -31,8 +31,9 @@ def _entities(*nodes) -> dict[tuple[str, str], tuple[str, object]]:
         for kind, entities in ((qos.PUBLISHER, node.publishers),
                                (qos.SUBSCRIPTION, node.subscriptions)):
             for e in entities:
-                if e.topic_name not in STANDARD:
-                    found[(e.topic_name, kind)] = (_message_type(e.msg_type), e.qos_profile)
+                if e.topic_name not in STANDARD:  # the first reader: the node's own, made
+                    found.setdefault(  # before a recorder's reader of the same topic
+                        (e.topic_name, kind), (_message_type(e.msg_type), e.qos_profile))
     return found
 
 
