@@ -60,7 +60,7 @@ def test_an_orientation_is_bad_only_for_a_task_without_the_feature(ur5):
 
 def test_the_good_goal_next_to_them_is_taken(ur5):
     check_goal(ur5, pose_goal([0.45, 0.20, 0.35], None, ur5.arm.base_frame))
-    with pytest.raises(ValueError, match='no URDF task'):
+    with pytest.raises(ValueError, match='has no robot model'):
         bad_goal(tasks.pendulum(), 'beyond_reach', random.Random(0), 1)
     with pytest.raises(ValueError, match='unknown bad-goal kind'):
         bad_goal(ur5, 'nonsense', random.Random(0), 1)

@@ -309,7 +309,7 @@ def test_ur5_starts_from_the_received_state_with_each_start_output(ros, processe
     # One replan a second: a start lasts until the first plan, and many commands of that
     # plan come before the next even when the cold first plan takes most of a period.
     proc = start_planner(processes, 'replan_rate:=1.0', 'diagnostics_period:=0.1',
-                         params_file=UR5_CONFIG)
+                         'start_output:=none', params_file=UR5_CONFIG)  # the config: hold
     robot = Robot(ros, ur5)
     robot.wait_ready(proc, processes)
     far = ur5.x0.copy()

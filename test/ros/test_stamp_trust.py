@@ -76,6 +76,7 @@ def test_the_simulator_applies_no_stale_or_future_command(ros, processes, tmp_pa
         send(effort, stamp)
         ros.spin_for(0.25)
         send(1.0, time.time_ns())
+        ros.spin_for(0.05)  # read before the next: the plant's reader keeps the newest only
     assert ros.spin_until(lambda: peer.status.get('untrusted_command_stamps') == '2', 3.0)
     assert held(1.0), peer.status
     send(0.5, 0)  # unstamped: taken, timed from its receipt
