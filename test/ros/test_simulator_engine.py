@@ -86,9 +86,10 @@ def test_a_held_torque_moves_the_joint_as_mj_step_does(ros, processes, tmp_path,
     mujoco_plant, builtin = make_plant(task, 'mujoco'), make_plant(task)
     u = np.array([TORQUE])
     pairs = [(x, y) for x, y in zip(states, states[1:]) if np.abs(y - x).max() > 0]
-    driven = pairs[len(pairs) // 3:]  # well after the first command
-    counts = [_steps_between(mujoco_plant, x, y, u) for x, y in driven]
-    assert all(k is not None for k in counts), counts
+    counts = [_steps_between(mujoco_plant, x, y, u) for x, y in pairs]
+    first = next((i for i, k in enumerate(counts) if k is not None), len(counts))
+    driven, counts = pairs[first:], counts[first:]  # from the first step under the command
+    assert len(driven) >= 20 and all(k is not None for k in counts), counts
     assert counts.count(1) >= 0.8 * len(counts), counts  # catch-up steps aside
     assert all(_steps_between(builtin, x, y, u) is None for x, y in driven[:10])
     assert all(_steps_between(mujoco_plant, x, y, 0 * u) is None for x, y in driven[:10])
