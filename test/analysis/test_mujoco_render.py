@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import io
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -65,6 +67,25 @@ def test_mujoco_renders_the_frames_where_it_can():
     up, down = (np.asarray(f.convert('L'), dtype=float) for f in frames)
     assert np.abs(up - down).mean() > 1.0  # the pole moved between the two states
     assert mujoco_render.COLOURS >= len(frames[0].getcolors(256) or [])
+
+
+def test_the_renderer_test_runs_with_egl_where_the_machine_has_it():
+    """Without ``MUJOCO_GL`` in the environment, the test above in a process with ``egl``
+    (skipped only where no EGL context can be made)."""
+    pytest.importorskip('mujoco')
+    if os.environ.get('MUJOCO_GL') in ('egl', 'osmesa'):
+        pytest.skip('MUJOCO_GL is set: the test above ran with it')
+    env = {**os.environ, 'MUJOCO_GL': 'egl'}
+    probe = subprocess.run([sys.executable, '-c', 'import mujoco; '
+                            'mujoco.GLContext(64, 64).make_current()'],
+                           env=env, capture_output=True, text=True, timeout=120)
+    if probe.returncode != 0:
+        pytest.skip('no EGL context on this machine: ' + (probe.stderr.strip().splitlines()
+                                                           or ['?'])[-1])
+    out = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                          f'{__file__}::test_mujoco_renders_the_frames_where_it_can'],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and '1 passed' in out.stdout, out.stdout[-2000:]
 
 
 def test_a_frame_that_fails_to_render_is_one_line_and_the_renderer_is_closed(monkeypatch):
