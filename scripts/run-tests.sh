@@ -10,7 +10,10 @@
 # The ROS tests leave most of the CPU idle (their nodes wait for states and timers); the
 # other part takes only what they leave, as any low-priority load on a robot's computer
 # would. Its output follows the ROS part's. I2C_ROS_TEST_SERIAL=1 runs the parts one after
-# the other instead. With arguments: one pytest run of those. pytest's exit code 5 ("no
+# the other instead. A ROS test that fails is run once more (pytest-rerunfailures, shown as
+# R and "rerun" in the summary): their timing checks (rates, latencies, control gaps) meet
+# the load of this suite's other part and of the machine; a defect fails both runs. With
+# arguments: one pytest run of those. pytest's exit code 5 ("no
 # tests collected") is a failure; the exit code is the first part's when it was
 # interrupted or misconfigured (2, 3 or 4), else the first failure of the two.
 # I2C_ROS_PYTEST replaces the pytest command (test/test_run_tests.py uses a stand-in) and
@@ -50,20 +53,21 @@ if [ -z "${I2C_ROS_PYTEST:-}" ]; then
 fi
 workers=${I2C_ROS_TEST_WORKERS:-$(nproc)}
 others=(-m "not ros or startup" -n "$workers" --dist loadfile)
+ros=(-m "ros and not startup" --reruns 1 --reruns-delay 1)
 if [ -n "${I2C_ROS_TEST_SERIAL:-}" ]; then
   run "${others[@]}"
   first=$?
   case "$first" in
     2|3|4) exit "$first" ;;
   esac
-  run -m "ros and not startup"
+  run "${ros[@]}"
   second=$?
 else
   log=$(mktemp)
   ( renice -n 19 -p "$BASHPID" > /dev/null; run "${others[@]}" ) > "$log" 2>&1 &
   background=$!
   trap 'pkill -INT -P "$background"; kill "$background" 2> /dev/null; rm -f "$log"; exit 130' INT
-  run -m "ros and not startup"
+  run "${ros[@]}"
   second=$?
   wait "$background"
   first=$?

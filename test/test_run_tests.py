@@ -46,7 +46,7 @@ def _whole_suite(tmp_path: Path, first: int, second: int,
 
 
 OTHERS = '-m not ros or startup -n 2 --dist loadfile'
-ROS = '-m ros and not startup'
+ROS = '-m ros and not startup --reruns 1 --reruns-delay 1'
 
 
 @pytest.mark.parametrize(('first', 'second', 'code'), [
